@@ -1,0 +1,14 @@
+# The domain: files, calibration, rig, analysis, store.
+lib_src = files(
+  'csv.c',
+)
+
+libwingbench = static_library('wingbench', lib_src,
+  include_directories : config_inc,
+  dependencies : [filters_dep],
+  gnu_symbol_visibility : 'hidden')
+
+lib_dep = declare_dependency(
+  link_with : libwingbench,
+  include_directories : include_directories('.'),
+  dependencies : [filters_dep])

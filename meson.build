@@ -1,0 +1,91 @@
+project('wingbench', 'c',
+  version : '0.1.0',
+  license : 'GPL-3.0-or-later',
+  meson_version : '>= 1.0.0',
+  default_options : [
+    'c_std=c11',
+    'warning_level=3',
+    'buildtype=debugoptimized',
+    'b_ndebug=if-release',
+  ])
+
+cc = meson.get_compiler('c')
+
+add_project_arguments(
+  '-D_GNU_SOURCE',
+  cc.get_supported_arguments(
+    '-Werror=implicit-function-declaration',
+    '-Werror=incompatible-pointer-types',
+    '-Werror=int-conversion',
+    '-Werror=return-type',
+    '-Werror=format=2',
+    '-Werror=missing-prototypes',
+    '-Werror=strict-prototypes',
+    '-Werror=shadow',
+    '-Werror=vla',
+    '-Werror=pointer-arith',
+    '-Wdouble-promotion',
+    '-Wno-unused-parameter',
+    '-fno-strict-aliasing',
+  ),
+  language : 'c')
+
+m_dep = cc.find_library('m')
+threads_dep = dependency('threads')
+comedi_dep = dependency('comedilib')
+soxr_dep = dependency('soxr')
+sqlite_dep = dependency('sqlite3', version : '>= 3.31')
+systemd_dep = dependency('libsystemd')
+jansson_dep = dependency('jansson')
+expat_dep = dependency('expat')
+inih_dep = dependency('inih')
+cmocka_dep = dependency('cmocka')
+
+# liquid-dsp 1.5 ships no pkg-config file.
+liquid_lib = cc.find_library('liquid')
+if not cc.has_header_symbol('liquid/liquid.h', 'iirfilt_rrrf_create_sos',
+                            dependencies : liquid_lib)
+  error('liquid-dsp headers not found (Debian: libliquid-dev)')
+endif
+liquid_dep = declare_dependency(dependencies : liquid_lib)
+
+systemd_pc = dependency('systemd', required : false)
+if systemd_pc.found()
+  systemd_unit_dir = systemd_pc.get_variable(pkgconfig : 'systemdsystemunitdir')
+else
+  systemd_unit_dir = get_option('prefix') / 'lib/systemd/system'
+endif
+
+python3_ref = find_program('/usr/bin/python3', required : false)
+scipy_found = false
+if python3_ref.found()
+  scipy_found = run_command(python3_ref, '-c', 'import scipy.signal',
+                            check : false).returncode() == 0
+endif
+
+golden_dir = meson.project_source_root() / '..' / 'shared' / 'golden'
+
+conf = configuration_data()
+conf.set_quoted('WB_VERSION', meson.project_version())
+configure_file(output : 'config.h', configuration : conf)
+config_inc = include_directories('.')
+
+subdir('filters')
+subdir('lib')
+subdir('tools')
+subdir('tests')
+
+summary({
+  'comedilib' : comedi_dep.version(),
+  'soxr' : soxr_dep.version(),
+  'liquid-dsp' : liquid_lib.found(),
+  'sqlite3' : sqlite_dep.version(),
+  'libsystemd' : systemd_dep.version(),
+  'jansson' : jansson_dep.version(),
+  'expat' : expat_dep.version(),
+  'inih' : inih_dep.version(),
+  'cmocka' : cmocka_dep.version(),
+  'scipy reference' : scipy_found,
+  'golden data' : golden_dir,
+  'systemd units' : systemd_unit_dir,
+}, section : 'Dependencies')

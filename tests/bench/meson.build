@@ -1,0 +1,1 @@
+# benchmarks: programs that print figures, run by hand

@@ -1,0 +1,1 @@
+# fuzz targets (tests/fuzz/fuzz-*.c)

@@ -1,0 +1,61 @@
+# Unit tests: one program per module, cmocka.
+test_env = environment()
+test_env.set('WB_GOLDEN', golden_dir)
+test_env.set('WB_BUILD', meson.project_build_root())
+test_env.set('WB_SOURCE', meson.project_source_root())
+test_env.set('WINGBENCH', wingbench_exe.full_path())
+
+unit_tests = [
+  'cheby2',
+  'sosfilt',
+  'live',
+  'spectrum',
+  'resample',
+  'edges',
+  'cycles',
+  'stats',
+  'csv',
+]
+
+foreach t : unit_tests
+  exe = executable('test-' + t, 'test-' + t + '.c',
+    include_directories : config_inc,
+    dependencies : [lib_dep, cmocka_dep])
+  test(t, exe, suite : 'unit', env : test_env, timeout : 120)
+endforeach
+
+# Golden tests against ../shared/golden (SciPy reference data).
+golden_tests = [
+  'filters',
+]
+foreach t : golden_tests
+  exe = executable('golden-' + t, 'golden-' + t + '.c',
+    include_directories : config_inc,
+    dependencies : [lib_dep, cmocka_dep, jansson_dep])
+  test('golden-' + t, exe, suite : 'golden', env : test_env, timeout : 300)
+endforeach
+
+# Command-line tests: the installed command as a technician uses it.
+cli_tests = [
+  'filter',
+]
+foreach t : cli_tests
+  test('cli-' + t, find_program('cli-' + t + '.sh'),
+    suite : 'cli', env : test_env, depends : wingbench_exe, timeout : 300)
+endforeach
+
+# Cross-checks against SciPy on cases generated across the working range.
+if scipy_found
+  test('scipy-cheby2', python3_ref,
+    args : [files('scipy-cheby2.py')],
+    suite : 'scipy', env : test_env, depends : wingbench_exe, timeout : 600)
+endif
+
+# Fuzz targets double as regression tests over their seed corpus.
+subdir('fuzz')
+subdir('bench')
+
+add_test_setup('valgrind',
+  exe_wrapper : ['valgrind', '--error-exitcode=99', '--leak-check=full',
+                 '--errors-for-leak-kinds=definite', '--quiet'],
+  timeout_multiplier : 20)
