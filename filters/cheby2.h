@@ -47,6 +47,10 @@ const double *wb_cheby2_sos(const wb_cheby2 *f);
 /* Magnitude response in dB at freq_hz (0 <= freq_hz <= rate_hz / 2). */
 double wb_cheby2_response_db(const wb_cheby2 *f, double freq_hz);
 
+/* The same for any nsec sections in the layout of wb_cheby2_sos(). */
+double wb_sos_response_db(const double *sos, unsigned nsec, double freq_hz,
+                          double rate_hz);
+
 /*
  * Samples after which the impulse response has decayed below rel (e.g.
  * 1e-12) of its start, from the largest pole radius. Used to size the

@@ -1,1 +1,302 @@
-/* placeholder: being written */
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/*
+ * Second-order sections in double precision, transposed direct form II,
+ * the recurrence of SciPy's sosfilt:
+ *   y  = b0 x + z0
+ *   z0 = b1 x - a1 y + z1
+ *   z1 = b2 x - a2 y
+ */
+#include <errno.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sosfilt.h"
+
+#define LANES 4     /* channels filtered side by side in the zero-phase kernel */
+#define TILE 1024   /* samples a tile: all sections run over it while in cache */
+
+typedef double v4 __attribute__((vector_size(LANES * sizeof(double))));
+
+struct sections {
+	unsigned n;
+	double c[WB_CHEBY2_MAX_SECTIONS][6];
+	/* Steady state of each section for a unit input (sosfilt_zi). */
+	double zi[WB_CHEBY2_MAX_SECTIONS][2];
+};
+
+static void sections_init(struct sections *s, const wb_cheby2 *f)
+{
+	const double *sos = wb_cheby2_sos(f);
+	double scale = 1;
+
+	s->n = wb_cheby2_sections(f);
+	memcpy(s->c, sos, s->n * 6 * sizeof(double));
+	for (unsigned i = 0; i < s->n; i++) {
+		const double *c = s->c[i];
+		/* Output g for a constant input 1 ... */
+		double g = (c[0] + c[1] + c[2]) / (c[3] + c[4] + c[5]);
+		/* ... makes both delays constant; each section sees the DC
+		 * output of those before it. */
+		s->zi[i][1] = scale * (c[2] - c[5] * g);
+		s->zi[i][0] = scale * (c[1] - c[4] * g) + s->zi[i][1];
+		scale *= g;
+	}
+}
+
+struct wb_sosfilt {
+	struct sections sec;
+	double z[WB_CHEBY2_MAX_SECTIONS][2];
+};
+
+wb_sosfilt *wb_sosfilt_new(const wb_cheby2 *f)
+{
+	wb_sosfilt *s;
+
+	if (!f) {
+		errno = EINVAL;
+		return NULL;
+	}
+	s = calloc(1, sizeof(*s));
+	if (!s)
+		return NULL;
+	sections_init(&s->sec, f);
+	return s;
+}
+
+wb_sosfilt *wb_sosfilt_free(wb_sosfilt *s)
+{
+	free(s);
+	return NULL;
+}
+
+void wb_sosfilt_reset(wb_sosfilt *s)
+{
+	memset(s->z, 0, sizeof(s->z));
+}
+
+void wb_sosfilt_reset_steady(wb_sosfilt *s, double x)
+{
+	for (unsigned i = 0; i < s->sec.n; i++) {
+		s->z[i][0] = s->sec.zi[i][0] * x;
+		s->z[i][1] = s->sec.zi[i][1] * x;
+	}
+}
+
+double wb_sosfilt_step(wb_sosfilt *s, double x)
+{
+	for (unsigned i = 0; i < s->sec.n; i++) {
+		const double *c = s->sec.c[i];
+		double *z = s->z[i];
+		double y = c[0] * x + z[0];
+		z[0] = c[1] * x - c[4] * y + z[1];
+		z[1] = c[2] * x - c[5] * y;
+		x = y;
+	}
+	return x;
+}
+
+void wb_sosfilt_run(wb_sosfilt *s, const double *x, double *y, size_t n)
+{
+	/* Section by section over the block: the state stays in registers. */
+	if (y != x)
+		memmove(y, x, n * sizeof(*y));
+	for (unsigned i = 0; i < s->sec.n; i++) {
+		const double *c = s->sec.c[i];
+		double z0 = s->z[i][0], z1 = s->z[i][1];
+		for (size_t k = 0; k < n; k++) {
+			double u = y[k], v = c[0] * u + z0;
+			z0 = c[1] * u - c[4] * v + z1;
+			z1 = c[2] * u - c[5] * v;
+			y[k] = v;
+		}
+		s->z[i][0] = z0;
+		s->z[i][1] = z1;
+	}
+}
+
+struct wb_filtfilt {
+	struct sections sec;
+	size_t max_n;
+	size_t padlen;
+	size_t settle;
+	size_t cap;     /* doubles in work */
+	double *work;   /* LANES-interleaved extension, or one cyclic signal */
+};
+
+wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
+{
+	wb_filtfilt *z;
+	size_t ntaps, first_order = 0, lanes_len, cyclic_len;
+
+	if (!f || max_n == 0 || max_n > SIZE_MAX / (8 * LANES * sizeof(double))) {
+		errno = EINVAL;
+		return NULL;
+	}
+	z = calloc(1, sizeof(*z));
+	if (!z)
+		return NULL;
+	sections_init(&z->sec, f);
+	z->max_n = max_n;
+	/* sosfiltfilt: 3 * (2 * sections + 1) taps, one fewer when a section
+	 * has both b2 and a2 zero. */
+	for (unsigned i = 0; i < z->sec.n; i++)
+		first_order += z->sec.c[i][2] == 0 && z->sec.c[i][5] == 0;
+	ntaps = 2 * z->sec.n + 1 - (first_order ? 1 : 0);
+	z->padlen = 3 * ntaps;
+	z->settle = wb_cheby2_settle_samples(f, 1e-12);
+
+	/* A cyclic extension is whole periods of at least 'settle' samples,
+	 * so less than settle + n on each side. */
+	lanes_len = LANES * (max_n + 2 * z->padlen);
+	cyclic_len = 3 * max_n + 2 * z->settle;
+	z->cap = lanes_len > cyclic_len ? lanes_len : cyclic_len;
+	z->work = aligned_alloc(sizeof(v4), (z->cap * sizeof(double) + sizeof(v4) - 1) /
+	                                            sizeof(v4) * sizeof(v4));
+	if (!z->work) {
+		free(z);
+		return NULL;
+	}
+	return z;
+}
+
+wb_filtfilt *wb_filtfilt_free(wb_filtfilt *z)
+{
+	if (z) {
+		free(z->work);
+		free(z);
+	}
+	return NULL;
+}
+
+size_t wb_filtfilt_padlen(const wb_filtfilt *z)
+{
+	return z->padlen;
+}
+
+/*
+ * One pass over LANES interleaved channels, forward or backward, tile by
+ * tile so that a tile runs through every section while it is in cache.
+ * z holds each section's state for every lane and is updated.
+ */
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones)
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+#endif
+#endif
+static void pass_lanes(const struct sections *s, v4 *w, size_t len, v4 z[][2], bool backward)
+{
+	size_t ntiles = (len + TILE - 1) / TILE;
+
+	for (size_t t = 0; t < ntiles; t++) {
+		size_t tile = backward ? ntiles - 1 - t : t;
+		size_t lo = tile * TILE, hi = lo + TILE < len ? lo + TILE : len;
+		for (unsigned i = 0; i < s->n; i++) {
+			const double *c = s->c[i];
+			v4 z0 = z[i][0], z1 = z[i][1];
+			if (!backward) {
+				for (size_t k = lo; k < hi; k++) {
+					v4 u = w[k], v = c[0] * u + z0;
+					z0 = c[1] * u - c[4] * v + z1;
+					z1 = c[2] * u - c[5] * v;
+					w[k] = v;
+				}
+			} else {
+				for (size_t k = hi; k-- > lo;) {
+					v4 u = w[k], v = c[0] * u + z0;
+					z0 = c[1] * u - c[4] * v + z1;
+					z1 = c[2] * u - c[5] * v;
+					w[k] = v;
+				}
+			}
+			z[i][0] = z0;
+			z[i][1] = z1;
+		}
+	}
+}
+
+static void steady_lanes(const struct sections *s, v4 x, v4 z[][2])
+{
+	for (unsigned i = 0; i < s->n; i++) {
+		z[i][0] = s->zi[i][0] * x;
+		z[i][1] = s->zi[i][1] * x;
+	}
+}
+
+int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
+                          double *const *y, size_t nch, size_t n)
+{
+	v4 *w = (v4 *)z->work;
+	v4 st[WB_CHEBY2_MAX_SECTIONS][2];
+	size_t pad, len;
+
+	if (n == 0 || n > z->max_n || !x || !y)
+		return -EINVAL;
+	pad = n > z->padlen ? z->padlen : n - 1;
+	len = n + 2 * pad;
+
+	for (size_t c0 = 0; c0 < nch; c0 += LANES) {
+		size_t lanes = nch - c0 < LANES ? nch - c0 : LANES;
+
+		memset(w, 0, len * sizeof(*w));
+		for (size_t l = 0; l < lanes; l++) {
+			const double *xc = x[c0 + l];
+			double x0 = xc[0], xn = xc[n - 1];
+			for (size_t i = 0; i < pad; i++) {
+				w[i][l] = 2 * x0 - xc[pad - i];
+				w[pad + n + i][l] = 2 * xn - xc[n - 2 - i];
+			}
+			for (size_t i = 0; i < n; i++)
+				w[pad + i][l] = xc[i];
+		}
+		steady_lanes(&z->sec, w[0], st);
+		pass_lanes(&z->sec, w, len, st, false);
+		steady_lanes(&z->sec, w[len - 1], st);
+		pass_lanes(&z->sec, w, len, st, true);
+		for (size_t l = 0; l < lanes; l++) {
+			double *yc = y[c0 + l];
+			for (size_t i = 0; i < n; i++)
+				yc[i] = w[pad + i][l];
+		}
+	}
+	return 0;
+}
+
+int wb_filtfilt_run(wb_filtfilt *z, const double *x, double *y, size_t n)
+{
+	return wb_filtfilt_run_multi(z, &x, &y, 1, n);
+}
+
+int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y,
+                           size_t n, size_t period)
+{
+	wb_sosfilt s = { .sec = z->sec };
+	size_t ext, len;
+	double *w = z->work;
+
+	if (period == 0 || n == 0 || n % period || n > z->max_n || !x || !y)
+		return -EINVAL;
+	ext = (z->settle + period - 1) / period * period;
+	len = n + 2 * ext;
+	if (len > z->cap)
+		return -EINVAL;
+
+	/* ext is a whole number of periods, so the signal continues
+	 * seamlessly into its copies on both sides. */
+	for (size_t i = 0; i < len; i++)
+		w[i] = x[(i + n - ext % n) % n];
+
+	wb_sosfilt_reset_steady(&s, w[0]);
+	wb_sosfilt_run(&s, w, w, len);
+	for (size_t i = 0, j = len - 1; i < j; i++, j--) {
+		double t = w[i];
+		w[i] = w[j];
+		w[j] = t;
+	}
+	wb_sosfilt_reset_steady(&s, w[0]);
+	wb_sosfilt_run(&s, w, w, len);
+	for (size_t i = 0; i < n; i++)
+		y[i] = w[len - 1 - ext - i];
+	return 0;
+}
