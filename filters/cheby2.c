@@ -21,6 +21,11 @@
 
 #include "cheby2.h"
 
+/* clang with glibc lacks CMPLX. */
+#ifndef CMPLX
+#define CMPLX(x, y) __builtin_complex((double)(x), (double)(y))
+#endif
+
 #define MAXN (WB_CHEBY2_MAX_ORDER + 1) /* one pole and zero padded for odd orders */
 
 struct wb_cheby2 {
@@ -84,7 +89,7 @@ enum which { ANY, REAL, COMPLEX };
 static int roots_nearest(const struct roots *r, double complex to, enum which w)
 {
 	int best = -1;
-	double bd = INFINITY;
+	double bd = (double)INFINITY;
 	for (unsigned i = 0; i < r->n; i++) {
 		if ((w == REAL && !is_real(r->v[i])) || (w == COMPLEX && is_real(r->v[i])))
 			continue;
@@ -134,7 +139,7 @@ static int cplxreal(struct roots *r)
 	for (unsigned i = 0; i < np; i++) {
 		/* The conjugate of pos[i] is the nearest negative root. */
 		unsigned best = 0;
-		double bd = INFINITY;
+		double bd = (double)INFINITY;
 		for (unsigned j = 0; j < nn; j++) {
 			double d = cabs(neg[j] - conj(pos[i]));
 			if (d < bd) {

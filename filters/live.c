@@ -94,8 +94,8 @@ int wb_live_liquid_response_db(const wb_cheby2 *f, const double *freq_hz,
 		return -EIO;
 	for (unsigned s = 0; s < nsec; s++)
 		for (unsigned k = 0; k < 3; k++) {
-			sos[6 * s + k] = b[3 * s + k];
-			sos[6 * s + 3 + k] = a[3 * s + k];
+			sos[6 * s + k] = (double)b[3 * s + k];
+			sos[6 * s + 3 + k] = (double)a[3 * s + k];
 		}
 	for (size_t i = 0; i < n; i++)
 		ret_db[i] = wb_sos_response_db(sos, nsec, freq_hz[i], rate);

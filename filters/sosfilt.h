@@ -51,7 +51,8 @@ size_t wb_filtfilt_padlen(const wb_filtfilt *z);
  * extension by padlen samples at both ends, each pass started in the
  * steady state of its first sample. Where n <= padlen (SciPy refuses
  * those), the extension shrinks to n - 1 samples, so one sample or a
- * constant comes out unchanged. y may be x.
+ * constant comes out unchanged, to rounding (the DC gain is 1 within
+ * about 1e-14). y may be x.
  * Returns 0, or -EINVAL when n is 0 or exceeds max_n.
  */
 int wb_filtfilt_run(wb_filtfilt *z, const double *x, double *y, size_t n);

@@ -38,13 +38,13 @@ static void test_live_matches_double(void **state)
 		assert_non_null(l);
 		for (size_t i = 0; i < N; i++) {
 			xf[i] = (float)(tu_gauss() + 0.5 * sin(i * 0.01));
-			xd[i] = xf[i];
+			xd[i] = (double)xf[i];
 		}
 		wb_sosfilt_run(s, xd, yd, N);
 		wb_live_run(l, xf, yf, N);
 		double e = 0, m = 0;
 		for (size_t i = 0; i < N; i++) {
-			e = fmax(e, fabs(yf[i] - yd[i]));
+			e = fmax(e, fabs((double)yf[i] - yd[i]));
 			m = fmax(m, fabs(yd[i]));
 		}
 		worst = fmax(worst, e / m);

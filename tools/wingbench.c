@@ -1,1 +1,174 @@
-int main(void) { return 0; }
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/*
+ * wingbench: the command-line front end, git-style. main() parses the
+ * global options and hands the rest to a subcommand (tools/cmd-*.c).
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <limits.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "commands.h"
+#include "config.h"
+#include "csv.h"
+
+typedef int (*command_fn)(int argc, char **argv, const struct wb_globals *g);
+
+/* One line a subcommand; the order is that of --help. */
+static const struct command {
+	const char *name;
+	command_fn run;
+	const char *summary;
+} commands[] = {
+	{ "filter", wb_cmd_filter, "run the columns of a CSV through a Chebyshev II low-pass" },
+};
+
+#define N_COMMANDS (sizeof(commands) / sizeof(commands[0]))
+
+void wb_error(const char *fmt, ...)
+{
+	va_list ap;
+
+	fputs("wingbench: ", stderr);
+	va_start(ap, fmt);
+	vfprintf(stderr, fmt, ap);
+	va_end(ap);
+	fputc('\n', stderr);
+}
+
+int wb_opt_unsigned(const char *opt, const char *arg, unsigned *ret_value)
+{
+	unsigned long v = 0;
+	const char *p = arg;
+
+	/* strtoul() would take spaces, a sign and 0x: digits only. */
+	if (*p == '\0')
+		goto fail;
+	for (; *p; p++) {
+		if (*p < '0' || *p > '9')
+			goto fail;
+		if (v <= UINT_MAX)
+			v = v * 10 + (unsigned long)(*p - '0');
+	}
+	*ret_value = v > UINT_MAX ? UINT_MAX : (unsigned)v;
+	return 0;
+fail:
+	wb_error("%s: expected a whole number, got \"%s\"", opt, arg);
+	return -EINVAL;
+}
+
+int wb_opt_double(const char *opt, const char *arg, double *ret_value)
+{
+	double v;
+
+	switch (wb_csv_parse_number(arg, strlen(arg), &v)) {
+	case 0:
+		*ret_value = v;
+		return 0;
+	case -EDOM:
+		wb_error("%s: expected a finite number, got \"%s\"", opt, arg);
+		return -EINVAL;
+	case -ERANGE:
+		wb_error("%s: number out of range, got \"%s\"", opt, arg);
+		return -EINVAL;
+	default:
+		wb_error("%s: expected a number, got \"%s\"", opt, arg);
+		return -EINVAL;
+	}
+}
+
+int wb_opt_failed(const char *cmd, int c, char **argv)
+{
+	const char *arg = optind > 0 ? argv[optind - 1] : "?";
+	char shortopt[3] = { '-', (char)optopt, '\0' };
+	const char *name = strncmp(arg, "--", 2) == 0 || optopt == 0 ? arg : shortopt;
+	char help[64];
+
+	snprintf(help, sizeof(help), "wingbench%s%s --help", cmd ? " " : "",
+	         cmd ? cmd : "");
+	if (c == ':')
+		wb_error("%s: missing value (see %s)", name, help);
+	else
+		wb_error("%s: unknown option (see %s)", name, help);
+	return WB_EXIT_BAD_INPUT;
+}
+
+static void usage(FILE *f)
+{
+	fputs("Usage: wingbench [--db PATH] [--socket PATH] COMMAND [ARGS]\n"
+	      "       wingbench --help | --version\n"
+	      "\n"
+	      "Acquisition and analysis for the flapping-wing force test stand.\n"
+	      "\n"
+	      "Options:\n"
+	      "  --db PATH      the results database (default: the daemon's)\n"
+	      "  --socket PATH  the daemon's control socket\n"
+	      "  -h, --help     this text\n"
+	      "  --version      the version\n"
+	      "\n"
+	      "Commands:\n", f);
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
+	fputs("\n'wingbench COMMAND --help' tells more about a command.\n", f);
+}
+
+static const struct command *find_command(const char *name)
+{
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		if (strcmp(commands[i].name, name) == 0)
+			return &commands[i];
+	return NULL;
+}
+
+int main(int argc, char **argv)
+{
+	enum { OPT_DB = 0x100, OPT_SOCKET, OPT_VERSION };
+	static const struct option options[] = {
+		{ "db", required_argument, NULL, OPT_DB },
+		{ "socket", required_argument, NULL, OPT_SOCKET },
+		{ "help", no_argument, NULL, 'h' },
+		{ "version", no_argument, NULL, OPT_VERSION },
+		{ 0 },
+	};
+	struct wb_globals g = { 0 };
+	int c;
+
+	opterr = 0;
+	/* '+': stop at the subcommand; its options are its own. */
+	while ((c = getopt_long(argc, argv, "+:h", options, NULL)) != -1) {
+		switch (c) {
+		case OPT_DB:
+			g.db_path = optarg;
+			break;
+		case OPT_SOCKET:
+			g.socket_path = optarg;
+			break;
+		case 'h':
+			usage(stdout);
+			return WB_EXIT_OK;
+		case OPT_VERSION:
+			printf("wingbench %s\n", WB_VERSION);
+			return WB_EXIT_OK;
+		default:
+			return wb_opt_failed(NULL, c, argv);
+		}
+	}
+	if (optind >= argc) {
+		usage(stderr);
+		return WB_EXIT_BAD_INPUT;
+	}
+
+	const char *name = argv[optind];
+	const struct command *cmd = find_command(name);
+	if (!cmd) {
+		wb_error("%s: unknown command (see wingbench --help)", name);
+		return WB_EXIT_BAD_INPUT;
+	}
+	int sub_argc = argc - optind;
+	char **sub_argv = argv + optind;
+	optind = 0; /* glibc: start afresh, at sub_argv[1] */
+	return cmd->run(sub_argc, sub_argv, &g);
+}
