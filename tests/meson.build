@@ -15,6 +15,12 @@ unit_tests = [
   'cycles',
   'stats',
   'csv',
+  'atical',
+  'rig',
+  'linkage',
+  'sha256',
+  'trace',
+  'analysis',
 ]
 
 foreach t : unit_tests
@@ -45,10 +51,13 @@ foreach t : cli_tests
 endforeach
 
 # Cross-checks against SciPy on cases generated across the working range.
+cheby2_dump = executable('cheby2-dump', 'cheby2-dump.c',
+  include_directories : config_inc,
+  dependencies : [filters_dep])
 if scipy_found
   test('scipy-cheby2', python3_ref,
     args : [files('scipy-cheby2.py')],
-    suite : 'scipy', env : test_env, depends : wingbench_exe, timeout : 600)
+    suite : 'scipy', env : test_env, depends : [wingbench_exe, cheby2_dump], timeout : 600)
 endif
 
 # Fuzz targets double as regression tests over their seed corpus.
@@ -58,4 +67,5 @@ subdir('bench')
 add_test_setup('valgrind',
   exe_wrapper : ['valgrind', '--error-exitcode=99', '--leak-check=full',
                  '--errors-for-leak-kinds=definite', '--quiet'],
-  timeout_multiplier : 20)
+  timeout_multiplier : 20,
+  exclude_suites : ['cli', 'scipy'])

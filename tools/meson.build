@@ -1,6 +1,9 @@
 wingbench_exe = executable('wingbench',
   'wingbench.c',
+  'cmd-analyse.c',
+  'cmd-calibration.c',
   'cmd-filter.c',
+  'cmd-linkage.c',
   include_directories : config_inc,
   dependencies : [lib_dep],
   install : true)

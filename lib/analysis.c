@@ -1,0 +1,375 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "analysis.h"
+#include "cheby2.h"
+#include "cycles.h"
+#include "edges.h"
+#include "sosfilt.h"
+#include "stats.h"
+
+#define G0 9.80665 /* standard gravity, m/s², for g/W */
+
+/* One repetition after steps 1-5: phase-normalised lift and power. */
+struct rep {
+	struct wb_rep_result r;
+	double *lift;  /* cycles * m */
+	double *power; /* cycles * m */
+};
+
+struct wb_analysis {
+	struct wb_analysis_setup s;
+	size_t m; /* samples per cycle, round(rate / f) */
+	struct rep *reps;
+	size_t nreps, cap;
+	/* Results of the last run, owned here. */
+	double *rep_means;
+	struct wb_rep_result *rep_results;
+	double *ens, *pens, *filtered;
+	char error[160];
+};
+
+static int fail(wb_analysis *a, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+static int fail(wb_analysis *a, const char *fmt, ...)
+{
+	va_list ap;
+	va_start(ap, fmt);
+	vsnprintf(a->error, sizeof(a->error), fmt, ap);
+	va_end(ap);
+	return -EINVAL;
+}
+
+const char *wb_analysis_setup_invalid(const struct wb_analysis_setup *s)
+{
+	if (!s)
+		return "no setup";
+	if (!isfinite(s->rate_hz) || s->rate_hz <= 0)
+		return "sample rate must be a finite frequency above 0 Hz";
+	if (!isfinite(s->freq_hz) || s->freq_hz <= 0 || s->freq_hz > s->rate_hz / 4)
+		return "flapping frequency must be above 0 Hz and at most a quarter of the sample rate";
+	if (!isfinite(s->tare_s) || s->tare_s <= 0 || !(s->tare_s * s->rate_hz >= 1))
+		return "tare window must be at least one sample long";
+	if (!isfinite(s->settle_s) || s->settle_s < 0)
+		return "settle time must be 0 s or more";
+	for (int i = 0; i < 6; i++)
+		for (int j = 0; j < WB_GAUGES; j++)
+			if (!isfinite(s->cal[i][j]))
+				return "calibration matrix must be finite";
+	if (s->lift_axis > 5)
+		return "lift axis must be one of Fx Fy Fz Tx Ty Tz";
+	if (s->lift_sign != 1 && s->lift_sign != -1)
+		return "lift sign must be 1 or -1";
+	if (!isfinite(s->shunt_ohm) || s->shunt_ohm <= 0)
+		return "shunt resistance must be above 0 ohm";
+	if (!isfinite(s->shunt_gain) || s->shunt_gain <= 0)
+		return "shunt gain must be above 0";
+	if (!isfinite(s->threshold_v))
+		return "trigger threshold must be finite";
+	if (!isfinite(s->hysteresis_v) || s->hysteresis_v < 0)
+		return "trigger hysteresis must be 0 V or more";
+	return NULL;
+}
+
+wb_analysis *wb_analysis_new(const struct wb_analysis_setup *setup)
+{
+	wb_analysis *a;
+
+	if (wb_analysis_setup_invalid(setup)) {
+		errno = EINVAL;
+		return NULL;
+	}
+	a = calloc(1, sizeof(*a));
+	if (!a)
+		return NULL;
+	a->s = *setup;
+	a->m = (size_t)llround(setup->rate_hz / setup->freq_hz);
+	return a;
+}
+
+static void free_results(wb_analysis *a)
+{
+	free(a->rep_means);
+	free(a->rep_results);
+	free(a->ens);
+	free(a->pens);
+	free(a->filtered);
+	a->rep_means = a->ens = a->pens = a->filtered = NULL;
+	a->rep_results = NULL;
+}
+
+wb_analysis *wb_analysis_free(wb_analysis *a)
+{
+	if (!a)
+		return NULL;
+	for (size_t i = 0; i < a->nreps; i++) {
+		free(a->reps[i].lift);
+		free(a->reps[i].power);
+	}
+	free(a->reps);
+	free_results(a);
+	free(a);
+	return NULL;
+}
+
+size_t wb_analysis_reps(const wb_analysis *a)
+{
+	return a->nreps;
+}
+
+const char *wb_analysis_error(const wb_analysis *a)
+{
+	return a->error;
+}
+
+static bool all_finite(const double *x, size_t n)
+{
+	for (size_t i = 0; i < n; i++)
+		if (!isfinite(x[i]))
+			return false;
+	return true;
+}
+
+int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep)
+{
+	const struct wb_analysis_setup *s = &a->s;
+	size_t idx = a->nreps + 1, n, ntare, nedges, ncyc;
+	double *lift = NULL, *power = NULL, *edges = NULL;
+	const double *ch[9];
+	struct rep r;
+	int ret;
+
+	memset(&r, 0, sizeof(r));
+
+	a->error[0] = 0;
+	if (!rep)
+		return fail(a, "repetition %zu: no data", idx);
+	n = rep->n;
+	memcpy(ch, rep->gauge, sizeof(rep->gauge));
+	ch[6] = rep->v_motor;
+	ch[7] = rep->v_shunt;
+	ch[8] = rep->trigger;
+	for (int c = 0; c < 9; c++) {
+		if (!ch[c])
+			return fail(a, "repetition %zu: channel %d missing", idx, c);
+		if (!all_finite(ch[c], n))
+			return fail(a, "repetition %zu: channel %d has a sample that is not a finite number",
+			            idx, c);
+	}
+	ntare = (size_t)llround(s->tare_s * s->rate_hz);
+	if (n < ntare + 2)
+		return fail(a, "repetition %zu: %zu samples, shorter than its tare window (%zu)", idx, n,
+		            ntare);
+
+	/* Step 1: tare. */
+	for (int g = 0; g < WB_GAUGES; g++) {
+		double sum = 0;
+		for (size_t i = 0; i < ntare; i++)
+			sum += rep->gauge[g][i];
+		r.r.bias_v[g] = sum / (double)ntare;
+	}
+
+	lift = malloc(n * sizeof(double));
+	power = malloc(n * sizeof(double));
+	edges = malloc((n / 2 + 1) * sizeof(double));
+	if (!lift || !power || !edges) {
+		ret = -ENOMEM;
+		goto fail;
+	}
+
+	/* Steps 2 and 3: the lift row of C (v - bias), and V·I. */
+	{
+		const double *row = s->cal[s->lift_axis];
+		double k[WB_GAUGES], off = 0;
+		for (int g = 0; g < WB_GAUGES; g++) {
+			k[g] = s->lift_sign * row[g];
+			off += k[g] * r.r.bias_v[g];
+		}
+		for (size_t i = 0; i < n; i++)
+			lift[i] = k[0] * rep->gauge[0][i] + k[1] * rep->gauge[1][i] +
+			          k[2] * rep->gauge[2][i] + k[3] * rep->gauge[3][i] +
+			          k[4] * rep->gauge[4][i] + k[5] * rep->gauge[5][i] - off;
+		double per_w = 1 / (s->shunt_ohm * s->shunt_gain);
+		for (size_t i = 0; i < n; i++)
+			power[i] = rep->v_motor[i] * rep->v_shunt[i] * per_w;
+	}
+
+	/* Step 4: crank cycles after tare + settle. */
+	ret = wb_edges_find(rep->trigger, n, s->threshold_v, s->hysteresis_v,
+	                    (s->tare_s + s->settle_s) * s->rate_hz, edges, n / 2 + 1, &nedges);
+	if (ret < 0)
+		goto fail;
+	if (nedges < 2) {
+		ret = fail(a, "repetition %zu: %zu crank trigger edge%s after tare and settle, "
+		              "no whole cycle (threshold %g V)",
+		           idx, nedges, nedges == 1 ? "" : "s", s->threshold_v);
+		goto fail;
+	}
+	ncyc = nedges - 1;
+	r.r.edges = nedges;
+	r.r.cycles = ncyc;
+	r.r.freq_hz = s->rate_hz * (double)ncyc / (edges[nedges - 1] - edges[0]);
+
+	/* Step 5: phase-normalise both channels on the same edges. */
+	r.lift = malloc(ncyc * a->m * sizeof(double));
+	r.power = malloc(ncyc * a->m * sizeof(double));
+	if (!r.lift || !r.power) {
+		ret = -ENOMEM;
+		goto fail;
+	}
+	{
+		const double *in[2] = { lift, power };
+		double *out[2] = { r.lift, r.power };
+		ret = wb_cycles_normalise_multi(in, 2, n, edges, nedges, a->m, out);
+		if (ret < 0)
+			goto fail;
+	}
+
+	if (a->nreps == a->cap) {
+		size_t cap = a->cap ? 2 * a->cap : 16;
+		struct rep *p = realloc(a->reps, cap * sizeof(*p));
+		if (!p) {
+			ret = -ENOMEM;
+			goto fail;
+		}
+		a->reps = p;
+		a->cap = cap;
+	}
+	a->reps[a->nreps++] = r;
+	free(lift);
+	free(power);
+	free(edges);
+	return 0;
+
+fail:
+	free(r.lift);
+	free(r.power);
+	free(lift);
+	free(power);
+	free(edges);
+	return ret;
+}
+
+int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
+                    struct wb_result *ret)
+{
+	const struct wb_analysis_setup *s = &a->s;
+	size_t R = a->nreps, m = a->m, nc, len;
+	const double **lifts = NULL, **powers = NULL;
+	wb_cheby2 *f = NULL;
+	wb_filtfilt *z = NULL;
+	double stop_hz, ens_rate;
+	const char *why;
+	wb_cycle_metrics cm;
+	int r;
+
+	a->error[0] = 0;
+	if (R == 0)
+		return fail(a, "no repetition to analyse");
+	if (!filter)
+		return fail(a, "no filter settings");
+	if (filter->cutoff_hz > 0)
+		stop_hz = filter->cutoff_hz;
+	else if (isfinite(filter->cutoff_mult) && filter->cutoff_mult > 0)
+		stop_hz = filter->cutoff_mult * s->freq_hz;
+	else
+		return fail(a, "cut-off must be given in Hz or as a multiple of the flapping "
+		               "frequency above 0");
+	ens_rate = (double)m * s->freq_hz;
+	if (!isfinite(stop_hz) || stop_hz >= ens_rate / 2)
+		return fail(a, "cut-off %g Hz must lie below half the ensemble rate (%g Hz, %zu "
+		               "samples a cycle at %g Hz)",
+		            stop_hz, ens_rate / 2, m, s->freq_hz);
+	why = wb_cheby2_invalid(filter->order, filter->atten_db, stop_hz, ens_rate);
+	if (why)
+		return fail(a, "filter: %s", why);
+
+	/* Step 6: the first Nc cycles of every repetition. */
+	nc = a->reps[0].r.cycles;
+	for (size_t i = 1; i < R; i++)
+		if (a->reps[i].r.cycles < nc)
+			nc = a->reps[i].r.cycles;
+	len = nc * m;
+
+	free_results(a);
+	lifts = malloc(R * sizeof(*lifts));
+	powers = malloc(R * sizeof(*powers));
+	a->rep_means = malloc(R * sizeof(double));
+	a->rep_results = malloc(R * sizeof(*a->rep_results));
+	a->ens = malloc(len * sizeof(double));
+	a->pens = malloc(len * sizeof(double));
+	a->filtered = malloc(len * sizeof(double));
+	if (!lifts || !powers || !a->rep_means || !a->rep_results || !a->ens || !a->pens ||
+	    !a->filtered) {
+		r = -ENOMEM;
+		goto out;
+	}
+	for (size_t i = 0; i < R; i++) {
+		lifts[i] = a->reps[i].lift;
+		powers[i] = a->reps[i].power;
+	}
+	r = wb_cycles_ensemble(lifts, R, nc, m, a->ens);
+	if (r >= 0)
+		r = wb_cycles_ensemble(powers, R, nc, m, a->pens);
+	if (r >= 0)
+		r = wb_cycles_rep_means(lifts, R, nc, m, a->rep_means);
+	if (r < 0)
+		goto out;
+
+	/* Step 7: zero-phase over the cycle-locked ensemble, no edges. */
+	f = wb_cheby2_new(filter->order, filter->atten_db, stop_hz, ens_rate);
+	z = f ? wb_filtfilt_new(f, len) : NULL;
+	if (!z) {
+		r = -errno;
+		goto out;
+	}
+	r = wb_filtfilt_run_cyclic(z, a->ens, a->filtered, len, m);
+	if (r < 0)
+		goto out;
+
+	/* Step 8. */
+	r = wb_stats_cycle_metrics(a->ens, a->filtered, len, a->rep_means, R, &cm);
+	if (r < 0)
+		goto out;
+	for (size_t i = 0; i < R; i++) {
+		a->rep_results[i] = a->reps[i].r;
+		a->rep_results[i].mean_lift_n = a->rep_means[i];
+	}
+
+	memset(ret, 0, sizeof(*ret));
+	ret->mean_lift_n = cm.mean;
+	ret->peak_lift_n = cm.peak;
+	ret->min_lift_n = cm.min;
+	ret->rep_sd_n = cm.rep_sd;
+	ret->ci95_n = cm.ci95;
+	wb_stats_mean(a->pens, len, &ret->mean_power_w);
+	ret->energy_per_cycle_j = ret->mean_power_w / s->freq_hz;
+	ret->lift_per_watt = ret->mean_lift_n / ret->mean_power_w;
+	ret->power_loading_g_per_w = ret->mean_lift_n * 1000 / G0 / ret->mean_power_w;
+	ret->cycles = nc;
+	ret->samples_per_cycle = m;
+	ret->reps = R;
+	ret->freq_hz = s->freq_hz;
+	ret->stopband_hz = stop_hz;
+	ret->ensemble_rate_hz = ens_rate;
+	ret->order = filter->order;
+	ret->atten_db = filter->atten_db;
+	ret->rep_mean_lift_n = a->rep_means;
+	ret->rep = a->rep_results;
+	ret->lift_n = a->filtered;
+	ret->lift_raw_n = a->ens;
+	ret->power_w = a->pens;
+	r = 0;
+out:
+	free(lifts);
+	free(powers);
+	wb_filtfilt_free(z);
+	wb_cheby2_free(f);
+	return r;
+}

@@ -1,0 +1,177 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "csvtrace.h"
+#include "resample.h"
+
+const char *const wb_csvtrace_header[WB_CSVTRACE_CHANNELS + 1] = {
+	"t_s", "sg0", "sg1", "sg2", "sg3", "sg4", "sg5", "v_motor", "v_shunt", "trigger",
+};
+
+static int bad(wb_csv_error *err, size_t line, size_t column, const char *name,
+               const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+
+static int bad(wb_csv_error *err, size_t line, size_t column, const char *name,
+               const char *fmt, ...)
+{
+	va_list ap;
+
+	if (err) {
+		memset(err, 0, sizeof(*err));
+		err->error = EBADMSG;
+		err->line = line;
+		err->column = column;
+		snprintf(err->column_name, sizeof(err->column_name), "%s", name ? name : "");
+		va_start(ap, fmt);
+		vsnprintf(err->message, sizeof(err->message), fmt, ap);
+		va_end(ap);
+	}
+	errno = EBADMSG;
+	return -EBADMSG;
+}
+
+/*
+ * The file's rate from its t_s column: it must start at 0 and step
+ * uniformly. One percent of a step is far above the rounding of a printed
+ * time and far below a missing row.
+ */
+static int file_rate(const double *t, size_t n, double *ret_rate, wb_csv_error *err)
+{
+	double dt;
+
+	if (n < 2)
+		return bad(err, 2, 1, "t_s", "one sample: a repetition needs more to have a rate");
+	dt = (t[n - 1] - t[0]) / (double)(n - 1);
+	if (fabs(t[0]) > 0.01 * fabs(dt))
+		return bad(err, 2, 1, "t_s", "the first sample must be at 0 s, got %g", t[0]);
+	if (!(dt > 0))
+		return bad(err, 3, 1, "t_s", "time must increase");
+	for (size_t i = 1; i < n; i++) {
+		double step = t[i] - t[i - 1];
+		if (fabs(step - dt) > 0.01 * dt)
+			return bad(err, i + 2, 1, "t_s",
+			           "time step %g s where the file's rate gives %g s (a missing or "
+			           "repeated row?)", step, dt);
+	}
+	*ret_rate = 1 / dt;
+	return 0;
+}
+
+void wb_csvtrace_clear(struct wb_csvtrace *t)
+{
+	if (!t)
+		return;
+	for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++)
+		free(t->ch[c]);
+	memset(t, 0, sizeof(*t));
+}
+
+int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *ret,
+                         wb_csv_error *ret_err)
+{
+	struct wb_csvtrace t;
+	size_t n = wb_csv_rows(csv);
+	double frate = 0;
+	int r;
+
+	if (!(rate_hz > 0) || !isfinite(rate_hz))
+		return -EINVAL;
+	if (wb_csv_columns(csv) != WB_CSVTRACE_CHANNELS + 1)
+		return bad(ret_err, 1, 0, NULL, "%zu columns, expected the %d of t_s,sg0,...,trigger",
+		           wb_csv_columns(csv), WB_CSVTRACE_CHANNELS + 1);
+	for (size_t c = 0; c <= WB_CSVTRACE_CHANNELS; c++)
+		if (strcmp(wb_csv_column_name(csv, c), wb_csvtrace_header[c]) != 0)
+			return bad(ret_err, 1, c + 1, wb_csv_column_name(csv, c),
+			           "expected column \"%s\" here (header t_s,sg0,sg1,sg2,sg3,sg4,sg5,"
+			           "v_motor,v_shunt,trigger)", wb_csvtrace_header[c]);
+	r = file_rate(wb_csv_column(csv, 0), n, &frate, ret_err);
+	if (r < 0)
+		return r;
+
+	memset(&t, 0, sizeof(t));
+	t.file_rate_hz = frate;
+	t.rate_hz = rate_hz;
+	t.resampled = fabs(frate - rate_hz) > 1e-6 * rate_hz;
+	if (!t.resampled) {
+		t.n = n;
+		for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++) {
+			t.ch[c] = malloc(n * sizeof(double));
+			if (!t.ch[c])
+				goto nomem;
+			memcpy(t.ch[c], wb_csv_column(csv, c + 1), n * sizeof(double));
+		}
+	} else {
+		r = wb_resample_len(frate, rate_hz, n, &t.n);
+		if (r < 0)
+			return bad(ret_err, 0, 1, "t_s", "a rate of %g Hz cannot be converted to %g Hz",
+			           frate, rate_hz);
+		for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++) {
+			size_t got;
+			t.ch[c] = malloc((t.n ? t.n : 1) * sizeof(double));
+			if (!t.ch[c])
+				goto nomem;
+			r = wb_resample_trace(frate, rate_hz, WB_RESAMPLE_VHQ, wb_csv_column(csv, c + 1),
+			                      n, t.ch[c], t.n, &got);
+			if (r < 0 || got != t.n) {
+				wb_csvtrace_clear(&t);
+				if (ret_err) {
+					memset(ret_err, 0, sizeof(*ret_err));
+					ret_err->error = EIO;
+					snprintf(ret_err->message, sizeof(ret_err->message),
+					         "resampling from %g Hz to %g Hz failed", frate, rate_hz);
+				}
+				return r < 0 ? r : -EIO;
+			}
+		}
+	}
+	*ret = t;
+	return 0;
+
+nomem:
+	wb_csvtrace_clear(&t);
+	if (ret_err) {
+		memset(ret_err, 0, sizeof(*ret_err));
+		ret_err->error = ENOMEM;
+		snprintf(ret_err->message, sizeof(ret_err->message), "%s", strerror(ENOMEM));
+	}
+	return -ENOMEM;
+}
+
+int wb_csvtrace_load(const char *path, double rate_hz, struct wb_csvtrace *ret,
+                     wb_csv_error *ret_err)
+{
+	wb_csv *csv = wb_csv_read_file(path, ret_err);
+	int r;
+
+	if (!csv)
+		return -errno;
+	r = wb_csvtrace_from_csv(csv, rate_hz, ret, ret_err);
+	wb_csv_free(csv);
+	return r;
+}
+
+int wb_csvtrace_write(FILE *f, double rate_hz, const double *const ch[WB_CSVTRACE_CHANNELS],
+                      size_t n)
+{
+	char buf[WB_CSV_DOUBLE_MAX];
+
+	for (size_t c = 0; c <= WB_CSVTRACE_CHANNELS; c++)
+		fprintf(f, "%s%c", wb_csvtrace_header[c], c == WB_CSVTRACE_CHANNELS ? '\n' : ',');
+	for (size_t i = 0; i < n; i++) {
+		if (wb_csv_format_double((double)i / rate_hz, buf, sizeof(buf)) < 0)
+			return -EDOM;
+		fputs(buf, f);
+		for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++) {
+			if (wb_csv_format_double(ch[c][i], buf, sizeof(buf)) < 0)
+				return -EDOM;
+			fputc(',', f);
+			fputs(buf, f);
+		}
+		fputc('\n', f);
+	}
+	return ferror(f) || fflush(f) ? -EIO : 0;
+}

@@ -1,0 +1,54 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#pragma once
+
+/*
+ * One repetition in the CSV exchange format of DESIGN.md: the header
+ * exactly "t_s,sg0,sg1,sg2,sg3,sg4,sg5,v_motor,v_shunt,trigger", then one
+ * row a sample, volts, t_s in seconds from the start of the repetition at
+ * a uniform step. A file recorded at another rate than the rig's goes
+ * through libsoxr (very high quality preset) to the rig's rate on import.
+ */
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#include "csv.h"
+
+#define WB_CSVTRACE_CHANNELS 9
+
+/* The header's names, t_s first, then the channels in their order. */
+extern const char *const wb_csvtrace_header[WB_CSVTRACE_CHANNELS + 1];
+
+struct wb_csvtrace {
+	double file_rate_hz;  /* the rate the file was recorded at, from t_s */
+	double rate_hz;       /* the rate of ch[] */
+	bool resampled;       /* file_rate_hz differed from rate_hz */
+	size_t n;             /* samples a channel */
+	double *ch[WB_CSVTRACE_CHANNELS]; /* sg0..sg5, v_motor, v_shunt, trigger; owned */
+};
+
+/*
+ * Reads path and brings it to rate_hz. Rates within 1e-6 (relative) of each
+ * other count as equal, so the printed precision of t_s does not trigger a
+ * conversion. Fills *ret (release it with wb_csvtrace_clear) and returns 0;
+ * on failure returns a negative errno, *ret untouched, and fills *ret_err
+ * (line, column, message: -EBADMSG for a bad file, as wb_csv_read_file).
+ */
+int wb_csvtrace_load(const char *path, double rate_hz, struct wb_csvtrace *ret,
+                     wb_csv_error *ret_err);
+
+/* The same from a parsed table; name is only for messages. */
+int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *ret,
+                         wb_csv_error *ret_err);
+
+void wb_csvtrace_clear(struct wb_csvtrace *t);
+
+/*
+ * Writes n samples of the nine channels at rate_hz to f in the exchange
+ * format, t_s = i / rate_hz; every number so that it reads back to the
+ * same double. Returns 0, -EDOM for a non-finite sample, -EIO when f
+ * fails.
+ */
+int wb_csvtrace_write(FILE *f, double rate_hz, const double *const ch[WB_CSVTRACE_CHANNELS],
+                      size_t n);

@@ -1,0 +1,356 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/*
+ * The analysis of a run on repetitions generated with a known answer
+ * (linear interpolation in step 5 costs (pi h f / rate)^2 / 2 of harmonic
+ * h, so the harmonics fall as 1/h^2 and rates start at 2 kHz):
+ * lift and power as known functions of the crank phase, turned into gauge
+ * volts through the inverse of a random calibration matrix, plus a bias;
+ * frequencies 5-25 Hz, several rates, repetitions with offsets whose
+ * standard deviation and confidence interval are known.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <errno.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "analysis.h"
+#include "cheby2.h"
+#include "stats.h"
+#include "testutil.h"
+
+#define HARM 4
+
+struct truth {
+	double rate_hz, freq_hz, true_freq_hz, phase0;
+	double lift0, amp[HARM + 1], ph[HARM + 1];
+	double v0, va, i0, ia;   /* motor volts and amps: v0 + va sin, i0 + ia sin */
+	double cal[6][6], inv[6][6], bias[6];
+	unsigned axis;
+	double sign;
+};
+
+static void invert6(double a[6][6], double out[6][6])
+{
+	double m[6][12];
+	for (int i = 0; i < 6; i++)
+		for (int j = 0; j < 12; j++)
+			m[i][j] = j < 6 ? a[i][j] : (j - 6 == i);
+	for (int c = 0; c < 6; c++) {
+		int p = c;
+		for (int r = c + 1; r < 6; r++)
+			if (fabs(m[r][c]) > fabs(m[p][c]))
+				p = r;
+		for (int j = 0; j < 12; j++) {
+			double t = m[c][j];
+			m[c][j] = m[p][j];
+			m[p][j] = t;
+		}
+		for (int r = 0; r < 6; r++) {
+			if (r == c)
+				continue;
+			double k = m[r][c] / m[c][c];
+			for (int j = 0; j < 12; j++)
+				m[r][j] -= k * m[c][j];
+		}
+	}
+	for (int i = 0; i < 6; i++)
+		for (int j = 0; j < 6; j++)
+			out[i][j] = m[i][j + 6] / m[i][i];
+}
+
+static void make_truth(struct truth *t)
+{
+	static const double rates[] = { 2000, 2000, 4000, 5000, 10000 };
+	memset(t, 0, sizeof(*t));
+	t->rate_hz = rates[tu_int(0, 4)];
+	t->freq_hz = tu_uniform(5, 25);
+	t->true_freq_hz = t->freq_hz * tu_uniform(0.995, 1.005);
+	t->phase0 = tu_uniform(0, 1);
+	t->lift0 = tu_uniform(0.05, 1);
+	for (int h = 1; h <= HARM; h++) {
+		t->amp[h] = tu_uniform(0, 2) / (h * h);
+		t->ph[h] = tu_uniform(0, 2 * M_PI);
+	}
+	t->v0 = tu_uniform(3, 6);
+	t->va = tu_uniform(0, 0.5);
+	t->i0 = tu_uniform(0.05, 0.3);
+	t->ia = tu_uniform(0, 0.05);
+	for (int i = 0; i < 6; i++)
+		for (int j = 0; j < 6; j++)
+			t->cal[i][j] = (i == j ? tu_uniform(5, 50) : 0) + tu_uniform(-3, 3);
+	invert6(t->cal, t->inv);
+	for (int g = 0; g < 6; g++)
+		t->bias[g] = tu_uniform(-0.3, 0.3);
+	t->axis = tu_int(0, 5);
+	t->sign = tu_int(0, 1) ? 1 : -1;
+}
+
+static double lift_at(const struct truth *t, double phase, double offset)
+{
+	double l = t->lift0 + offset;
+	for (int h = 1; h <= HARM; h++)
+		l += t->amp[h] * sin(2 * M_PI * h * phase + t->ph[h]);
+	return l;
+}
+
+/*
+ * A repetition: tare with the motor off, then flapping. The trigger rises
+ * as a ramp over two samples, so linear interpolation locates it exactly.
+ */
+struct gen {
+	double *ch[9];
+	size_t n;
+};
+
+static void make_rep(const struct truth *t, double tare_s, double total_s, double offset,
+                     struct gen *g)
+{
+	size_t n = (size_t)(total_s * t->rate_hz);
+	g->n = n;
+	for (int c = 0; c < 9; c++)
+		g->ch[c] = malloc(n * sizeof(double));
+	for (size_t i = 0; i < n; i++) {
+		double time = i / t->rate_hz;
+		bool on = time >= tare_s;
+		double cycles = (time - tare_s) * t->true_freq_hz + t->phase0;
+		double phase = cycles - floor(cycles);
+		double F[6] = { 0 };
+		if (on) {
+			for (int k = 0; k < 6; k++)
+				F[k] = 0.1 * sin(2 * M_PI * phase * (k + 1));
+			F[t->axis] = t->sign * lift_at(t, phase, offset);
+		}
+		for (int gg = 0; gg < 6; gg++) {
+			double v = t->bias[gg];
+			for (int k = 0; k < 6; k++)
+				v += t->inv[gg][k] * F[k];
+			g->ch[gg][i] = v;
+		}
+		double s = sin(2 * M_PI * phase);
+		g->ch[6][i] = on ? t->v0 + t->va * s : 0;
+		/* shunt amplifier: I * R * gain, R = 0.1, gain = 20 */
+		g->ch[7][i] = on ? (t->i0 + t->ia * s) * 0.1 * 20 : 0;
+		/* trigger: 0 V, rising linearly to 5 V over the first 2 samples of
+		 * a cycle, high for a tenth of it */
+		double into = phase / t->true_freq_hz * t->rate_hz; /* samples into the cycle */
+		g->ch[8][i] = !on ? 0 : into < 2 ? 2.5 * into : phase < 0.1 ? 5 : 0;
+	}
+}
+
+static void free_rep(struct gen *g)
+{
+	for (int c = 0; c < 9; c++)
+		free(g->ch[c]);
+}
+
+static void setup_from(const struct truth *t, struct wb_analysis_setup *s)
+{
+	memset(s, 0, sizeof(*s));
+	s->rate_hz = t->rate_hz;
+	s->freq_hz = t->freq_hz;
+	s->tare_s = 0.5;
+	s->settle_s = 0.5;
+	memcpy(s->cal, t->cal, sizeof(s->cal));
+	s->lift_axis = t->axis;
+	s->lift_sign = t->sign;
+	s->shunt_ohm = 0.1;
+	s->shunt_gain = 20;
+	s->threshold_v = 2.5;
+	s->hysteresis_v = 0.5;
+}
+
+static struct wb_rep rep_of(const struct gen *g)
+{
+	struct wb_rep r;
+	for (int c = 0; c < 6; c++)
+		r.gauge[c] = g->ch[c];
+	r.v_motor = g->ch[6];
+	r.v_shunt = g->ch[7];
+	r.trigger = g->ch[8];
+	r.n = g->n;
+	return r;
+}
+
+static void test_known_runs(void **state)
+{
+	for (int c = 0; c < 25; c++) {
+		struct truth t;
+		struct wb_analysis_setup s;
+		struct wb_result res;
+		size_t R = tu_int(2, 10);
+		double offs[10], rep_mean_sd, ci;
+		make_truth(&t);
+		setup_from(&t, &s);
+		wb_analysis *a = wb_analysis_new(&s);
+		assert_non_null(a);
+
+		double mean_off = 0;
+		for (size_t r = 0; r < R; r++) {
+			struct gen g;
+			offs[r] = tu_uniform(-0.02, 0.02);
+			mean_off += offs[r] / R;
+			make_rep(&t, 0.5, tu_uniform(2.5, 4), offs[r], &g);
+			struct wb_rep rp = rep_of(&g);
+			assert_int_equal(wb_analysis_add(a, &rp), 0);
+			free_rep(&g);
+		}
+		assert_int_equal(wb_analysis_reps(a), R);
+		struct wb_filter_settings fs = { tu_int(2, 8), tu_uniform(30, 60), tu_uniform(4, 12), 0 };
+		int rr = wb_analysis_run(a, &fs, &res);
+		if (rr < 0)
+			fail_msg("%s", wb_analysis_error(a));
+
+		size_t M = (size_t)llround(t.rate_hz / t.freq_hz);
+		assert_int_equal(res.samples_per_cycle, M);
+		assert_int_equal(res.reps, R);
+		/* Harmonics average out over whole cycles: the mean is lift0. */
+		double want = t.lift0 + mean_off;
+		if (fabs(res.mean_lift_n - want) > 2e-3 * t.lift0 + 1e-9)
+			fail_msg("f %g Hz rate %g: mean lift %.9g, truth %.9g", t.freq_hz, t.rate_hz,
+			         res.mean_lift_n, want);
+		/* Per-repetition means carry the offsets; their spread is known. */
+		wb_stats_sd(offs, R, &rep_mean_sd);
+		wb_stats_ci95(offs, R, &ci);
+		assert_true(fabs(res.rep_sd_n - rep_mean_sd) < 1e-3 * rep_mean_sd + 1e-5);
+		assert_true(fabs(res.ci95_n - ci) < 1e-3 * ci + 1e-5);
+		for (size_t r = 0; r < R; r++) {
+			assert_true(fabs(res.rep_mean_lift_n[r] - (t.lift0 + offs[r])) < 2e-3 * t.lift0 + 1e-9);
+			assert_true(fabs(res.rep[r].freq_hz - t.true_freq_hz) < 1e-6 * t.true_freq_hz);
+			for (int g = 0; g < 6; g++)
+				assert_true(fabs(res.rep[r].bias_v[g] - t.bias[g]) < 1e-12);
+		}
+		/* Power: mean of (v0 + va s)(i0 + ia s) over whole cycles. */
+		double pw = t.v0 * t.i0 + t.va * t.ia / 2;
+		assert_true(fabs(res.mean_power_w - pw) < 2e-3 * pw);
+		assert_true(fabs(res.lift_per_watt - res.mean_lift_n / res.mean_power_w) < 1e-12);
+		assert_true(fabs(res.power_loading_g_per_w -
+		                 res.mean_lift_n * 1000 / 9.80665 / res.mean_power_w) < 1e-9);
+		assert_true(fabs(res.energy_per_cycle_j - res.mean_power_w / t.freq_hz) < 1e-12);
+
+		/* The filtered ensemble is each harmonic times |H|^2, in phase. */
+		wb_cheby2 *f = wb_cheby2_new(fs.order, fs.atten_db, fs.cutoff_mult * t.freq_hz,
+		                             M * t.freq_hz);
+		double peak = -INFINITY, lo = INFINITY, e = 0;
+		for (size_t k = 0; k < res.cycles * M; k++) {
+			/* Point k is at phase (k mod M) / M after its edge, which the
+			 * trigger ramp puts one sample after phase 0. */
+			double ph = (double)(k % M) / M + t.true_freq_hz / t.rate_hz;
+			double v = t.lift0 + mean_off;
+			for (int h = 1; h <= HARM; h++) {
+				double hz = h * M * t.freq_hz / M;
+				double gain = hz < M * t.freq_hz / 2 ?
+				                      pow(10, wb_cheby2_response_db(f, hz) / 10) : 0;
+				v += gain * t.amp[h] * sin(2 * M_PI * h * ph + t.ph[h]);
+			}
+			e = fmax(e, fabs(res.lift_n[k] - v));
+			peak = fmax(peak, v);
+			lo = fmin(lo, v);
+		}
+		if (e > 5e-3 * (peak - lo))
+			fail_msg("f %g Hz rate %g M %zu: filtered ensemble off by %g (range %g)",
+			         t.freq_hz, t.rate_hz, M, e, peak - lo);
+		assert_true(fabs(res.peak_lift_n - peak) < 5e-3 * (peak - lo));
+		assert_true(fabs(res.min_lift_n - lo) < 5e-3 * (peak - lo));
+		wb_cheby2_free(f);
+
+		/* Another filter on the same repetitions: the mean cannot change. */
+		struct wb_filter_settings fs2 = { 2, 20, 0, 3 * t.freq_hz };
+		double mean1 = res.mean_lift_n;
+		assert_int_equal(wb_analysis_run(a, &fs2, &res), 0);
+		assert_true(res.mean_lift_n == mean1);
+		assert_true(fabs(res.stopband_hz - 3 * t.freq_hz) < 1e-12);
+		wb_analysis_free(a);
+	}
+}
+
+static void test_bad_input(void **state)
+{
+	struct truth t;
+	struct wb_analysis_setup s;
+	struct wb_result res;
+	struct gen g;
+	struct wb_rep rp;
+
+	make_truth(&t);
+	setup_from(&t, &s);
+
+	/* Bad setups. */
+	struct wb_analysis_setup b = s;
+	b.rate_hz = 0;
+	assert_null(wb_analysis_new(&b));
+	b = s, b.freq_hz = s.rate_hz;
+	assert_null(wb_analysis_new(&b));
+	b = s, b.tare_s = -1;
+	assert_null(wb_analysis_new(&b));
+	b = s, b.lift_axis = 6;
+	assert_null(wb_analysis_new(&b));
+	b = s, b.lift_sign = 0.5;
+	assert_null(wb_analysis_new(&b));
+	b = s, b.shunt_ohm = 0;
+	assert_null(wb_analysis_new(&b));
+	b = s, b.cal[2][3] = NAN;
+	assert_null(wb_analysis_new(&b));
+	assert_non_null(wb_analysis_setup_invalid(&b));
+	assert_null(wb_analysis_free(NULL));
+
+	wb_analysis *a = wb_analysis_new(&s);
+	struct wb_filter_settings fs = { 4, 40, 8, 0 };
+	assert_int_equal(wb_analysis_run(a, &fs, &res), -EINVAL);
+	assert_non_null(strstr(wb_analysis_error(a), "no repetition"));
+
+	/* Shorter than the tare window. */
+	make_rep(&t, 0.5, 0.2, 0, &g);
+	rp = rep_of(&g);
+	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
+	assert_non_null(strstr(wb_analysis_error(a), "tare"));
+	free_rep(&g);
+
+	/* No edges: trigger never rises. */
+	make_rep(&t, 0.5, 3, 0, &g);
+	memset(g.ch[8], 0, g.n * sizeof(double));
+	rp = rep_of(&g);
+	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
+	assert_non_null(strstr(wb_analysis_error(a), "no whole cycle"));
+
+	/* A NaN sample. */
+	make_rep(&t, 0.5, 3, 0, &g);
+	g.ch[3][100] = NAN;
+	rp = rep_of(&g);
+	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
+	assert_non_null(strstr(wb_analysis_error(a), "channel 3"));
+	g.ch[3][100] = 0;
+	assert_int_equal(wb_analysis_add(a, &rp), 0);
+	free_rep(&g);
+
+	/* One repetition: no spread. */
+	assert_int_equal(wb_analysis_run(a, &fs, &res), 0);
+	assert_true(isnan(res.rep_sd_n) && isnan(res.ci95_n));
+	assert_true(isfinite(res.mean_lift_n));
+
+	/* Filter edge at or above half the ensemble rate, bad order. */
+	struct wb_filter_settings bad = { 4, 40, 0, 1e6 };
+	assert_int_equal(wb_analysis_run(a, &bad, &res), -EINVAL);
+	assert_non_null(strstr(wb_analysis_error(a), "half the ensemble rate"));
+	bad = (struct wb_filter_settings){ 17, 40, 8, 0 };
+	assert_int_equal(wb_analysis_run(a, &bad, &res), -EINVAL);
+	bad = (struct wb_filter_settings){ 4, 40, 0, 0 };
+	assert_int_equal(wb_analysis_run(a, &bad, &res), -EINVAL);
+	wb_analysis_free(a);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_known_runs),
+		cmocka_unit_test(test_bad_input),
+	};
+	tu_seed();
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
