@@ -44,6 +44,7 @@ endforeach
 # Command-line tests: the installed command as a technician uses it.
 cli_tests = [
   'filter',
+  'calibration',
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),

@@ -26,6 +26,8 @@ struct wb_globals {
 };
 
 int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_calibration(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_linkage(int argc, char **argv, const struct wb_globals *g);
 
 /* Exit statuses. */
 enum {

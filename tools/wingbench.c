@@ -24,6 +24,8 @@ static const struct command {
 	const char *summary;
 } commands[] = {
 	{ "filter", wb_cmd_filter, "run the columns of a CSV through a Chebyshev II low-pass" },
+	{ "linkage", wb_cmd_linkage, "four-bar kinematics: k, swing, transmission angle; or design b, d" },
+	{ "calibration", wb_cmd_calibration, "what an ATI calibration file holds: units, matrix, rated loads" },
 };
 
 #define N_COMMANDS (sizeof(commands) / sizeof(commands[0]))

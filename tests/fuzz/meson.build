@@ -8,6 +8,7 @@ fuzz_targets = [
   # [name, sources of the code under test, built again for libFuzzer so
   #  that coverage reaches them]
   ['csv', files('../../lib/csv.c')],
+  ['atical', files('../../lib/atical.c', '../../lib/csv.c')],
 ]
 
 fuzz_libfuzzer = cc.get_id() == 'clang' and cc.links('''
@@ -32,7 +33,7 @@ foreach f : fuzz_targets
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'],
       include_directories : [config_inc, include_directories('../../lib')],
-      dependencies : [m_dep],
+      dependencies : [m_dep, expat_dep],
       build_by_default : true)
   endif
 endforeach

@@ -1,0 +1,231 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/*
+ * libFuzzer target over the ATI calibration reader (lib/atical.c): any
+ * bytes must give a calibration or an error with a place and a message,
+ * never a crash, a leak or a read past the buffer. What it parses is
+ * checked against itself: every matrix value and rated load finite, the
+ * loads positive, the strings there, C·0 = 0, one sample and the array
+ * form agreeing, a tool transform and the saturation count working on it;
+ * the error, when there is one, well formed.
+ *
+ * Built without -fsanitize=fuzzer (WB_FUZZ_DRIVER), it has a main() that
+ * replays the files or folders named on its command line: the seed
+ * corpus as a regression test.
+ */
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "atical.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+static void check_error(const wb_atical_error *err, int e)
+{
+	char buf[1024];
+
+	if (e != err->error)
+		abort();
+	if (err->error != EBADMSG && err->error != ERANGE && err->error != ENOMEM)
+		abort();
+	if (!memchr(err->message, '\0', sizeof(err->message)) || err->message[0] == '\0' ||
+	    !memchr(err->element, '\0', sizeof(err->element)))
+		abort();
+	for (const char *c = err->element; *c; c++)
+		if ((unsigned char)*c < 0x20 || (unsigned char)*c >= 0x7f)
+			abort();
+	if (err->error == ERANGE && err->line != 0)
+		abort();
+	wb_atical_error_format(err, "fuzz.cal", buf, sizeof(buf));
+	if (strncmp(buf, "fuzz.cal", 8) != 0)
+		abort();
+}
+
+static void check_cal(wb_atical *cal, unsigned index)
+{
+	const wb_atical_info *in = wb_atical_get_info(cal);
+	double c[6][6], b[6][6], rated[6];
+
+	if (!in->serial || !in->body_style || !in->family || !in->file_version ||
+	    !in->part_number || !in->cal_date || !in->force_units || !in->torque_units ||
+	    !in->dist_units || !in->angle_units)
+		abort();
+	if (in->index != index || in->calibrations <= index)
+		abort();
+	if (!(in->user_axis_worst >= 0 && in->user_axis_worst <= 1) ||
+	    (!in->user_axis_checked && in->user_axis_worst != 0))
+		abort();
+	wb_atical_matrix(cal, c);
+	wb_atical_basic_matrix(cal, b);
+	wb_atical_rated(cal, rated);
+	for (int a = 0; a < 6; a++) {
+		if (!isfinite(rated[a]) || !(rated[a] > 0))
+			abort();
+		for (int g = 0; g < 6; g++)
+			if (!isfinite(c[a][g]) || !isfinite(b[a][g]))
+				abort();
+	}
+
+	const double zero[6] = { 0 };
+	double ft[6];
+	wb_atical_apply(cal, zero, NULL, ft);
+	for (int a = 0; a < 6; a++)
+		if (ft[a] != 0)
+			abort();
+
+	/* one sample against the array form, over three samples */
+	double v[6][3], out[6][3];
+	for (int g = 0; g < 6; g++)
+		for (int i = 0; i < 3; i++)
+			v[g][i] = (g + 1) * 0.25 * (i - 1);
+	const double *gv[6] = { v[0], v[1], v[2], v[3], v[4], v[5] };
+	double *ov[6] = { out[0], out[1], out[2], out[3], out[4], out[5] };
+	if (wb_atical_apply_array(cal, gv, 3, NULL, ov) != 0)
+		abort();
+	for (int i = 0; i < 3; i++) {
+		double s[6];
+		for (int g = 0; g < 6; g++)
+			s[g] = v[g][i];
+		wb_atical_apply(cal, s, NULL, ft);
+		/* the same sum in the same order; a tolerance all the same, for
+		 * compilers that contract one form into fused multiply-adds */
+		for (int a = 0; a < 6; a++) {
+			double size = 0;
+			for (int g = 0; g < 6; g++)
+				size += fabs(c[a][g] * s[g]);
+			if (isfinite(size) && !(fabs(ft[a] - out[a][i]) <= 1e-12 * size))
+				abort();
+		}
+	}
+
+	wb_atical_saturation sat;
+	if (wb_atical_saturation_count(cal, gv, 3, NULL, -10, 10, &sat) != 0 ||
+	    sat.samples > 3 || sat.rail > sat.samples || sat.overload > sat.samples)
+		abort();
+
+	wb_atical_transform t = { { 1, -2, 3 }, { 10, 20, 30 } };
+	int r = wb_atical_set_tool_transform(cal, &t);
+	if (r != 0 && r != -EINVAL)
+		abort();
+	if (wb_atical_set_tool_transform(cal, NULL) != 0)
+		abort();
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+	for (unsigned index = 0; index < 2; index++) {
+		wb_atical_error err;
+		memset(&err, 0, sizeof(err));
+		errno = 0;
+		wb_atical *cal = wb_atical_parse(data, size, index, &err);
+		if (!cal) {
+			check_error(&err, errno);
+			continue;
+		}
+		check_cal(cal, index);
+		if (wb_atical_free(cal))
+			abort();
+	}
+	return 0;
+}
+
+#ifdef WB_FUZZ_DRIVER
+static int run_file(const char *path)
+{
+	int fd = open(path, O_RDONLY | O_CLOEXEC);
+	if (fd < 0) {
+		fprintf(stderr, "%s: %s\n", path, strerror(errno));
+		return -1;
+	}
+	struct stat st;
+	if (fstat(fd, &st) < 0) {
+		close(fd);
+		return -1;
+	}
+	size_t len = (size_t)st.st_size;
+	/* exactly len bytes, so that ASan or valgrind sees a read past */
+	uint8_t *buf = malloc(len ? len : 1);
+	size_t got = 0;
+	while (buf && got < len) {
+		ssize_t n = read(fd, buf + got, len - got);
+		if (n <= 0)
+			break;
+		got += (size_t)n;
+	}
+	close(fd);
+	if (!buf || got != len) {
+		fprintf(stderr, "%s: cannot read\n", path);
+		free(buf);
+		return -1;
+	}
+	LLVMFuzzerTestOneInput(buf, len);
+	free(buf);
+	return 0;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+	return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+int main(int argc, char **argv)
+{
+	int runs = 0, failed = 0;
+
+	for (int i = 1; i < argc; i++) {
+		struct stat st;
+		if (stat(argv[i], &st) < 0) {
+			fprintf(stderr, "%s: %s\n", argv[i], strerror(errno));
+			return 1;
+		}
+		if (!S_ISDIR(st.st_mode)) {
+			failed += run_file(argv[i]) < 0;
+			runs++;
+			continue;
+		}
+		DIR *d = opendir(argv[i]);
+		if (!d) {
+			fprintf(stderr, "%s: %s\n", argv[i], strerror(errno));
+			return 1;
+		}
+		char **names = NULL;
+		size_t n = 0;
+		struct dirent *de;
+		while ((de = readdir(d))) {
+			if (de->d_name[0] == '.')
+				continue;
+			char **nn = realloc(names, (n + 1) * sizeof(*names));
+			if (!nn)
+				return 1;
+			names = nn;
+			size_t len = strlen(argv[i]) + strlen(de->d_name) + 2;
+			names[n] = malloc(len);
+			if (!names[n])
+				return 1;
+			snprintf(names[n], len, "%s/%s", argv[i], de->d_name);
+			n++;
+		}
+		closedir(d);
+		qsort(names, n, sizeof(*names), cmp_str);
+		for (size_t k = 0; k < n; k++) {
+			failed += run_file(names[k]) < 0;
+			runs++;
+			free(names[k]);
+		}
+		free(names);
+	}
+	printf("# %d inputs replayed\n", runs);
+	if (runs == 0) {
+		fprintf(stderr, "no inputs\n");
+		return 1;
+	}
+	return failed ? 1 : 0;
+}
+#endif
