@@ -128,7 +128,7 @@ struct wb_filtfilt {
 wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
 {
 	wb_filtfilt *z;
-	size_t ntaps, first_order = 0, lanes_len, cyclic_len;
+	size_t ntaps, zb = 0, za = 0, lanes_len, cyclic_len;
 
 	if (!f || max_n == 0 || max_n > SIZE_MAX / (8 * LANES * sizeof(double))) {
 		errno = EINVAL;
@@ -139,11 +139,15 @@ wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
 		return NULL;
 	sections_init(&z->sec, f);
 	z->max_n = max_n;
-	/* sosfiltfilt: 3 * (2 * sections + 1) taps, one fewer when a section
-	 * has both b2 and a2 zero. */
-	for (unsigned i = 0; i < z->sec.n; i++)
-		first_order += z->sec.c[i][2] == 0 && z->sec.c[i][5] == 0;
-	ntaps = 2 * z->sec.n + 1 - (first_order ? 1 : 0);
+	/* sosfiltfilt: 3 * (2 * sections + 1) taps, less the smaller of the
+	 * counts of sections with b2 = 0 and of sections with a2 = 0 (the
+	 * 'nearest' pairing may put the zero and the pole of a first-order
+	 * part in different sections). */
+	for (unsigned i = 0; i < z->sec.n; i++) {
+		zb += z->sec.c[i][2] == 0;
+		za += z->sec.c[i][5] == 0;
+	}
+	ntaps = 2 * z->sec.n + 1 - (zb < za ? zb : za);
 	z->padlen = 3 * ntaps;
 	z->settle = wb_cheby2_settle_samples(f, 1e-12);
 
@@ -176,88 +180,122 @@ size_t wb_filtfilt_padlen(const wb_filtfilt *z)
 }
 
 /*
- * One pass over LANES interleaved channels, forward or backward, tile by
- * tile so that a tile runs through every section while it is in cache.
- * z holds each section's state for every lane and is updated.
+ * Samples lo..hi-1 of w (backward: hi-1 down to lo) through every section,
+ * one sample at a time. Each section's recurrence is a dependency chain of
+ * its own, so the processor overlaps the sections of successive samples,
+ * and each chain carries LANES channels. nsec is a constant once inlined:
+ * the states stay in registers.
  */
+static inline __attribute__((always_inline)) void
+run_block(const double (*c)[6], unsigned nsec, v4 *w, size_t lo, size_t hi, v4 (*z)[2],
+          bool backward)
+{
+	v4 z0[WB_CHEBY2_MAX_SECTIONS], z1[WB_CHEBY2_MAX_SECTIONS];
+
+	for (unsigned i = 0; i < nsec; i++) {
+		z0[i] = z[i][0];
+		z1[i] = z[i][1];
+	}
+	for (size_t j = 0; j < hi - lo; j++) {
+		size_t k = backward ? hi - 1 - j : lo + j;
+		v4 u = w[k];
+#pragma GCC unroll 8
+		for (unsigned i = 0; i < nsec; i++) {
+			v4 v = c[i][0] * u + z0[i];
+			z0[i] = c[i][1] * u - c[i][4] * v + z1[i];
+			z1[i] = c[i][2] * u - c[i][5] * v;
+			u = v;
+		}
+		w[k] = u;
+	}
+	for (unsigned i = 0; i < nsec; i++) {
+		z[i][0] = z0[i];
+		z[i][1] = z1[i];
+	}
+}
+
 #if defined(__x86_64__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
 __attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 #endif
-static void pass_lanes(const struct sections *s, v4 *w, size_t len, v4 z[][2], bool backward)
+static void run_sections(const struct sections *s, v4 *w, size_t lo, size_t hi, v4 z[][2],
+                         bool backward)
 {
-	size_t ntiles = (len + TILE - 1) / TILE;
-
-	for (size_t t = 0; t < ntiles; t++) {
-		size_t tile = backward ? ntiles - 1 - t : t;
-		size_t lo = tile * TILE, hi = lo + TILE < len ? lo + TILE : len;
-		for (unsigned i = 0; i < s->n; i++) {
-			const double *c = s->c[i];
-			v4 z0 = z[i][0], z1 = z[i][1];
-			if (!backward) {
-				for (size_t k = lo; k < hi; k++) {
-					v4 u = w[k], v = c[0] * u + z0;
-					z0 = c[1] * u - c[4] * v + z1;
-					z1 = c[2] * u - c[5] * v;
-					w[k] = v;
-				}
-			} else {
-				for (size_t k = hi; k-- > lo;) {
-					v4 u = w[k], v = c[0] * u + z0;
-					z0 = c[1] * u - c[4] * v + z1;
-					z1 = c[2] * u - c[5] * v;
-					w[k] = v;
-				}
-			}
-			z[i][0] = z0;
-			z[i][1] = z1;
-		}
+	switch (s->n) {
+#define CASE(k) \
+	case k: \
+		run_block(s->c, k, w, lo, hi, z, backward); \
+		break;
+	CASE(1) CASE(2) CASE(3) CASE(4) CASE(5) CASE(6) CASE(7) CASE(8)
+#undef CASE
 	}
 }
 
-static void steady_lanes(const struct sections *s, v4 x, v4 z[][2])
+static void steady_lanes(const struct sections *s, const v4 *x, v4 z[][2])
 {
 	for (unsigned i = 0; i < s->n; i++) {
-		z[i][0] = s->zi[i][0] * x;
-		z[i][1] = s->zi[i][1] * x;
+		z[i][0] = s->zi[i][0] * *x;
+		z[i][1] = s->zi[i][1] * *x;
 	}
+}
+
+/*
+ * Samples lo..hi-1 of one channel's odd extension (SciPy's odd_ext) by pad
+ * samples, into lane l of the interleaved buffer wd.
+ */
+static void fill_lane(double *wd, size_t l, const double *x, size_t n, size_t pad,
+                      size_t lo, size_t hi)
+{
+	double x0 = 2 * x[0], xn = 2 * x[n - 1];
+	size_t i = lo;
+
+	for (; i < hi && i < pad; i++)
+		wd[i * LANES + l] = x0 - x[pad - i];
+	for (; i < hi && i < pad + n; i++)
+		wd[i * LANES + l] = x[i - pad];
+	for (; i < hi; i++)
+		wd[i * LANES + l] = xn - x[n - 2 - (i - pad - n)];
 }
 
 int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
                           double *const *y, size_t nch, size_t n)
 {
 	v4 *w = (v4 *)z->work;
+	double *wd = z->work;
 	v4 st[WB_CHEBY2_MAX_SECTIONS][2];
-	size_t pad, len;
+	size_t pad, len, ntiles;
 
 	if (n == 0 || n > z->max_n || !x || !y)
 		return -EINVAL;
 	pad = n > z->padlen ? z->padlen : n - 1;
 	len = n + 2 * pad;
+	ntiles = (len + TILE - 1) / TILE;
 
 	for (size_t c0 = 0; c0 < nch; c0 += LANES) {
 		size_t lanes = nch - c0 < LANES ? nch - c0 : LANES;
 
-		memset(w, 0, len * sizeof(*w));
-		for (size_t l = 0; l < lanes; l++) {
-			const double *xc = x[c0 + l];
-			double x0 = xc[0], xn = xc[n - 1];
-			for (size_t i = 0; i < pad; i++) {
-				w[i][l] = 2 * x0 - xc[pad - i];
-				w[pad + n + i][l] = 2 * xn - xc[n - 2 - i];
-			}
-			for (size_t i = 0; i < n; i++)
-				w[pad + i][l] = xc[i];
+		/* Forward, a tile at a time while it is in cache: extend,
+		 * then filter. */
+		for (size_t t = 0; t < ntiles; t++) {
+			size_t lo = t * TILE, hi = lo + TILE < len ? lo + TILE : len;
+			if (lanes < LANES)
+				memset(w + lo, 0, (hi - lo) * sizeof(*w));
+			for (size_t l = 0; l < lanes; l++)
+				fill_lane(wd, l, x[c0 + l], n, pad, lo, hi);
+			if (t == 0)
+				steady_lanes(&z->sec, &w[0], st);
+			run_sections(&z->sec, w, lo, hi, st, false);
 		}
-		steady_lanes(&z->sec, w[0], st);
-		pass_lanes(&z->sec, w, len, st, false);
-		steady_lanes(&z->sec, w[len - 1], st);
-		pass_lanes(&z->sec, w, len, st, true);
-		for (size_t l = 0; l < lanes; l++) {
-			double *yc = y[c0 + l];
-			for (size_t i = 0; i < n; i++)
-				yc[i] = w[pad + i][l];
+		/* Backward from the end, cropping into y as each tile is done. */
+		steady_lanes(&z->sec, &w[len - 1], st);
+		for (size_t t = ntiles; t-- > 0;) {
+			size_t lo = t * TILE, hi = lo + TILE < len ? lo + TILE : len;
+			run_sections(&z->sec, w, lo, hi, st, true);
+			size_t a = lo > pad ? lo : pad, b = hi < pad + n ? hi : pad + n;
+			for (size_t l = 0; l < lanes; l++)
+				for (size_t i = a; i < b; i++)
+					y[c0 + l][i - pad] = wd[i * LANES + l];
 		}
 	}
 	return 0;

@@ -42,8 +42,8 @@ typedef struct wb_filtfilt wb_filtfilt;
 wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n);
 wb_filtfilt *wb_filtfilt_free(wb_filtfilt *z);
 
-/* SciPy sosfiltfilt's default padding: 3 * (2 * sections + 1), less one
- * when a section is of first order. */
+/* SciPy sosfiltfilt's default padding: 3 * (2 * sections + 1 - k), k the
+ * smaller of the numbers of sections with b2 = 0 and with a2 = 0. */
 size_t wb_filtfilt_padlen(const wb_filtfilt *z);
 
 /*

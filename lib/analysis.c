@@ -7,10 +7,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <jansson.h>
+
 #include "analysis.h"
+#include "atical.h"
 #include "cheby2.h"
 #include "cycles.h"
 #include "edges.h"
+#include "rig.h"
 #include "sosfilt.h"
 #include "stats.h"
 
@@ -121,6 +125,11 @@ wb_analysis *wb_analysis_free(wb_analysis *a)
 size_t wb_analysis_reps(const wb_analysis *a)
 {
 	return a->nreps;
+}
+
+const struct wb_rep_result *wb_analysis_rep(const wb_analysis *a, size_t i)
+{
+	return i < a->nreps ? &a->reps[i].r : NULL;
 }
 
 const char *wb_analysis_error(const wb_analysis *a)
@@ -372,4 +381,112 @@ out:
 	wb_filtfilt_free(z);
 	wb_cheby2_free(f);
 	return r;
+}
+
+void wb_analysis_setup_from_rig(const struct wb_rig *rig, const struct wb_atical *cal,
+                                double freq_hz, struct wb_analysis_setup *ret)
+{
+	memset(ret, 0, sizeof(*ret));
+	ret->rate_hz = rig->daq.rate_hz;
+	ret->freq_hz = freq_hz;
+	ret->tare_s = rig->run.tare_s;
+	ret->settle_s = rig->run.settle_s;
+	wb_atical_matrix(cal, ret->cal);
+	ret->lift_axis = (unsigned)rig->sensor.lift_axis;
+	ret->lift_sign = rig->sensor.lift_sign;
+	ret->shunt_ohm = rig->power.shunt_ohm;
+	ret->shunt_gain = rig->power.shunt_gain;
+	ret->threshold_v = rig->trigger.threshold_v;
+	ret->hysteresis_v = rig->trigger.hysteresis_v;
+}
+
+void wb_filter_settings_from_rig(const struct wb_rig *rig, struct wb_filter_settings *ret)
+{
+	ret->order = rig->filter.order;
+	ret->atten_db = rig->filter.atten_db;
+	ret->cutoff_mult = rig->filter.cutoff_mult;
+	ret->cutoff_hz = rig->filter.cutoff_hz;
+}
+
+struct wb_atical *wb_analysis_load_calibration(const struct wb_rig *rig,
+                                               struct wb_atical_error *ret_err)
+{
+	wb_atical_transform tool = {
+		{ rig->sensor.tool_dx_mm, rig->sensor.tool_dy_mm, rig->sensor.tool_dz_mm },
+		{ rig->sensor.tool_rx_deg, rig->sensor.tool_ry_deg, rig->sensor.tool_rz_deg },
+	};
+	wb_atical *cal;
+	int r;
+
+	if (!rig->sensor.calibration_path) {
+		if (ret_err) {
+			memset(ret_err, 0, sizeof(*ret_err));
+			ret_err->error = ENOENT;
+			snprintf(ret_err->message, sizeof(ret_err->message),
+			         "sensor.calibration: the rig file names no calibration file");
+		}
+		errno = ENOENT;
+		return NULL;
+	}
+	cal = wb_atical_read_file(rig->sensor.calibration_path, rig->sensor.calibration_index,
+	                          ret_err);
+	if (!cal)
+		return NULL;
+	r = wb_atical_set_tool_transform(cal, &tool);
+	if (r < 0) {
+		wb_atical_free(cal);
+		errno = -r;
+		return NULL;
+	}
+	return cal;
+}
+
+static json_t *num(double x)
+{
+	return isfinite(x) ? json_real(x) : json_null();
+}
+
+json_t *wb_result_json(const struct wb_result *r)
+{
+	json_t *o = json_object(), *means = json_array(), *reps = json_array(), *filter;
+
+	if (!o || !means || !reps)
+		goto fail;
+	for (size_t i = 0; i < r->reps; i++) {
+		const struct wb_rep_result *p = &r->rep[i];
+		json_t *bias = json_array();
+		for (int g = 0; g < WB_GAUGES; g++)
+			json_array_append_new(bias, json_real(p->bias_v[g]));
+		json_array_append_new(means, json_real(r->rep_mean_lift_n[i]));
+		json_array_append_new(reps, json_pack("{s:i, s:o, s:I, s:I, s:o, s:o}",
+		                                      "index", (int)i + 1, "bias_v", bias,
+		                                      "edges", (json_int_t)p->edges,
+		                                      "cycles", (json_int_t)p->cycles,
+		                                      "freq_hz", num(p->freq_hz),
+		                                      "mean_lift_n", num(p->mean_lift_n)));
+	}
+	filter = json_pack("{s:s, s:i, s:f, s:f, s:f}", "kind", "cheby2-zero-phase-cyclic",
+	                   "order", (int)r->order, "atten_db", r->atten_db,
+	                   "stopband_hz", r->stopband_hz, "rate_hz", r->ensemble_rate_hz);
+	json_object_set_new(o, "mean_lift_n", num(r->mean_lift_n));
+	json_object_set_new(o, "peak_lift_n", num(r->peak_lift_n));
+	json_object_set_new(o, "min_lift_n", num(r->min_lift_n));
+	json_object_set_new(o, "rep_mean_lift_n", means);
+	json_object_set_new(o, "rep_sd_n", num(r->rep_sd_n));
+	json_object_set_new(o, "ci95_n", num(r->ci95_n));
+	json_object_set_new(o, "mean_power_w", num(r->mean_power_w));
+	json_object_set_new(o, "energy_per_cycle_j", num(r->energy_per_cycle_j));
+	json_object_set_new(o, "lift_per_watt", num(r->lift_per_watt));
+	json_object_set_new(o, "power_loading_g_per_w", num(r->power_loading_g_per_w));
+	json_object_set_new(o, "cycles", json_integer((json_int_t)r->cycles));
+	json_object_set_new(o, "samples_per_cycle", json_integer((json_int_t)r->samples_per_cycle));
+	json_object_set_new(o, "freq_hz", num(r->freq_hz));
+	json_object_set_new(o, "filter", filter);
+	json_object_set_new(o, "repetitions", reps);
+	return o;
+fail:
+	json_decref(o);
+	json_decref(means);
+	json_decref(reps);
+	return NULL;
 }

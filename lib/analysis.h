@@ -111,6 +111,10 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep);
 /* Number of repetitions added. */
 size_t wb_analysis_reps(const wb_analysis *a);
 
+/* What steps 1-5 gave for repetition i (0-based, < wb_analysis_reps), its
+ * mean_lift_n 0 until a run; NULL when out of range. Owned by a. */
+const struct wb_rep_result *wb_analysis_rep(const wb_analysis *a, size_t i);
+
 /*
  * Steps 6-8 over every repetition added, with the given filter. Returns 0
  * and fills *ret, or -EINVAL (no repetition, bad filter settings, an edge
@@ -122,3 +126,38 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 
 /* Why the last call failed with -EINVAL; "" otherwise. Owned by a. */
 const char *wb_analysis_error(const wb_analysis *a);
+
+/* From the rig file and its calibration (DESIGN.md: every analysis reads
+ * them the same way). */
+struct wb_rig;
+struct wb_atical;
+
+/*
+ * The setup for a run at nominal freq_hz on this rig, with cal's working
+ * matrix (the caller has set the rig's tool transform on cal, see
+ * wb_analysis_load_calibration). Does not validate: wb_analysis_new does.
+ */
+void wb_analysis_setup_from_rig(const struct wb_rig *rig, const struct wb_atical *cal,
+                                double freq_hz, struct wb_analysis_setup *ret);
+
+/* The rig's default filter ([filter] order, atten_db, cutoff_mult or
+ * cutoff_hz). */
+void wb_filter_settings_from_rig(const struct wb_rig *rig, struct wb_filter_settings *ret);
+
+/*
+ * Reads the rig's calibration file (sensor.calibration, calibration_index)
+ * and sets the rig's tool transform on it. NULL with errno set on failure,
+ * *ret_err filled: EBADMSG for a bad file, ENOENT also when the rig names
+ * none (then ret_err->message says so).
+ */
+struct wb_atical_error;
+struct wb_atical *wb_analysis_load_calibration(const struct wb_rig *rig,
+                                               struct wb_atical_error *ret_err);
+
+/*
+ * The results as one JSON object with DESIGN.md's field names (jansson;
+ * the caller owns the reference). Undefined values (ci95 of one
+ * repetition) are null. NULL when out of memory.
+ */
+typedef struct json_t json_t;
+json_t *wb_result_json(const struct wb_result *r);

@@ -41,6 +41,14 @@ foreach t : golden_tests
   test('golden-' + t, exe, suite : 'golden', env : test_env, timeout : 300)
 endforeach
 
+# The golden run through the command, with golden/README.md's accuracy
+# (standard library Python only).
+if python3_ref.found()
+  test('golden-run', python3_ref,
+    args : [files('golden-run.py')],
+    suite : 'golden', env : test_env, depends : wingbench_exe, timeout : 300)
+endif
+
 # Command-line tests: the installed command as a technician uses it.
 cli_tests = [
   'filter',
@@ -59,6 +67,9 @@ if scipy_found
   test('scipy-cheby2', python3_ref,
     args : [files('scipy-cheby2.py')],
     suite : 'scipy', env : test_env, depends : [wingbench_exe, cheby2_dump], timeout : 600)
+  test('scipy-analysis', python3_ref,
+    args : [files('scipy-analysis.py')],
+    suite : 'scipy', env : test_env, depends : wingbench_exe, timeout : 900)
 endif
 
 # Fuzz targets double as regression tests over their seed corpus.

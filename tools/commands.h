@@ -25,6 +25,7 @@ struct wb_globals {
 	const char *socket_path;
 };
 
+int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_calibration(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_linkage(int argc, char **argv, const struct wb_globals *g);

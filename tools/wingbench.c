@@ -23,6 +23,7 @@ static const struct command {
 	command_fn run;
 	const char *summary;
 } commands[] = {
+	{ "analyse", wb_cmd_analyse, "analyse one run's CSV repetitions: lift, power, lift per watt, ci95" },
 	{ "filter", wb_cmd_filter, "run the columns of a CSV through a Chebyshev II low-pass" },
 	{ "linkage", wb_cmd_linkage, "four-bar kinematics: k, swing, transmission angle; or design b, d" },
 	{ "calibration", wb_cmd_calibration, "what an ATI calibration file holds: units, matrix, rated loads" },

@@ -1,1 +1,7 @@
-# benchmarks: programs that print figures, run by hand
+# Benchmarks: programs that print figures, run by hand (see README).
+bench_args = ['-DWB_BENCH_DIR="@0@"'.format(meson.current_source_dir())]
+
+executable('bench-filtfilt', 'bench-filtfilt.c',
+  c_args : bench_args,
+  include_directories : config_inc,
+  dependencies : [lib_dep])

@@ -1,0 +1,84 @@
+"""`wingbench analyse` on golden/run-wing8235-20hz for every filter setting
+of expected.json, with the accuracy golden/README.md requires.
+
+Environment: WINGBENCH (the command), WB_GOLDEN (the golden folder).
+Standard library only.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+wingbench = os.environ["WINGBENCH"]
+run = os.path.join(os.environ["WB_GOLDEN"], "run-wing8235-20hz")
+exp = json.load(open(os.path.join(run, "expected.json")))
+tol = exp["tolerance"]
+reps = sorted(os.path.join(run, f) for f in os.listdir(run) if f.startswith("rep"))
+failures = []
+
+
+def check(label, got, want, rel):
+    err = abs(got - want) / abs(want)
+    ok = err <= rel
+    print(f"  {label:16s} {got:.10g}  expected {want:.10g}  rel.err {err:.2e} "
+          f"(<= {rel:g}) {'ok' if ok else 'FAIL'}")
+    if not ok:
+        failures.append(label)
+
+
+def read_trace(path):
+    with open(path) as f:
+        assert f.readline().strip() == "lift_n", path
+        return [float(line) for line in f]
+
+
+for a in exp["analyses"]:
+    print(f"order {a['order']}, As {a['atten_db']:g} dB, cut-off {a['cutoff_mult']:g} x f:")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "lift.csv")
+        p = subprocess.run([wingbench, "analyse", "--rig", os.path.join(run, "rig.ini"),
+                            "--freq", repr(exp["freq_hz"]), "--order", str(a["order"]),
+                            "--atten", repr(a["atten_db"]), "--cutoff-mult", repr(a["cutoff_mult"]),
+                            "--json", "--trace-out", out] + reps,
+                           capture_output=True, text=True)
+        if p.returncode != 0:
+            print(p.stderr)
+            failures.append("exit status")
+            continue
+        r = json.loads(p.stdout)
+        trace = read_trace(out)
+    check("mean_lift_n", r["mean_lift_n"], a["mean_lift"], tol["mean"])
+    check("mean_power_w", r["mean_power_w"], a["mean_power"], tol["mean"])
+    check("lift_per_watt", r["lift_per_watt"], a["lift_per_watt"], tol["mean"])
+    check("peak_lift_n", r["peak_lift_n"], a["peak_lift"], tol["peak"])
+    check("min_lift_n", r["min_lift_n"], a["min_lift"], tol["peak"])
+    check("ci95_n", r["ci95_n"], a["ci95"], tol["ci95"])
+    check("rep_sd_n", r["rep_sd_n"], a["rep_sd"], tol["ci95"])
+    for i, (g, w) in enumerate(zip(r["rep_mean_lift_n"], a["rep_mean_lift"])):
+        check(f"rep_mean[{i}]", g, w, tol["mean"])
+    for k, key in (("cycles", "cycles"), ("samples_per_cycle", "samples_per_cycle")):
+        if r[k] != a[key]:
+            print(f"  {k}: {r[k]}, expected {a[key]} FAIL")
+            failures.append(k)
+    ref = read_trace(os.path.join(run, a["trace"]))
+    if len(ref) != len(trace):
+        failures.append("trace length")
+        print(f"  trace: {len(trace)} values, expected {len(ref)} FAIL")
+    else:
+        rms = math.sqrt(sum((x - y) ** 2 for x, y in zip(trace, ref)) / len(ref))
+        rms_ref = math.sqrt(sum(y * y for y in ref) / len(ref))
+        e = rms / rms_ref
+        print(f"  trace            rms error {e:.2e} of rms (<= {tol['trace']:g}) "
+              f"{'ok' if e <= tol['trace'] else 'FAIL'}")
+        if e > tol["trace"]:
+            failures.append("trace")
+    # The truth: the simulated rig's noise-free mean lift.
+    t = exp["truth"]["mean_lift"]
+    lim = max(0.01, r["ci95_n"] / t)
+    check("vs truth", r["mean_lift_n"], t, lim)
+
+if failures:
+    print("FAILED:", ", ".join(failures))
+    sys.exit(1)

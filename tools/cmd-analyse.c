@@ -1,0 +1,329 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/*
+ * wingbench analyse: the analysis of one run's CSV repetitions, without a
+ * database (DESIGN.md "The analysis, defined").
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "analysis.h"
+#include "atical.h"
+#include "commands.h"
+#include "csvtrace.h"
+#include "rig.h"
+
+static void usage(FILE *f)
+{
+	fputs("usage: wingbench analyse --rig FILE --freq HZ [--order N] [--atten DB]\n"
+	      "                         [--cutoff-mult M | --cutoff-hz HZ] [--json]\n"
+	      "                         [--trace-out FILE] REP.csv...\n"
+	      "\n"
+	      "Analyses one run's repetitions (CSV: t_s,sg0..sg5,v_motor,v_shunt,trigger):\n"
+	      "tare, calibration, lift and power, crank cycles, phase-normalisation,\n"
+	      "ensemble average, zero-phase Chebyshev II over the cycle-locked ensemble.\n"
+	      "\n"
+	      "  --rig FILE         rig configuration (rate, channels, calibration, run, filter)\n"
+	      "  --freq HZ          nominal flapping frequency\n"
+	      "  --order N          filter order 1..16 (default: the rig file's, 4)\n"
+	      "  --atten DB         stop-band attenuation (default: the rig file's, 40)\n"
+	      "  --cutoff-mult M    stop-band edge as M times the flapping frequency (default 8)\n"
+	      "  --cutoff-hz HZ     stop-band edge in Hz instead\n"
+	      "  --json             one JSON document with the results on standard output\n"
+	      "  --trace-out FILE   write the filtered ensemble-averaged lift, one value a line\n"
+	      "                     under the header lift_n\n"
+	      "\n"
+	      "CSV files recorded at another rate than the rig's are converted with libsoxr.\n",
+	      f);
+}
+
+/* Writes the trace to a temporary file beside path, then renames it: a
+ * failure leaves no half-written file. */
+static int write_trace(const char *path, const double *x, size_t n)
+{
+	char tmp[4096], buf[WB_CSV_DOUBLE_MAX];
+	FILE *f;
+	int fd;
+
+	if (snprintf(tmp, sizeof(tmp), "%s.XXXXXX", path) >= (int)sizeof(tmp))
+		return -ENAMETOOLONG;
+	fd = mkstemp(tmp);
+	if (fd < 0)
+		return -errno;
+	f = fdopen(fd, "w");
+	if (!f) {
+		close(fd);
+		unlink(tmp);
+		return -errno;
+	}
+	fputs("lift_n\n", f);
+	for (size_t i = 0; i < n; i++) {
+		wb_csv_format_double(x[i], buf, sizeof(buf));
+		fputs(buf, f);
+		fputc('\n', f);
+	}
+	if (ferror(f) | fclose(f) || rename(tmp, path) < 0) {
+		int e = errno ? errno : EIO;
+		unlink(tmp);
+		return -e;
+	}
+	return 0;
+}
+
+static void print_table(const struct wb_result *r, const struct wb_filter_settings *fs,
+                        char **files, const size_t *saturated, const double *file_rate)
+{
+	int dof = (int)r->reps - 1;
+
+	printf("run           %zu repetitions, %zu whole cycles of %zu samples at %g Hz\n",
+	       r->reps, r->cycles, r->samples_per_cycle, r->freq_hz);
+	printf("filter        Chebyshev II, order %u, %g dB from %g Hz", r->order, r->atten_db,
+	       r->stopband_hz);
+	if (!(fs->cutoff_hz > 0))
+		printf(" (%g x f)", fs->cutoff_mult);
+	printf(", zero-phase, cycle-locked, at %g Hz\n\n", r->ensemble_rate_hz);
+	if (isfinite(r->ci95_n))
+		printf("mean lift          %12.6f N   +- %.6f N (95 %%, Student t, %d dof)\n",
+		       r->mean_lift_n, r->ci95_n, dof);
+	else
+		printf("mean lift          %12.6f N   (one repetition: no interval)\n", r->mean_lift_n);
+	printf("peak lift          %12.6f N\n", r->peak_lift_n);
+	printf("min lift           %12.6f N\n", r->min_lift_n);
+	if (isfinite(r->rep_sd_n))
+		printf("repetition sd      %12.6f N\n", r->rep_sd_n);
+	printf("mean power         %12.6f W\n", r->mean_power_w);
+	printf("energy per cycle   %12.6f J\n", r->energy_per_cycle_j);
+	printf("lift per watt      %12.6f N/W\n", r->lift_per_watt);
+	printf("power loading      %12.6f g/W\n\n", r->power_loading_g_per_w);
+	printf("%3s  %-24s %12s %7s %10s %10s %9s\n", "#", "file", "mean lift N", "cycles",
+	       "freq Hz", "file Hz", "saturated");
+	for (size_t i = 0; i < r->reps; i++) {
+		const char *base = strrchr(files[i], '/');
+		printf("%3zu  %-24s %12.6f %7zu %10.4f %10g %9zu\n", i + 1, base ? base + 1 : files[i],
+		       r->rep_mean_lift_n[i], r->rep[i].cycles, r->rep[i].freq_hz, file_rate[i],
+		       saturated[i]);
+	}
+}
+
+int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
+{
+	enum { OPT_RIG = 256, OPT_FREQ, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ, OPT_JSON, OPT_TRACE };
+	static const struct option options[] = {
+		{ "rig", required_argument, NULL, OPT_RIG },
+		{ "freq", required_argument, NULL, OPT_FREQ },
+		{ "order", required_argument, NULL, OPT_ORDER },
+		{ "atten", required_argument, NULL, OPT_ATTEN },
+		{ "cutoff-mult", required_argument, NULL, OPT_MULT },
+		{ "cutoff-hz", required_argument, NULL, OPT_HZ },
+		{ "json", no_argument, NULL, OPT_JSON },
+		{ "trace-out", required_argument, NULL, OPT_TRACE },
+		{ "help", no_argument, NULL, 'h' },
+		{ 0 },
+	};
+	const char *rig_path = NULL, *trace_out = NULL;
+	double freq = 0, opt_atten = 0, opt_mult = 0, opt_hz = 0;
+	unsigned opt_order = 0;
+	bool json = false;
+	wb_rig *rig = NULL;
+	wb_atical *cal = NULL;
+	wb_analysis *a = NULL;
+	struct wb_analysis_setup setup;
+	struct wb_filter_settings fs;
+	struct wb_result res;
+	size_t nfiles, *saturated = NULL;
+	double *file_rate = NULL;
+	int c, rc = WB_EXIT_BAD_INPUT;
+	char msg[1024];
+
+	(void)g;
+	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
+		switch (c) {
+		case OPT_RIG:
+			rig_path = optarg;
+			break;
+		case OPT_FREQ:
+			if (wb_opt_double("--freq", optarg, &freq) < 0)
+				return WB_EXIT_BAD_INPUT;
+			break;
+		case OPT_ORDER:
+			if (wb_opt_unsigned("--order", optarg, &opt_order) < 0)
+				return WB_EXIT_BAD_INPUT;
+			break;
+		case OPT_ATTEN:
+			if (wb_opt_double("--atten", optarg, &opt_atten) < 0)
+				return WB_EXIT_BAD_INPUT;
+			break;
+		case OPT_MULT:
+			if (wb_opt_double("--cutoff-mult", optarg, &opt_mult) < 0)
+				return WB_EXIT_BAD_INPUT;
+			break;
+		case OPT_HZ:
+			if (wb_opt_double("--cutoff-hz", optarg, &opt_hz) < 0)
+				return WB_EXIT_BAD_INPUT;
+			break;
+		case OPT_JSON:
+			json = true;
+			break;
+		case OPT_TRACE:
+			trace_out = optarg;
+			break;
+		case 'h':
+			usage(stdout);
+			return WB_EXIT_OK;
+		default:
+			return wb_opt_failed("analyse", c, argv);
+		}
+	}
+	nfiles = (size_t)(argc - optind);
+	if (!rig_path) {
+		wb_error("analyse: --rig is required (see wingbench analyse --help)");
+		return WB_EXIT_BAD_INPUT;
+	}
+	if (!(freq > 0)) {
+		wb_error("analyse: --freq is required: the nominal flapping frequency in Hz, above 0");
+		return WB_EXIT_BAD_INPUT;
+	}
+	if (opt_mult != 0 && opt_hz != 0) {
+		wb_error("analyse: --cutoff-mult and --cutoff-hz exclude each other");
+		return WB_EXIT_BAD_INPUT;
+	}
+	if ((opt_mult != 0 && !(opt_mult > 0)) || (opt_hz != 0 && !(opt_hz > 0)) ||
+	    (opt_atten != 0 && !(opt_atten > 0))) {
+		wb_error("analyse: --atten, --cutoff-mult and --cutoff-hz must be above 0");
+		return WB_EXIT_BAD_INPUT;
+	}
+	if (nfiles == 0) {
+		wb_error("analyse: no repetition given (REP.csv...)");
+		return WB_EXIT_BAD_INPUT;
+	}
+
+	{
+		wb_rig_error err;
+		rig = wb_rig_read_file(rig_path, &err);
+		if (!rig) {
+			wb_rig_error_format(&err, msg, sizeof(msg));
+			wb_error("%s", msg);
+			return err.error == EBADMSG ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+		}
+	}
+	{
+		wb_atical_error err;
+		cal = wb_analysis_load_calibration(rig, &err);
+		if (!cal) {
+			if (!rig->sensor.calibration_path)
+				wb_error("%s: %s", rig_path, err.message);
+			else {
+				wb_atical_error_format(&err, rig->sensor.calibration_path, msg, sizeof(msg));
+				wb_error("%s", msg);
+			}
+			rc = err.error == EBADMSG || err.error == ERANGE || !rig->sensor.calibration_path ?
+			             WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+			goto out;
+		}
+	}
+	wb_analysis_setup_from_rig(rig, cal, freq, &setup);
+	a = wb_analysis_new(&setup);
+	if (!a) {
+		wb_error("analyse: --freq %g: %s", freq, wb_analysis_setup_invalid(&setup));
+		goto out;
+	}
+	wb_filter_settings_from_rig(rig, &fs);
+	if (opt_order)
+		fs.order = opt_order;
+	if (opt_atten > 0)
+		fs.atten_db = opt_atten;
+	if (opt_mult > 0) {
+		fs.cutoff_mult = opt_mult;
+		fs.cutoff_hz = 0;
+	}
+	if (opt_hz > 0)
+		fs.cutoff_hz = opt_hz;
+
+	saturated = calloc(nfiles, sizeof(*saturated));
+	file_rate = calloc(nfiles, sizeof(*file_rate));
+	if (!saturated || !file_rate) {
+		wb_error("analyse: %s", strerror(ENOMEM));
+		rc = WB_EXIT_FAILURE;
+		goto out;
+	}
+	for (size_t i = 0; i < nfiles; i++) {
+		const char *path = argv[optind + (int)i];
+		struct wb_csvtrace t;
+		wb_csv_error err;
+		wb_atical_saturation sat;
+		struct wb_rep rep;
+		int r = wb_csvtrace_load(path, setup.rate_hz, &t, &err);
+		if (r < 0) {
+			wb_csv_error_format(&err, path, msg, sizeof(msg));
+			wb_error("%s", msg);
+			rc = err.error == EBADMSG ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+			goto out;
+		}
+		for (int k = 0; k < WB_GAUGES; k++)
+			rep.gauge[k] = t.ch[k];
+		rep.v_motor = t.ch[6];
+		rep.v_shunt = t.ch[7];
+		rep.trigger = t.ch[8];
+		rep.n = t.n;
+		r = wb_analysis_add(a, &rep);
+		if (r == 0)
+			r = wb_atical_saturation_count(cal, rep.gauge, rep.n,
+			                               wb_analysis_rep(a, i)->bias_v, -rig->daq.range_v,
+			                               rig->daq.range_v, &sat);
+		file_rate[i] = t.file_rate_hz;
+		wb_csvtrace_clear(&t);
+		if (r < 0) {
+			wb_error("%s: %s", path, r == -EINVAL ? wb_analysis_error(a) : strerror(-r));
+			rc = r == -EINVAL ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+			goto out;
+		}
+		saturated[i] = sat.samples;
+	}
+
+	if (wb_analysis_run(a, &fs, &res) < 0) {
+		wb_error("analyse: %s", wb_analysis_error(a));
+		goto out;
+	}
+	if (trace_out) {
+		int r = write_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
+		if (r < 0) {
+			wb_error("%s: %s", trace_out, strerror(-r));
+			rc = WB_EXIT_FAILURE;
+			goto out;
+		}
+	}
+	if (json) {
+		json_t *o = wb_result_json(&res), *reps = json_object_get(o, "repetitions");
+		size_t i;
+		json_t *v;
+		json_array_foreach(reps, i, v) {
+			json_object_set_new(v, "file", json_string(argv[optind + (int)i]));
+			json_object_set_new(v, "file_rate_hz", json_real(file_rate[i]));
+			json_object_set_new(v, "saturated_samples", json_integer((json_int_t)saturated[i]));
+		}
+		json_object_set_new(o, "calibration_serial",
+		                    json_string(wb_atical_get_info(cal)->serial));
+		if (!o || json_dumpf(o, stdout, JSON_INDENT(1) | JSON_REAL_PRECISION(17)) < 0) {
+			json_decref(o);
+			wb_error("analyse: cannot write the results");
+			rc = WB_EXIT_FAILURE;
+			goto out;
+		}
+		putchar('\n');
+		json_decref(o);
+	} else
+		print_table(&res, &fs, argv + optind, saturated, file_rate);
+	rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
+out:
+	free(saturated);
+	free(file_rate);
+	wb_analysis_free(a);
+	wb_atical_free(cal);
+	wb_rig_free(rig);
+	return rc;
+}
