@@ -103,6 +103,7 @@ def main():
     ap.add_argument("--cutoff-mult", type=float)
     ap.add_argument("--cutoff-hz", type=float)
     ap.add_argument("--trace-out")
+    ap.add_argument("--json", action="store_true", help="accepted for symmetry: output is JSON")
     ap.add_argument("reps", nargs="+")
     a = ap.parse_args()
 
