@@ -53,6 +53,7 @@ endif
 cli_tests = [
   'filter',
   'calibration',
+  'linkage',
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),

@@ -9,6 +9,7 @@ fuzz_targets = [
   #  that coverage reaches them]
   ['csv', files('../../lib/csv.c')],
   ['atical', files('../../lib/atical.c', '../../lib/csv.c')],
+  ['rig', files('../../lib/rig.c', '../../lib/csv.c')],
 ]
 
 fuzz_libfuzzer = cc.get_id() == 'clang' and cc.links('''
@@ -33,7 +34,7 @@ foreach f : fuzz_targets
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'],
       include_directories : [config_inc, include_directories('../../lib')],
-      dependencies : [m_dep, expat_dep],
+      dependencies : [m_dep, expat_dep, inih_dep],
       build_by_default : true)
   endif
 endforeach

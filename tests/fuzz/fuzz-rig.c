@@ -1,0 +1,239 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/*
+ * libFuzzer target over the rig file reader (lib/rig.c, through inih):
+ * any bytes must give a rig or an error with a place and a message, never
+ * a crash, a leak or a read past the buffer. A rig that is read is checked
+ * against rig.h's promises: every value in its range, the nine channels
+ * distinct, cutoff_mult and cutoff_hz not both, the text kept verbatim, the
+ * calibration resolved when given. An error must name a line of the input
+ * (or none) and carry no control bytes in its key.
+ *
+ * Built without -fsanitize=fuzzer (WB_FUZZ_DRIVER), it has a main() that
+ * replays the files or folders named on its command line: the seed
+ * corpus as a regression test.
+ */
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "rig.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+static void check_range(double x, double lo, double hi, int lo_open)
+{
+	if (!isfinite(x) || x > hi || (lo_open ? !(x > lo) : !(x >= lo)))
+		abort();
+}
+
+static void check_rig(const wb_rig *r, const uint8_t *data, size_t size)
+{
+	if (r->text_len != size || (size && memcmp(r->text, data, size) != 0) ||
+	    r->text[size] != '\0')
+		abort();
+	if (strcmp(r->path, "fuzz/rig.ini") != 0 || strcmp(r->dir, "fuzz") != 0)
+		abort();
+	if (!wb_rig_source_name(r->daq.source) || !r->daq.device || !*r->daq.device)
+		abort();
+	if (r->daq.subdevice > 255 || r->daq.oversample < 1 || r->daq.oversample > 64)
+		abort();
+	check_range(r->daq.rate_hz, 0, 1e6, 1);
+	check_range(r->daq.rate_hz * r->daq.oversample, 0, 1e6, 1);
+	check_range(r->daq.range_v, 0, 100, 1);
+
+	unsigned ch[9];
+	memcpy(ch, r->channels.gauges, sizeof(r->channels.gauges));
+	ch[6] = r->channels.motor_voltage;
+	ch[7] = r->channels.shunt;
+	ch[8] = r->channels.trigger;
+	for (int i = 0; i < 9; i++) {
+		if (ch[i] > 255)
+			abort();
+		for (int j = 0; j < i; j++)
+			if (ch[i] == ch[j])
+				abort();
+	}
+
+	if (!r->sensor.calibration != !r->sensor.calibration_path)
+		abort();
+	if (r->sensor.calibration &&
+	    (!*r->sensor.calibration ||
+	     (r->sensor.calibration[0] != '/' &&
+	      strncmp(r->sensor.calibration_path, "fuzz/", 5) != 0)))
+		abort();
+	if (r->sensor.calibration_index > 63 || !wb_rig_axis_name(r->sensor.lift_axis) ||
+	    (r->sensor.lift_sign != 1 && r->sensor.lift_sign != -1))
+		abort();
+	check_range(r->sensor.tool_dx_mm, -1000, 1000, 0);
+	check_range(r->sensor.tool_dy_mm, -1000, 1000, 0);
+	check_range(r->sensor.tool_dz_mm, -1000, 1000, 0);
+	check_range(r->sensor.tool_rx_deg, -360, 360, 0);
+	check_range(r->sensor.tool_ry_deg, -360, 360, 0);
+	check_range(r->sensor.tool_rz_deg, -360, 360, 0);
+	check_range(r->power.shunt_ohm, 0, 1e6, 1);
+	check_range(r->power.shunt_gain, 0, 1e6, 1);
+	if (!(fabs(r->trigger.threshold_v) < r->daq.range_v))
+		abort();
+	check_range(r->trigger.hysteresis_v, 0, 100, 0);
+	if (!(r->trigger.threshold_v - r->trigger.hysteresis_v > -r->daq.range_v))
+		abort();
+	check_range(r->run.tare_s, 0, 60, 1);
+	if (!(r->run.tare_s * r->daq.rate_hz >= 1))
+		abort();
+	check_range(r->run.settle_s, 0, 600, 0);
+	check_range(r->run.measure_s, 0, 3600, 1);
+	if (r->run.repetitions < 1 || r->run.repetitions > 1000)
+		abort();
+	if (r->filter.order < 1 || r->filter.order > 16)
+		abort();
+	check_range(r->filter.atten_db, 0, 200, 1);
+	/* exactly one of the two */
+	if ((r->filter.cutoff_mult > 0) == (r->filter.cutoff_hz > 0))
+		abort();
+	if (r->filter.cutoff_hz > 0 && !(r->filter.cutoff_hz < r->daq.rate_hz / 2))
+		abort();
+	if (r->filter.cutoff_mult > 0)
+		check_range(r->filter.cutoff_mult, 0, 1000, 1);
+	if (r->motor.drive_subdevice > 255 || r->motor.drive_channel > 255 ||
+	    r->motor.drive_subdevice == r->daq.subdevice)
+		abort();
+	check_range(r->motor.volts_per_hz, 0, 100, 1);
+	check_range(r->motor.max_v, 0, 100, 1);
+
+	long line = wb_rig_key_line(r, "run.tare_s");
+	if (line < 0)
+		abort();
+	(void)wb_rig_require_source(r, NULL);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+	wb_rig_error err;
+	wb_rig *r;
+
+	memset(&err, 0, sizeof(err));
+	r = wb_rig_parse(data, size, "fuzz/rig.ini", &err);
+	if (r) {
+		check_rig(r, data, size);
+		wb_rig_free(r);
+		return 0;
+	}
+
+	size_t lines = 1;
+	for (size_t i = 0; i < size; i++)
+		lines += data[i] == '\n';
+	if ((err.error != EBADMSG && err.error != ENOMEM) || errno != err.error ||
+	    err.message[0] == '\0' || err.line > lines ||
+	    strcmp(err.file, "fuzz/rig.ini") != 0 ||
+	    strlen(err.message) >= sizeof(err.message) ||
+	    strlen(err.key) >= sizeof(err.key))
+		abort();
+	for (const char *c = err.key; *c; c++)
+		if ((unsigned char)*c < 0x20 || *c == 0x7f)
+			abort();
+	char buf[WB_RIG_ERROR_FILE_MAX + WB_RIG_ERROR_KEY_MAX + WB_RIG_ERROR_MESSAGE_MAX + 32];
+	if (wb_rig_error_format(&err, buf, sizeof(buf)) <= 0)
+		abort();
+	return 0;
+}
+
+#ifdef WB_FUZZ_DRIVER
+static int run_file(const char *path)
+{
+	int fd = open(path, O_RDONLY | O_CLOEXEC);
+	if (fd < 0) {
+		fprintf(stderr, "%s: %s\n", path, strerror(errno));
+		return -1;
+	}
+	struct stat st;
+	if (fstat(fd, &st) < 0) {
+		close(fd);
+		return -1;
+	}
+	size_t len = (size_t)st.st_size;
+	/* exactly len bytes, so that ASan or valgrind sees a read past */
+	uint8_t *buf = malloc(len ? len : 1);
+	size_t got = 0;
+	while (buf && got < len) {
+		ssize_t n = read(fd, buf + got, len - got);
+		if (n <= 0)
+			break;
+		got += (size_t)n;
+	}
+	close(fd);
+	if (!buf || got != len) {
+		fprintf(stderr, "%s: cannot read\n", path);
+		free(buf);
+		return -1;
+	}
+	LLVMFuzzerTestOneInput(buf, len);
+	free(buf);
+	return 0;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+	return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+int main(int argc, char **argv)
+{
+	int runs = 0, failed = 0;
+
+	for (int i = 1; i < argc; i++) {
+		struct stat st;
+		if (stat(argv[i], &st) < 0) {
+			fprintf(stderr, "%s: %s\n", argv[i], strerror(errno));
+			return 1;
+		}
+		if (!S_ISDIR(st.st_mode)) {
+			failed += run_file(argv[i]) < 0;
+			runs++;
+			continue;
+		}
+		DIR *d = opendir(argv[i]);
+		if (!d) {
+			fprintf(stderr, "%s: %s\n", argv[i], strerror(errno));
+			return 1;
+		}
+		char **names = NULL;
+		size_t n = 0;
+		struct dirent *de;
+		while ((de = readdir(d))) {
+			if (de->d_name[0] == '.')
+				continue;
+			char **nn = realloc(names, (n + 1) * sizeof(*names));
+			if (!nn)
+				return 1;
+			names = nn;
+			size_t len = strlen(argv[i]) + strlen(de->d_name) + 2;
+			names[n] = malloc(len);
+			if (!names[n])
+				return 1;
+			snprintf(names[n], len, "%s/%s", argv[i], de->d_name);
+			n++;
+		}
+		closedir(d);
+		qsort(names, n, sizeof(*names), cmp_str);
+		for (size_t k = 0; k < n; k++) {
+			failed += run_file(names[k]) < 0;
+			runs++;
+			free(names[k]);
+		}
+		free(names);
+	}
+	printf("# %d inputs replayed\n", runs);
+	if (runs == 0) {
+		fprintf(stderr, "no inputs\n");
+		return 1;
+	}
+	return failed ? 1 : 0;
+}
+#endif
