@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -66,11 +67,12 @@ void wb_csvtrace_clear(struct wb_csvtrace *t)
 	if (!t)
 		return;
 	for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++)
-		free(t->ch[c]);
+		free(t->own[c]);
+	wb_csv_free(t->csv);
 	memset(t, 0, sizeof(*t));
 }
 
-int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *ret,
+int wb_csvtrace_from_csv(wb_csv *csv, double rate_hz, struct wb_csvtrace *ret,
                          wb_csv_error *ret_err)
 {
 	struct wb_csvtrace t;
@@ -98,12 +100,8 @@ int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *
 	t.resampled = fabs(frate - rate_hz) > 1e-6 * rate_hz;
 	if (!t.resampled) {
 		t.n = n;
-		for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++) {
-			t.ch[c] = malloc(n * sizeof(double));
-			if (!t.ch[c])
-				goto nomem;
-			memcpy(t.ch[c], wb_csv_column(csv, c + 1), n * sizeof(double));
-		}
+		for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++)
+			t.ch[c] = wb_csv_column(csv, c + 1);
 	} else {
 		r = wb_resample_len(frate, rate_hz, n, &t.n);
 		if (r < 0)
@@ -111,11 +109,11 @@ int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *
 			           frate, rate_hz);
 		for (int c = 0; c < WB_CSVTRACE_CHANNELS; c++) {
 			size_t got;
-			t.ch[c] = malloc((t.n ? t.n : 1) * sizeof(double));
-			if (!t.ch[c])
+			t.ch[c] = t.own[c] = malloc((t.n ? t.n : 1) * sizeof(double));
+			if (!t.own[c])
 				goto nomem;
 			r = wb_resample_trace(frate, rate_hz, WB_RESAMPLE_VHQ, wb_csv_column(csv, c + 1),
-			                      n, t.ch[c], t.n, &got);
+			                      n, t.own[c], t.n, &got);
 			if (r < 0 || got != t.n) {
 				wb_csvtrace_clear(&t);
 				if (ret_err) {
@@ -128,6 +126,7 @@ int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *
 			}
 		}
 	}
+	t.csv = csv;
 	*ret = t;
 	return 0;
 
@@ -150,7 +149,8 @@ int wb_csvtrace_load(const char *path, double rate_hz, struct wb_csvtrace *ret,
 	if (!csv)
 		return -errno;
 	r = wb_csvtrace_from_csv(csv, rate_hz, ret, ret_err);
-	wb_csv_free(csv);
+	if (r < 0)
+		wb_csv_free(csv);
 	return r;
 }
 
@@ -174,4 +174,110 @@ int wb_csvtrace_write(FILE *f, double rate_hz, const double *const ch[WB_CSVTRAC
 		fputc('\n', f);
 	}
 	return ferror(f) || fflush(f) ? -EIO : 0;
+}
+
+struct slot {
+	bool done;
+	int r;
+	struct wb_csvtrace t;
+	wb_csv_error err;
+};
+
+struct loader {
+	pthread_mutex_t lock;
+	pthread_cond_t cond;
+	const char *const *paths;
+	size_t n, next, current, ahead;
+	double rate_hz;
+	bool stop;
+	struct slot *slots;
+};
+
+static void *load_worker(void *p)
+{
+	struct loader *l = p;
+
+	pthread_mutex_lock(&l->lock);
+	for (;;) {
+		/* Read ahead of the consumer by a few files, not the whole run. */
+		while (!l->stop && l->next < l->n && l->next >= l->current + l->ahead)
+			pthread_cond_wait(&l->cond, &l->lock);
+		if (l->stop || l->next >= l->n)
+			break;
+		size_t i = l->next++;
+		pthread_mutex_unlock(&l->lock);
+		struct slot s = { .done = true };
+		s.r = wb_csvtrace_load(l->paths[i], l->rate_hz, &s.t, &s.err);
+		pthread_mutex_lock(&l->lock);
+		l->slots[i] = s;
+		pthread_cond_broadcast(&l->cond);
+	}
+	pthread_mutex_unlock(&l->lock);
+	return NULL;
+}
+
+int wb_csvtrace_load_all(const char *const *paths, size_t n, double rate_hz, unsigned threads,
+                         int (*fn)(size_t i, struct wb_csvtrace *t, void *user), void *user,
+                         size_t *ret_failed, wb_csv_error *ret_err)
+{
+	struct loader l = {
+		.lock = PTHREAD_MUTEX_INITIALIZER,
+		.cond = PTHREAD_COND_INITIALIZER,
+		.paths = paths,
+		.n = n,
+		.rate_hz = rate_hz,
+	};
+	pthread_t tid[8];
+	unsigned started = 0;
+	int r = 0;
+
+	if (threads < 1)
+		threads = 1;
+	if (threads > 8)
+		threads = 8;
+	l.ahead = 2 * threads;
+	l.slots = calloc(n ? n : 1, sizeof(*l.slots));
+	if (!l.slots)
+		return -ENOMEM;
+	for (; started < threads && started < n; started++)
+		if (pthread_create(&tid[started], NULL, load_worker, &l) != 0)
+			break;
+	if (started == 0 && n > 0) {
+		free(l.slots);
+		return -EAGAIN;
+	}
+	for (size_t i = 0; i < n; i++) {
+		pthread_mutex_lock(&l.lock);
+		while (!l.slots[i].done)
+			pthread_cond_wait(&l.cond, &l.lock);
+		pthread_mutex_unlock(&l.lock);
+		if (l.slots[i].r < 0) {
+			r = l.slots[i].r;
+			if (ret_err)
+				*ret_err = l.slots[i].err;
+		} else {
+			struct wb_csvtrace t = l.slots[i].t;
+			memset(&l.slots[i].t, 0, sizeof(t));
+			r = fn(i, &t, user);
+		}
+		if (r != 0) {
+			if (ret_failed)
+				*ret_failed = i;
+			break;
+		}
+		pthread_mutex_lock(&l.lock);
+		l.current = i + 1;
+		pthread_cond_broadcast(&l.cond);
+		pthread_mutex_unlock(&l.lock);
+	}
+	pthread_mutex_lock(&l.lock);
+	l.stop = true;
+	pthread_cond_broadcast(&l.cond);
+	pthread_mutex_unlock(&l.lock);
+	for (unsigned k = 0; k < started; k++)
+		pthread_join(tid[k], NULL);
+	for (size_t i = 0; i < n; i++)
+		wb_csvtrace_clear(&l.slots[i].t);
+	free(l.slots);
+	return r;
 }

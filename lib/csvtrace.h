@@ -25,7 +25,11 @@ struct wb_csvtrace {
 	double rate_hz;       /* the rate of ch[] */
 	bool resampled;       /* file_rate_hz differed from rate_hz */
 	size_t n;             /* samples a channel */
-	double *ch[WB_CSVTRACE_CHANNELS]; /* sg0..sg5, v_motor, v_shunt, trigger; owned */
+	/* sg0..sg5, v_motor, v_shunt, trigger: into the table as read, or
+	 * into own[] when converted. */
+	const double *ch[WB_CSVTRACE_CHANNELS];
+	wb_csv *csv;
+	double *own[WB_CSVTRACE_CHANNELS];
 };
 
 /*
@@ -38,8 +42,9 @@ struct wb_csvtrace {
 int wb_csvtrace_load(const char *path, double rate_hz, struct wb_csvtrace *ret,
                      wb_csv_error *ret_err);
 
-/* The same from a parsed table; name is only for messages. */
-int wb_csvtrace_from_csv(const wb_csv *csv, double rate_hz, struct wb_csvtrace *ret,
+/* The same from a parsed table, which *ret takes over (freed by
+ * wb_csvtrace_clear) on success; on failure it stays the caller's. */
+int wb_csvtrace_from_csv(wb_csv *csv, double rate_hz, struct wb_csvtrace *ret,
                          wb_csv_error *ret_err);
 
 void wb_csvtrace_clear(struct wb_csvtrace *t);
@@ -52,3 +57,15 @@ void wb_csvtrace_clear(struct wb_csvtrace *t);
  */
 int wb_csvtrace_write(FILE *f, double rate_hz, const double *const ch[WB_CSVTRACE_CHANNELS],
                       size_t n);
+
+/*
+ * Loads n files (as wb_csvtrace_load) with up to `threads` threads reading
+ * and parsing ahead, and hands each to fn in order, 0 to n - 1, in the
+ * calling thread; fn owns the trace it is given (clear it when done).
+ * Stops at the first file, in order, that fails to load (*ret_failed is its
+ * index, *ret_err says why) or for which fn returns non-zero; returns that
+ * negative errno or fn's value, or 0 when every file went through.
+ */
+int wb_csvtrace_load_all(const char *const *paths, size_t n, double rate_hz, unsigned threads,
+                         int (*fn)(size_t i, struct wb_csvtrace *t, void *user), void *user,
+                         size_t *ret_failed, wb_csv_error *ret_err);

@@ -12,10 +12,10 @@ lib_src = files(
 
 libwingbench = static_library('wingbench', lib_src,
   include_directories : config_inc,
-  dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep],
+  dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep],
   gnu_symbol_visibility : 'hidden')
 
 lib_dep = declare_dependency(
   link_with : libwingbench,
   include_directories : include_directories('.'),
-  dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep])
+  dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep])

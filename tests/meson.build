@@ -54,6 +54,7 @@ cli_tests = [
   'filter',
   'calibration',
   'linkage',
+  'analyse',
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),

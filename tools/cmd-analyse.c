@@ -75,6 +75,49 @@ static int write_trace(const char *path, const double *x, size_t n)
 	return 0;
 }
 
+/* Files read and parsed ahead of the analysis, which takes them in order. */
+#define LOAD_THREADS 2
+
+struct add_ctx {
+	wb_analysis *a;
+	const wb_atical *cal;
+	const wb_rig *rig;
+	size_t *saturated;
+	double *file_rate;
+	const char *const *paths;
+	int rc;
+};
+
+/* Steps 1-5 for one repetition, and its saturated samples. */
+static int add_rep(size_t i, struct wb_csvtrace *t, void *user)
+{
+	struct add_ctx *c = user;
+	wb_atical_saturation sat;
+	struct wb_rep rep;
+	int r;
+
+	for (int k = 0; k < WB_GAUGES; k++)
+		rep.gauge[k] = t->ch[k];
+	rep.v_motor = t->ch[6];
+	rep.v_shunt = t->ch[7];
+	rep.trigger = t->ch[8];
+	rep.n = t->n;
+	r = wb_analysis_add(c->a, &rep);
+	if (r == 0)
+		r = wb_atical_saturation_count(c->cal, rep.gauge, rep.n,
+		                               wb_analysis_rep(c->a, i)->bias_v, -c->rig->daq.range_v,
+		                               c->rig->daq.range_v, &sat);
+	c->file_rate[i] = t->file_rate_hz;
+	wb_csvtrace_clear(t);
+	if (r < 0) {
+		wb_error("%s: %s", c->paths[i], r == -EINVAL ? wb_analysis_error(c->a) : strerror(-r));
+		c->rc = r == -EINVAL ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+		return r;
+	}
+	c->saturated[i] = sat.samples;
+	return 0;
+}
+
 static void print_table(const struct wb_result *r, const struct wb_filter_settings *fs,
                         char **files, const size_t *saturated, const double *file_rate)
 {
@@ -251,38 +294,24 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		rc = WB_EXIT_FAILURE;
 		goto out;
 	}
-	for (size_t i = 0; i < nfiles; i++) {
-		const char *path = argv[optind + (int)i];
-		struct wb_csvtrace t;
+	{
+		struct add_ctx ctx = { a, cal, rig, saturated, file_rate,
+		                       (const char *const *)argv + optind, 0 };
 		wb_csv_error err;
-		wb_atical_saturation sat;
-		struct wb_rep rep;
-		int r = wb_csvtrace_load(path, setup.rate_hz, &t, &err);
-		if (r < 0) {
-			wb_csv_error_format(&err, path, msg, sizeof(msg));
+		size_t failed = 0;
+		int r = wb_csvtrace_load_all(ctx.paths, nfiles, setup.rate_hz, LOAD_THREADS, add_rep,
+		                             &ctx, &failed, &err);
+		if (r < 0 && ctx.rc == 0) {
+			/* The file could not be read or parsed. */
+			wb_csv_error_format(&err, ctx.paths[failed], msg, sizeof(msg));
 			wb_error("%s", msg);
 			rc = err.error == EBADMSG ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
 			goto out;
 		}
-		for (int k = 0; k < WB_GAUGES; k++)
-			rep.gauge[k] = t.ch[k];
-		rep.v_motor = t.ch[6];
-		rep.v_shunt = t.ch[7];
-		rep.trigger = t.ch[8];
-		rep.n = t.n;
-		r = wb_analysis_add(a, &rep);
-		if (r == 0)
-			r = wb_atical_saturation_count(cal, rep.gauge, rep.n,
-			                               wb_analysis_rep(a, i)->bias_v, -rig->daq.range_v,
-			                               rig->daq.range_v, &sat);
-		file_rate[i] = t.file_rate_hz;
-		wb_csvtrace_clear(&t);
-		if (r < 0) {
-			wb_error("%s: %s", path, r == -EINVAL ? wb_analysis_error(a) : strerror(-r));
-			rc = r == -EINVAL ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+		if (r != 0) {
+			rc = ctx.rc;
 			goto out;
 		}
-		saturated[i] = sat.samples;
 	}
 
 	if (wb_analysis_run(a, &fs, &res) < 0) {

@@ -5,6 +5,7 @@
  */
 #include <errno.h>
 #include <getopt.h>
+#include <malloc.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -138,6 +139,14 @@ int main(int argc, char **argv)
 	};
 	struct wb_globals g = { 0 };
 	int c;
+
+	/* Traces are tens of megabytes, read one after the other: keep freed
+	 * memory for the next one instead of handing it back to the kernel and
+	 * faulting it in again (a third of the time of an analysis), and in one
+	 * arena for the threads that read them. */
+	mallopt(M_MMAP_THRESHOLD, 256 << 20);
+	mallopt(M_TRIM_THRESHOLD, 512 << 20);
+	mallopt(M_ARENA_MAX, 1);
 
 	opterr = 0;
 	/* '+': stop at the subcommand; its options are its own. */

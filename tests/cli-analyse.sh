@@ -1,0 +1,157 @@
+#!/bin/bash
+# SPDX-License-Identifier: GPL-3.0-or-later
+#
+# wingbench analyse as a technician runs it: the golden run as a table, as
+# JSON and with --trace-out; and every kind of bad input (options, rig
+# file, calibration file, CSV repetitions) refused with exit status 2, a
+# message naming the file, line and field on stderr, nothing on stdout and
+# no half-written --trace-out file.
+#
+# Environment: WINGBENCH, WB_GOLDEN; optionally WB_WRAPPER (e.g. valgrind).
+
+set -u
+
+: "${WINGBENCH:?WINGBENCH must name the wingbench command}"
+: "${WB_GOLDEN:?WB_GOLDEN must name the golden data folder}"
+RUN=$WB_GOLDEN/run-wing8235-20hz
+
+wb() {
+	# shellcheck disable=SC2086
+	${WB_WRAPPER:-} "$WINGBENCH" "$@"
+}
+
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/cli-analyse.XXXXXX") || exit 1
+trap 'rm -rf "$tmp"' EXIT INT TERM
+cd "$tmp" || exit 1
+cp "$RUN"/rig.ini "$RUN"/FT90017.cal "$RUN"/rep0[1-3].csv .
+
+failures=0
+checks=0
+fail() {
+	echo "FAIL: $*"
+	failures=$((failures + 1))
+}
+
+# refused STATUS PATTERN ARGS...: wingbench ARGS exits STATUS, says
+# something matching PATTERN (grep -E) on stderr and nothing on stdout.
+refused() {
+	want=$1 pattern=$2
+	shift 2
+	checks=$((checks + 1))
+	wb "$@" >out 2>err
+	st=$?
+	if [ "$st" -ne "$want" ]; then
+		fail "analyse $*: exit $st, expected $want ($(cat err))"
+	elif [ -s out ]; then
+		fail "analyse $*: wrote to stdout on failure"
+	elif ! grep -Eq "$pattern" err; then
+		fail "analyse $*: stderr '$(cat err)' does not match '$pattern'"
+	elif ! grep -q '^wingbench: ' err; then
+		fail "analyse $*: message does not start with 'wingbench: '"
+	fi
+}
+
+REPS="rep01.csv rep02.csv rep03.csv"
+
+# --- a good run -----------------------------------------------------------
+checks=$((checks + 1))
+# shellcheck disable=SC2086
+if ! wb analyse --rig rig.ini --freq 20 $REPS >table 2>err; then
+	fail "analyse of the golden repetitions failed: $(cat err)"
+elif ! grep -q '^mean lift .* N .*95 %' table || ! grep -q 'rep03.csv' table; then
+	fail "table lacks the mean lift or the repetitions: $(cat table)"
+fi
+checks=$((checks + 1))
+# shellcheck disable=SC2086
+if ! wb analyse --rig rig.ini --freq 20 --json --trace-out lift.csv $REPS >json 2>err; then
+	fail "analyse --json failed: $(cat err)"
+else
+	for key in mean_lift_n peak_lift_n min_lift_n rep_mean_lift_n rep_sd_n ci95_n mean_power_w \
+		energy_per_cycle_j lift_per_watt power_loading_g_per_w cycles samples_per_cycle freq_hz; do
+		grep -q "\"$key\":" json || fail "JSON lacks $key"
+	done
+	[ "$(head -1 lift.csv)" = lift_n ] || fail "trace-out header is not lift_n"
+	cycles=$(awk -F': *' '/"cycles":/ { gsub(/,/, "", $2); print $2; exit }' json)
+	m=$(awk -F': *' '/"samples_per_cycle":/ { gsub(/,/, "", $2); print $2; exit }' json)
+	lines=$(($(wc -l <lift.csv) - 1))
+	[ "$lines" -eq $((cycles * m)) ] || fail "trace-out has $lines values, expected $cycles x $m"
+fi
+# The filter options change the peak, never the mean.
+# shellcheck disable=SC2086
+m1=$(wb analyse --rig rig.ini --freq 20 --json $REPS | awk '/"mean_lift_n":/ { print $2; exit }')
+# shellcheck disable=SC2086
+m2=$(wb analyse --rig rig.ini --freq 20 --json --order 2 --atten 20 --cutoff-hz 300 $REPS |
+	awk '/"mean_lift_n":/ { print $2; exit }')
+checks=$((checks + 1))
+[ -n "$m1" ] && [ "$m1" = "$m2" ] || fail "mean lift changed with the filter: $m1 vs $m2"
+
+# --- options ----------------------------------------------------------------
+refused 2 'rig is required' analyse --freq 20 rep01.csv
+refused 2 'freq is required' analyse --rig rig.ini rep01.csv
+refused 2 '\-\-freq: expected a number' analyse --rig rig.ini --freq 20Hz rep01.csv
+refused 2 'no repetition' analyse --rig rig.ini --freq 20
+refused 2 'exclude each other' analyse --rig rig.ini --freq 20 --cutoff-mult 8 --cutoff-hz 100 rep01.csv
+refused 2 'order must be 1\.\.16' analyse --rig rig.ini --freq 20 --order 17 rep01.csv
+refused 2 'half the ensemble rate' analyse --rig rig.ini --freq 20 --cutoff-hz 1500 rep01.csv
+refused 2 'quarter of the sample rate' analyse --rig rig.ini --freq 900 rep01.csv
+refused 2 'unknown option' analyse --rig rig.ini --freq 20 --frob rep01.csv
+rm -f lift2.csv
+refused 2 'half the ensemble rate' analyse --rig rig.ini --freq 20 --cutoff-hz 1500 --trace-out lift2.csv rep01.csv
+checks=$((checks + 1))
+[ ! -e lift2.csv ] || fail "a failed analysis left a --trace-out file"
+
+# --- the rig file ---------------------------------------------------------------
+sed 's/^tare_s = 0.5/tare_s = -1/' rig.ini >bad-range.ini
+refused 2 '^wingbench: bad-range\.ini:[0-9]+: run\.tare_s: ' analyse --rig bad-range.ini --freq 20 rep01.csv
+printf '[run]\ntare_seconds = 1\n' >bad-key.ini
+refused 2 'bad-key\.ini:2: run\.tare_seconds' analyse --rig bad-key.ini --freq 20 rep01.csv
+sed 's/^calibration = .*/calibration = nowhere.cal/' rig.ini >no-cal.ini
+refused 1 'nowhere\.cal' analyse --rig no-cal.ini --freq 20 rep01.csv
+grep -v '^calibration' rig.ini >none.ini
+refused 2 'names no calibration' analyse --rig none.ini --freq 20 rep01.csv
+refused 1 'missing\.ini' analyse --rig missing.ini --freq 20 rep01.csv
+
+# --- the calibration file --------------------------------------------------------
+badcal() { # NAME: a rig file pointing at NAME
+	sed "s/^calibration = .*/calibration = $1/" rig.ini >"$1.ini"
+}
+head -c 900 FT90017.cal >cut.cal
+badcal cut.cal
+refused 2 'cut\.cal:[0-9]+: .*XML' analyse --rig cut.cal.ini --freq 20 rep01.csv
+sed '/Axis Name="Fz"/s/ 0\.34828 / /' FT90017.cal >five.cal
+badcal five.cal
+refused 2 'five\.cal:7: Axis Fz: 5 values, expected 6' analyse --rig five.cal.ini --freq 20 rep01.csv
+grep -v BasicTransform FT90017.cal >nobt.cal
+badcal nobt.cal
+refused 2 'nobt\.cal:[0-9]+: .*BasicTransform' analyse --rig nobt.cal.ini --freq 20 rep01.csv
+sed 's/ForceUnits="N"/ForceUnits="stone"/' FT90017.cal >units.cal
+badcal units.cal
+refused 2 'units\.cal:[0-9]+: .*stone' analyse --rig units.cal.ini --freq 20 rep01.csv
+sed '/Axis Name="Fx"/s/102\.93815/1O2.93815/' FT90017.cal >nonnum.cal
+badcal nonnum.cal
+refused 2 'nonnum\.cal:5: Axis Fx' analyse --rig nonnum.cal.ini --freq 20 rep01.csv
+
+# --- the repetitions ----------------------------------------------------------------
+sed '5s/^\([^,]*\),\([^,]*\),[^,]*,/\1,\2,abc,/' rep01.csv >nonnum.csv
+refused 2 '^wingbench: nonnum\.csv:5: column 3 \(sg1\): expected a number, got "abc"' \
+	analyse --rig rig.ini --freq 20 rep02.csv nonnum.csv
+sed '7s/$/,1/' rep01.csv >ragged.csv
+refused 2 'ragged\.csv:7: row has 11 fields, header has 10' analyse --rig rig.ini --freq 20 ragged.csv
+sed '1s/sg1/sgX/' rep01.csv >header.csv
+refused 2 'header\.csv:1: column 3 \(sgX\): expected column "sg1"' analyse --rig rig.ini --freq 20 header.csv
+sed '100d' rep01.csv >gap.csv
+refused 2 'gap\.csv:100: column 1 \(t_s\): time step' analyse --rig rig.ini --freq 20 gap.csv
+sed '9s/,[^,]*$/,nan/' rep01.csv >nan.csv
+refused 2 'nan\.csv:9: column 10 \(trigger\): expected a finite number' analyse --rig rig.ini --freq 20 nan.csv
+awk -F, -v OFS=, 'NR > 1 { $10 = 0 } { print }' rep01.csv >flat.csv
+refused 2 'flat\.csv: repetition 1: 0 crank trigger edges.*no whole cycle' analyse --rig rig.ini --freq 20 flat.csv
+head -c 0 rep01.csv >empty.csv
+refused 2 'empty\.csv: empty file' analyse --rig rig.ini --freq 20 empty.csv
+head -1 rep01.csv >header-only.csv
+refused 2 'header-only\.csv: no data rows' analyse --rig rig.ini --freq 20 header-only.csv
+head -300 rep01.csv >short.csv
+refused 2 'short\.csv: .*shorter than its tare window' analyse --rig rig.ini --freq 20 short.csv
+refused 1 'gone\.csv: No such file' analyse --rig rig.ini --freq 20 rep01.csv gone.csv
+
+echo "$checks checks, $failures failures"
+[ "$failures" -eq 0 ]
