@@ -83,3 +83,18 @@ add_test_setup('valgrind',
                  '--errors-for-leak-kinds=definite', '--quiet'],
   timeout_multiplier : 20,
   exclude_suites : ['cli', 'scipy'])
+
+# Each public header compiles alone (includes what it needs).
+foreach h : ['filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
+             'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
+             'lib/csv.h', 'lib/csvtrace.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h',
+             'lib/sha256.h', 'lib/trace.h', 'lib/analysis.h']
+  name = h.underscorify()
+  src = configure_file(output : 'header-' + name + '.c',
+    configuration : {'HEADER' : meson.project_source_root() / h},
+    input : 'header.c.in')
+  test('header-' + name, executable('header-' + name, src,
+      include_directories : config_inc, dependencies : [lib_dep],
+      c_args : ['-Werror', '-Wno-pedantic']),
+    suite : 'unit')
+endforeach
