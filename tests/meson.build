@@ -98,3 +98,14 @@ foreach h : ['filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters
       c_args : ['-Werror', '-Wno-pedantic']),
     suite : 'unit')
 endforeach
+
+# Man pages render without a warning.
+groff = find_program('groff', required : false)
+if groff.found()
+  foreach page : ['tools/wingbench.1', 'tools/wingbench-rig.5']
+    test('man-' + page.underscorify(), find_program('sh'),
+      args : ['-c', '! groff -man -z -wall "$1" 2>&1 | grep .', 'sh',
+              meson.project_source_root() / page],
+      suite : 'unit')
+  endforeach
+endif

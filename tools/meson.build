@@ -7,3 +7,5 @@ wingbench_exe = executable('wingbench',
   include_directories : config_inc,
   dependencies : [lib_dep],
   install : true)
+
+install_man('wingbench.1', 'wingbench-rig.5')
