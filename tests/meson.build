@@ -104,7 +104,7 @@ groff = find_program('groff', required : false)
 if groff.found()
   foreach page : ['tools/wingbench.1', 'tools/wingbench-rig.5']
     test('man-' + page.underscorify(), find_program('sh'),
-      args : ['-c', '! groff -man -z -wall "$1" 2>&1 | grep .', 'sh',
+      args : ['-c', '! groff -man -ww -z "$1" 2>&1 | grep .', 'sh',
               meson.project_source_root() / page],
       suite : 'unit')
   endforeach
