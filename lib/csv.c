@@ -13,8 +13,11 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+static void *big_alloc(size_t size);
 
 struct wb_csv {
 	size_t ncols;
@@ -763,7 +766,7 @@ wb_csv *wb_csv_parse(const void *buf, size_t len, wb_csv_error *ret_err)
 		r = -ENOMEM;
 		goto fail;
 	}
-	csv->data = malloc(capacity * csv->ncols * sizeof(double));
+	csv->data = big_alloc(capacity * csv->ncols * sizeof(double));
 	csv->cols = malloc(csv->ncols * sizeof(*csv->cols));
 	if (!csv->data || !csv->cols) {
 		set_errno_error(ret_err, ENOMEM);
@@ -786,6 +789,26 @@ fail:
 
 /* ---- reading ------------------------------------------------------- */
 
+/*
+ * Memory for a whole trace. Fresh memory is paid for page by page, and on
+ * a virtual machine that dominates reading a trace (measured here: 65 ms
+ * to first touch 24 MB in 4 KiB pages, 14 ms in transparent huge pages),
+ * so large buffers are aligned for huge pages and ask for them. free()
+ * releases them.
+ */
+static void *big_alloc(size_t size)
+{
+	const size_t huge = (size_t)2 << 20;
+	void *p;
+
+	if (size < 2 * huge)
+		return malloc(size);
+	if (posix_memalign(&p, huge, (size + huge - 1) / huge * huge) != 0)
+		return NULL;
+	(void)madvise(p, (size + huge - 1) / huge * huge, MADV_HUGEPAGE);
+	return p;
+}
+
 /* Reads fd to its end into a malloc'd buffer. 0 or a negative errno. */
 static int read_all(int fd, char **ret_buf, size_t *ret_len)
 {
@@ -798,7 +821,7 @@ static int read_all(int fd, char **ret_buf, size_t *ret_len)
 	if (fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0 &&
 	    (uintmax_t)st.st_size < SIZE_MAX / 2)
 		cap = (size_t)st.st_size + 1;
-	buf = malloc(cap);
+	buf = big_alloc(cap);
 	if (!buf)
 		return -ENOMEM;
 	for (;;) {

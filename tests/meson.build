@@ -21,6 +21,7 @@ unit_tests = [
   'sha256',
   'trace',
   'analysis',
+  'store',
 ]
 
 foreach t : unit_tests
@@ -47,6 +48,16 @@ if python3_ref.found()
   test('golden-run', python3_ref,
     args : [files('golden-run.py')],
     suite : 'golden', env : test_env, depends : wingbench_exe, timeout : 300)
+endif
+
+# The trace format's document is enough to read a trace: an independent
+# NumPy reader and the document's own recipe, on a seed trace.
+if python3_ref.found()
+  test('read-trace-seeds', python3_ref,
+    args : [files('read_trace.py'), '--check-recipe',
+            meson.project_source_root() / 'schemas' / 'trace-format.md',
+            meson.current_source_dir() / 'fuzz' / 'corpus-trace' / 'closed-9ch.wbt'],
+    suite : 'unit', timeout : 60)
 endif
 
 # Command-line tests: the installed command as a technician uses it.

@@ -10,6 +10,7 @@ fuzz_targets = [
   ['csv', files('../../lib/csv.c')],
   ['atical', files('../../lib/atical.c', '../../lib/csv.c')],
   ['rig', files('../../lib/rig.c', '../../lib/csv.c')],
+  ['trace', files('../../lib/trace.c', '../../lib/sha256.c')],
 ]
 
 fuzz_libfuzzer = cc.get_id() == 'clang' and cc.links('''

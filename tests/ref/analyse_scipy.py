@@ -87,11 +87,10 @@ def rising_edges(x, thr, start):
 
 
 def phase_normalise(x, edges, M):
-    out = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        p = a + (b - a) * np.arange(M) / M
-        out.append(np.interp(p, np.arange(len(x)), x))
-    return np.array(out)
+    """Every whole cycle between consecutive edges to M points (cycles x M)."""
+    a, b = edges[:-1, None], edges[1:, None]
+    p = a + (b - a) * np.arange(M)[None, :] / M
+    return np.interp(p.ravel(), np.arange(len(x)), x).reshape(len(a), M)
 
 
 def main():
