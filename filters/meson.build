@@ -12,10 +12,10 @@ filters_src = files(
 
 libwbfilters = static_library('wbfilters', filters_src,
   include_directories : config_inc,
-  dependencies : [m_dep, liquid_dep, soxr_dep],
+  dependencies : [m_dep, liquid_dep, soxr_dep, threads_dep],
   gnu_symbol_visibility : 'hidden')
 
 filters_dep = declare_dependency(
   link_with : libwbfilters,
   include_directories : include_directories('.'),
-  dependencies : [m_dep, liquid_dep, soxr_dep])
+  dependencies : [m_dep, liquid_dep, soxr_dep, threads_dep])

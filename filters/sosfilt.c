@@ -7,6 +7,7 @@
  *   z1 = b2 x - a2 y
  */
 #include <errno.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -123,6 +124,11 @@ struct wb_filtfilt {
 	size_t settle;
 	size_t cap;     /* doubles in work */
 	double *work;   /* LANES-interleaved extension, or one cyclic signal */
+	/* More workers for wb_filtfilt_run_multi, each with its own buffer of
+	 * lanes_len doubles. */
+	unsigned threads;
+	size_t lanes_len;
+	double *extra[WB_FILTFILT_MAX_THREADS - 1];
 };
 
 wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
@@ -154,6 +160,8 @@ wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
 	/* A cyclic extension is whole periods of at least 'settle' samples,
 	 * so less than settle + n on each side. */
 	lanes_len = LANES * (max_n + 2 * z->padlen);
+	z->lanes_len = lanes_len;
+	z->threads = 1;
 	cyclic_len = 3 * max_n + 2 * z->settle;
 	z->cap = lanes_len > cyclic_len ? lanes_len : cyclic_len;
 	z->work = aligned_alloc(sizeof(v4), (z->cap * sizeof(double) + sizeof(v4) - 1) /
@@ -168,10 +176,29 @@ wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
 wb_filtfilt *wb_filtfilt_free(wb_filtfilt *z)
 {
 	if (z) {
+		for (unsigned i = 0; i + 1 < z->threads; i++)
+			free(z->extra[i]);
 		free(z->work);
 		free(z);
 	}
 	return NULL;
+}
+
+int wb_filtfilt_set_threads(wb_filtfilt *z, unsigned threads)
+{
+	if (threads < 1 || threads > WB_FILTFILT_MAX_THREADS)
+		return -EINVAL;
+	for (unsigned i = z->threads; i < threads; i++) {
+		z->extra[i - 1] = aligned_alloc(sizeof(v4), z->lanes_len * sizeof(double));
+		if (!z->extra[i - 1]) {
+			z->threads = i;
+			return -ENOMEM;
+		}
+	}
+	for (unsigned i = threads; i < z->threads; i++)
+		free(z->extra[i - 1]);
+	z->threads = threads;
+	return 0;
 }
 
 size_t wb_filtfilt_padlen(const wb_filtfilt *z)
@@ -258,46 +285,89 @@ static void fill_lane(double *wd, size_t l, const double *x, size_t n, size_t pa
 		wd[i * LANES + l] = xn - x[n - 2 - (i - pad - n)];
 }
 
+/* One group of up to LANES channels through both passes, in buffer wd. */
+static void run_group(const struct sections *sec, double *wd, const double *const *x,
+                      double *const *y, size_t lanes, size_t n, size_t pad)
+{
+	v4 *w = (v4 *)wd;
+	v4 st[WB_CHEBY2_MAX_SECTIONS][2];
+	size_t len = n + 2 * pad, ntiles = (len + TILE - 1) / TILE;
+
+	/* Forward, a tile at a time while it is in cache: extend, then
+	 * filter. */
+	for (size_t t = 0; t < ntiles; t++) {
+		size_t lo = t * TILE, hi = lo + TILE < len ? lo + TILE : len;
+		if (lanes < LANES)
+			memset(w + lo, 0, (hi - lo) * sizeof(*w));
+		for (size_t l = 0; l < lanes; l++)
+			fill_lane(wd, l, x[l], n, pad, lo, hi);
+		if (t == 0)
+			steady_lanes(sec, &w[0], st);
+		run_sections(sec, w, lo, hi, st, false);
+	}
+	/* Backward from the end, cropping into y as each tile is done. */
+	steady_lanes(sec, &w[len - 1], st);
+	for (size_t t = ntiles; t-- > 0;) {
+		size_t lo = t * TILE, hi = lo + TILE < len ? lo + TILE : len;
+		run_sections(sec, w, lo, hi, st, true);
+		size_t a = lo > pad ? lo : pad, b = hi < pad + n ? hi : pad + n;
+		for (size_t l = 0; l < lanes; l++)
+			for (size_t i = a; i < b; i++)
+				y[l][i - pad] = wd[i * LANES + l];
+	}
+}
+
+struct worker {
+	const wb_filtfilt *z;
+	double *wd;
+	const double *const *x;
+	double *const *y;
+	size_t nch, n, pad, first, step; /* groups first, first + step, ... */
+};
+
+static void *run_groups(void *p)
+{
+	const struct worker *k = p;
+	for (size_t g = k->first; g * LANES < k->nch; g += k->step) {
+		size_t c0 = g * LANES, lanes = k->nch - c0 < LANES ? k->nch - c0 : LANES;
+		run_group(&k->z->sec, k->wd, k->x + c0, k->y + c0, lanes, k->n, k->pad);
+	}
+	return NULL;
+}
+
 int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
                           double *const *y, size_t nch, size_t n)
 {
-	v4 *w = (v4 *)z->work;
-	double *wd = z->work;
-	v4 st[WB_CHEBY2_MAX_SECTIONS][2];
-	size_t pad, len, ntiles;
+	struct worker k[WB_FILTFILT_MAX_THREADS];
+	pthread_t tid[WB_FILTFILT_MAX_THREADS];
+	size_t groups = (nch + LANES - 1) / LANES, pad;
+	unsigned nt = 1, started = 0;
 
 	if (n == 0 || n > z->max_n || !x || !y)
 		return -EINVAL;
 	pad = n > z->padlen ? z->padlen : n - 1;
-	len = n + 2 * pad;
-	ntiles = (len + TILE - 1) / TILE;
-
-	for (size_t c0 = 0; c0 < nch; c0 += LANES) {
-		size_t lanes = nch - c0 < LANES ? nch - c0 : LANES;
-
-		/* Forward, a tile at a time while it is in cache: extend,
-		 * then filter. */
-		for (size_t t = 0; t < ntiles; t++) {
-			size_t lo = t * TILE, hi = lo + TILE < len ? lo + TILE : len;
-			if (lanes < LANES)
-				memset(w + lo, 0, (hi - lo) * sizeof(*w));
-			for (size_t l = 0; l < lanes; l++)
-				fill_lane(wd, l, x[c0 + l], n, pad, lo, hi);
-			if (t == 0)
-				steady_lanes(&z->sec, &w[0], st);
-			run_sections(&z->sec, w, lo, hi, st, false);
-		}
-		/* Backward from the end, cropping into y as each tile is done. */
-		steady_lanes(&z->sec, &w[len - 1], st);
-		for (size_t t = ntiles; t-- > 0;) {
-			size_t lo = t * TILE, hi = lo + TILE < len ? lo + TILE : len;
-			run_sections(&z->sec, w, lo, hi, st, true);
-			size_t a = lo > pad ? lo : pad, b = hi < pad + n ? hi : pad + n;
-			for (size_t l = 0; l < lanes; l++)
-				for (size_t i = a; i < b; i++)
-					y[c0 + l][i - pad] = wd[i * LANES + l];
+	if (z->threads > 1 && groups > 1)
+		nt = groups < z->threads ? (unsigned)groups : z->threads;
+	for (unsigned t = 0; t < nt; t++)
+		k[t] = (struct worker){ z, t ? z->extra[t - 1] : z->work, x, y, nch, n, pad, t, nt };
+	/* Workers for all but the first share; a worker that cannot start
+	 * leaves its share to this thread. */
+	for (unsigned t = 1; t < nt; t++) {
+		if (pthread_create(&tid[t], NULL, run_groups, &k[t]) != 0)
+			break;
+		started = t;
+	}
+	if (started + 1 < nt) {
+		/* Not every worker started: this thread takes the groups of
+		 * those that did not, one worker's share at a time. */
+		for (unsigned t = started + 1; t < nt; t++) {
+			k[t].wd = z->work;
+			run_groups(&k[t]);
 		}
 	}
+	run_groups(&k[0]);
+	for (unsigned t = 1; t <= started; t++)
+		pthread_join(tid[t], NULL);
 	return 0;
 }
 

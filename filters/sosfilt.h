@@ -59,8 +59,18 @@ int wb_filtfilt_run(wb_filtfilt *z, const double *x, double *y, size_t n);
 
 /*
  * The same over several channels at once (nch arrays of n samples); faster
- * than one at a time. y[c] may be x[c].
+ * than one at a time, and spread over the threads set below, four
+ * channels a thread. y[c] may be x[c].
  */
+#define WB_FILTFILT_MAX_THREADS 8
+
+/*
+ * Lets wb_filtfilt_run_multi use up to threads (1..8) threads; each beyond
+ * the first gets a work buffer now (no allocation while running).
+ * Returns 0, -EINVAL, or -ENOMEM (then fewer threads are set).
+ */
+int wb_filtfilt_set_threads(wb_filtfilt *z, unsigned threads);
+
 int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
                           double *const *y, size_t nch, size_t n);
 

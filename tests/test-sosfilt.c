@@ -289,6 +289,10 @@ static void test_zero_phase_edges(void **state)
 	assert_int_equal(wb_filtfilt_run_cyclic(z, x, y, 100, 30), -EINVAL);
 	assert_int_equal(wb_filtfilt_run_cyclic(z, x, y, 0, 10), -EINVAL);
 	assert_null(wb_filtfilt_new(f, 0));
+	assert_int_equal(wb_filtfilt_set_threads(z, 0), -EINVAL);
+	assert_int_equal(wb_filtfilt_set_threads(z, WB_FILTFILT_MAX_THREADS + 1), -EINVAL);
+	assert_int_equal(wb_filtfilt_set_threads(z, 3), 0);
+	assert_int_equal(wb_filtfilt_set_threads(z, 1), 0);
 	assert_null(wb_filtfilt_free(NULL));
 	wb_filtfilt_free(z);
 
@@ -308,10 +312,12 @@ static void test_zero_phase_multi(void **state)
 	const double *xp[CH];
 	double *yp[CH];
 
-	for (int c = 0; c < 10; c++) {
+	for (int c = 0; c < 20; c++) {
 		wb_cheby2 *f = random_design();
 		wb_filtfilt *z = wb_filtfilt_new(f, N);
 		size_t nch = tu_int(1, CH), n = tu_int(1, N);
+		/* Any number of threads gives the same, bit for bit. */
+		assert_int_equal(wb_filtfilt_set_threads(z, tu_int(1, 4)), 0);
 		for (size_t k = 0; k < nch; k++) {
 			for (size_t i = 0; i < n; i++)
 				x[k][i] = tu_gauss() + (double)k;

@@ -216,6 +216,10 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 		ff = wb_filtfilt_new(design, nrows);
 		if (!ff)
 			goto fail_errno;
+		/* Four columns a thread, on the processors there are. */
+		long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+		wb_filtfilt_set_threads(ff, cpus < 1 ? 1 : cpus > WB_FILTFILT_MAX_THREADS ?
+		                                           WB_FILTFILT_MAX_THREADS : (unsigned)cpus);
 		int r = wb_filtfilt_run_multi(ff, (const double *const *)x, x, nx,
 		                              nrows);
 		if (r < 0) {

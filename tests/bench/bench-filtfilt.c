@@ -6,8 +6,9 @@
  *
  *   build/tests/bench/bench-filtfilt [SAMPLES]
  *
- * Prints samples per second of each, the ratio, and the largest
- * difference between the two outputs.
+ * Prints samples per second of each (wingbench on one thread and on every
+ * processor, SciPy on one), the ratio, and the largest difference between
+ * the two outputs. Best of three runs each.
  */
 #include <math.h>
 #include <stdint.h>
@@ -78,16 +79,25 @@ int main(int argc, char **argv)
 	}
 	f = wb_cheby2_new(ORDER, ATTEN_DB, STOPBAND_HZ, RATE_HZ);
 	z = wb_filtfilt_new(f, n);
-	if (!z) {
+	long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+	unsigned threads = cpus < 1 ? 1 : cpus > WB_FILTFILT_MAX_THREADS ? WB_FILTFILT_MAX_THREADS : (unsigned)cpus;
+	if (!z || wb_filtfilt_set_threads(z, threads) < 0) {
 		perror("bench-filtfilt");
 		return 1;
 	}
-	for (int r = 0; r < 3; r++) {
-		double t = now();
-		wb_filtfilt_run_multi(z, xp, yp, CHANNELS, n);
-		t = now() - t;
-		if (t < best)
-			best = t;
+	/* One thread, then every processor. */
+	double best1 = INFINITY;
+	for (int pass = 0; pass < 2; pass++) {
+		wb_filtfilt_set_threads(z, pass ? threads : 1);
+		for (int r = 0; r < 3; r++) {
+			double t = now();
+			wb_filtfilt_run_multi(z, xp, yp, CHANNELS, n);
+			t = now() - t;
+			if (pass == 0 && t < best1)
+				best1 = t;
+			if (pass == 1 && t < best)
+				best = t;
+		}
 	}
 
 	fd = mkstemp(in);
@@ -122,7 +132,8 @@ int main(int argc, char **argv)
 	}
 	printf("zero-phase Chebyshev II, order %d, As %g dB, edge %g Hz at %g Hz; %d channels x %zu samples\n",
 	       ORDER, ATTEN_DB, STOPBAND_HZ, RATE_HZ, CHANNELS, n);
-	printf("wingbench  %8.4f s  %8.2f Msamples/s\n", best, total / best / 1e6);
+	printf("wingbench  %8.4f s  %8.2f Msamples/s  (1 thread)\n", best1, total / best1 / 1e6);
+	printf("wingbench  %8.4f s  %8.2f Msamples/s  (%u threads)\n", best, total / best / 1e6, threads);
 	printf("scipy      %8.4f s  %8.2f Msamples/s\n", scipy_s, total / scipy_s / 1e6);
 	printf("ratio      %8.2f x   (target >= 5)\n", scipy_s / best);
 	printf("max |wingbench - scipy| = %.3g of peak\n", err / peak);
