@@ -153,5 +153,32 @@ head -300 rep01.csv >short.csv
 refused 2 'short\.csv: .*shorter than its tare window' analyse --rig rig.ini --freq 20 short.csv
 refused 1 'gone\.csv: No such file' analyse --rig rig.ini --freq 20 rep01.csv gone.csv
 
+# --- trace files ---------------------------------------------------------------------
+# The daemon's own trace files give the same numbers as the CSVs they hold;
+# damaged or cut-short ones are refused, a cut-short one used on request.
+if [ -n "${CSV2TRACE:-}" ]; then
+	for r in rep01 rep02 rep03; do
+		"$CSV2TRACE" $r.csv $r.wbt || fail "csv2trace $r.csv"
+	done
+	# shellcheck disable=SC2086
+	a=$(wb analyse --rig rig.ini --freq 20 --json $REPS | grep -v '"file"')
+	b=$(wb analyse --rig rig.ini --freq 20 --json rep01.wbt rep02.wbt rep03.wbt | grep -v '"file"')
+	checks=$((checks + 1))
+	[ -n "$a" ] && [ "$a" = "$b" ] || fail "trace files do not give the CSVs' results"
+	head -c 400000 rep02.wbt >cut.wbt
+	refused 2 'cut\.wbt: truncated after block [0-9]+ of an unclosed trace.*allow-truncated' \
+		analyse --rig rig.ini --freq 20 rep01.wbt cut.wbt
+	checks=$((checks + 1))
+	wb analyse --rig rig.ini --freq 20 --allow-truncated rep01.wbt cut.wbt >out 2>err ||
+		fail "--allow-truncated refused a cut-short trace: $(cat err)"
+	cp rep02.wbt flip.wbt
+	chmod u+w flip.wbt
+	printf '\125' | dd of=flip.wbt bs=1 seek=300000 conv=notrunc 2>/dev/null
+	refused 2 'flip\.wbt: .*block [0-9]+ at byte [0-9]+: checksum mismatch' \
+		analyse --rig rig.ini --freq 20 --allow-truncated rep01.wbt flip.wbt
+	head -c 100 rep01.wbt >header.wbt
+	refused 2 'header\.wbt: ' analyse --rig rig.ini --freq 20 header.wbt
+fi
+
 echo "$checks checks, $failures failures"
 [ "$failures" -eq 0 ]

@@ -61,6 +61,9 @@ if python3_ref.found()
 endif
 
 # Command-line tests: the installed command as a technician uses it.
+csv2trace = executable('csv2trace', 'csv2trace.c',
+  include_directories : config_inc, dependencies : [lib_dep])
+test_env.set('CSV2TRACE', csv2trace.full_path())
 cli_tests = [
   'filter',
   'calibration',
@@ -69,7 +72,7 @@ cli_tests = [
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),
-    suite : 'cli', env : test_env, depends : wingbench_exe, timeout : 300)
+    suite : 'cli', env : test_env, depends : [wingbench_exe, csv2trace], timeout : 300)
 endforeach
 
 # Cross-checks against SciPy on cases generated across the working range.
@@ -98,7 +101,7 @@ add_test_setup('valgrind',
 # Each public header compiles alone (includes what it needs).
 foreach h : ['filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
              'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
-             'lib/csv.h', 'lib/csvtrace.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h',
+             'lib/csv.h', 'lib/repfile.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h',
              'lib/sha256.h', 'lib/trace.h', 'lib/analysis.h']
   name = h.underscorify()
   src = configure_file(output : 'header-' + name + '.c',

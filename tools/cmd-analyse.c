@@ -15,16 +15,17 @@
 #include "analysis.h"
 #include "atical.h"
 #include "commands.h"
-#include "csvtrace.h"
+#include "repfile.h"
 #include "rig.h"
 
 static void usage(FILE *f)
 {
 	fputs("usage: wingbench analyse --rig FILE --freq HZ [--order N] [--atten DB]\n"
 	      "                         [--cutoff-mult M | --cutoff-hz HZ] [--json]\n"
-	      "                         [--trace-out FILE] REP.csv...\n"
+	      "                         [--trace-out FILE] [--allow-truncated] REP...\n"
 	      "\n"
-	      "Analyses one run's repetitions (CSV: t_s,sg0..sg5,v_motor,v_shunt,trigger):\n"
+	      "Analyses one run's repetitions, CSV files (t_s,sg0..sg5,v_motor,v_shunt,trigger)\n"
+	      "or the daemon's trace files:\n"
 	      "tare, calibration, lift and power, crank cycles, phase-normalisation,\n"
 	      "ensemble average, zero-phase Chebyshev II over the cycle-locked ensemble.\n"
 	      "\n"
@@ -37,8 +38,10 @@ static void usage(FILE *f)
 	      "  --json             one JSON document with the results on standard output\n"
 	      "  --trace-out FILE   write the filtered ensemble-averaged lift, one value a line\n"
 	      "                     under the header lift_n\n"
+	      "  --allow-truncated  analyse a trace cut short while recording up to its last\n"
+	      "                     whole block instead of refusing it\n"
 	      "\n"
-	      "CSV files recorded at another rate than the rig's are converted with libsoxr.\n",
+	      "Files recorded at another rate than the rig's are converted with libsoxr.\n",
 	      f);
 }
 
@@ -89,7 +92,7 @@ struct add_ctx {
 };
 
 /* Steps 1-5 for one repetition, and its saturated samples. */
-static int add_rep(size_t i, struct wb_csvtrace *t, void *user)
+static int add_rep(size_t i, struct wb_repfile *t, void *user)
 {
 	struct add_ctx *c = user;
 	wb_atical_saturation sat;
@@ -108,7 +111,7 @@ static int add_rep(size_t i, struct wb_csvtrace *t, void *user)
 		                               wb_analysis_rep(c->a, i)->bias_v, -c->rig->daq.range_v,
 		                               c->rig->daq.range_v, &sat);
 	c->file_rate[i] = t->file_rate_hz;
-	wb_csvtrace_clear(t);
+	wb_repfile_clear(t);
 	if (r < 0) {
 		wb_error("%s: %s", c->paths[i], r == -EINVAL ? wb_analysis_error(c->a) : strerror(-r));
 		c->rc = r == -EINVAL ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
@@ -155,7 +158,8 @@ static void print_table(const struct wb_result *r, const struct wb_filter_settin
 
 int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 {
-	enum { OPT_RIG = 256, OPT_FREQ, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ, OPT_JSON, OPT_TRACE };
+	enum { OPT_RIG = 256, OPT_FREQ, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ, OPT_JSON, OPT_TRACE,
+	       OPT_TRUNC };
 	static const struct option options[] = {
 		{ "rig", required_argument, NULL, OPT_RIG },
 		{ "freq", required_argument, NULL, OPT_FREQ },
@@ -165,13 +169,14 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		{ "cutoff-hz", required_argument, NULL, OPT_HZ },
 		{ "json", no_argument, NULL, OPT_JSON },
 		{ "trace-out", required_argument, NULL, OPT_TRACE },
+		{ "allow-truncated", no_argument, NULL, OPT_TRUNC },
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
 	const char *rig_path = NULL, *trace_out = NULL;
 	double freq = 0, opt_atten = 0, opt_mult = 0, opt_hz = 0;
 	unsigned opt_order = 0;
-	bool json = false;
+	bool json = false, allow_truncated = false;
 	wb_rig *rig = NULL;
 	wb_atical *cal = NULL;
 	wb_analysis *a = NULL;
@@ -214,6 +219,9 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 			break;
 		case OPT_TRACE:
 			trace_out = optarg;
+			break;
+		case OPT_TRUNC:
+			allow_truncated = true;
 			break;
 		case 'h':
 			usage(stdout);
@@ -299,7 +307,9 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		                       (const char *const *)argv + optind, 0 };
 		wb_csv_error err;
 		size_t failed = 0;
-		int r = wb_csvtrace_load_all(ctx.paths, nfiles, setup.rate_hz, LOAD_THREADS, add_rep,
+		int r = wb_repfile_load_all(ctx.paths, nfiles, setup.rate_hz,
+		                            allow_truncated ? WB_REPFILE_ALLOW_TRUNCATED : 0,
+		                            LOAD_THREADS, add_rep,
 		                             &ctx, &failed, &err);
 		if (r < 0 && ctx.rc == 0) {
 			/* The file could not be read or parsed. */
