@@ -318,6 +318,7 @@ static void test_bad_input(void **state)
 	rp = rep_of(&g);
 	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
 	assert_non_null(strstr(wb_analysis_error(a), "no whole cycle"));
+	free_rep(&g);
 
 	/* A NaN sample. */
 	make_rep(&t, 0.5, 3, 0, &g);
