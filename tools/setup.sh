@@ -3,7 +3,8 @@
 # need, configures and builds, then runs what was asked for.
 #
 #   tools/setup.sh            install and build only
-#   tools/setup.sh demo       ... then run the main job on the simulated rig
+#   tools/setup.sh demo       ... then run the main job: until the daemon
+#                             exists, the analysis of the golden run
 #   tools/setup.sh test       ... then run the whole test suite (normal and
 #                             ASan+UBSan builds) and print "N passed, N failed"
 #
@@ -78,7 +79,10 @@ case "${1:-}" in
 "")
 	;;
 demo)
-	exec build/tools/wingbench demo
+	run=$(cd "$top/.." && pwd)/shared/golden/run-wing8235-20hz
+	[ -d "$run" ] || { echo "setup: no golden run at $run (../shared beside the checkout)" >&2; exit 1; }
+	echo "wingbench analyse: Wing8235, veins [0.5, 0.8] mm, 20 Hz, ten repetitions" >&2
+	exec build/tools/wingbench analyse --rig "$run/rig.ini" --freq 20 "$run"/rep*.csv
 	;;
 test)
 	rc=0
