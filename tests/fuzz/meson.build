@@ -22,8 +22,7 @@ fuzz_libfuzzer = cc.get_id() == 'clang' and cc.links('''
 
 foreach f : fuzz_targets
   name = 'fuzz-' + f[0]
-  driver = executable(name, name + '.c',
-    c_args : ['-DWB_FUZZ_DRIVER'],
+  driver = executable(name, name + '.c', 'replay.c',
     include_directories : config_inc,
     dependencies : [lib_dep])
   test(name, driver,
