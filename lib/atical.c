@@ -23,6 +23,7 @@
 #include <unistd.h>
 
 #include "atical.h"
+#include "readfile.h"
 #include "csv.h"
 
 /* ---- units ---------------------------------------------------------- */
@@ -915,66 +916,33 @@ static void errno_error(wb_atical_error *ret_err, int e)
 wb_atical *wb_atical_read_file(const char *path, unsigned index,
                                wb_atical_error *ret_err)
 {
-	/* one byte more than allowed, so that a longer file is seen */
-	const size_t cap = (size_t)WB_ATICAL_MAX_BYTES + 1;
 	wb_atical *cal = NULL;
 	char *buf = NULL;
-	size_t len = 0, size = 0;
-	int fd = -1, e;
+	size_t len = 0;
+	int e, r;
 
-	fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY);
-	if (fd < 0)
-		goto fail_errno;
-	struct stat st;
-	if (fstat(fd, &st) < 0)
-		goto fail_errno;
-	if (S_ISDIR(st.st_mode)) {
-		errno = EISDIR;
-		goto fail_errno;
+	/* One byte more than allowed, so that the parser says a longer file
+	 * is too large; much longer ones are not read to their end. */
+	r = wb_read_file(path, (size_t)WB_ATICAL_MAX_BYTES + 1, &buf, &len);
+	if (r == -EFBIG) {
+		wb_atical_error err = { .error = EBADMSG };
+		snprintf(err.message, sizeof(err.message),
+		         "%zu bytes: too large for a calibration file (at most %u)",
+		         (size_t)WB_ATICAL_MAX_BYTES + 1, WB_ATICAL_MAX_BYTES);
+		set_error(ret_err, &err);
+		errno = EBADMSG;
+		return NULL;
 	}
-	size = S_ISREG(st.st_mode) && st.st_size > 0 && (uintmax_t)st.st_size < cap
-	               ? (size_t)st.st_size + 1
-	               : 64 * 1024;
-	buf = malloc(size);
-	if (!buf)
-		goto fail_errno;
-	for (;;) {
-		if (len == size) {
-			if (size >= cap)
-				break;
-			size_t ns = size * 2 > cap ? cap : size * 2;
-			char *nb = realloc(buf, ns);
-			if (!nb)
-				goto fail_errno;
-			buf = nb;
-			size = ns;
-		}
-		ssize_t n = read(fd, buf + len, size - len);
-		if (n < 0) {
-			if (errno == EINTR)
-				continue;
-			goto fail_errno;
-		}
-		if (n == 0)
-			break;
-		len += (size_t)n;
+	if (r < 0) {
+		errno_error(ret_err, -r);
+		errno = -r;
+		return NULL;
 	}
-	close(fd);
-	fd = -1;
 	cal = wb_atical_parse(buf, len, index, ret_err);
 	e = errno;
 	free(buf);
 	errno = e;
 	return cal;
-
-fail_errno:
-	e = errno ? errno : EIO;
-	errno_error(ret_err, e);
-	if (fd >= 0)
-		close(fd);
-	free(buf);
-	errno = e;
-	return NULL;
 }
 
 int wb_atical_error_format(const wb_atical_error *err, const char *file,

@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "csv.h"
+#include "readfile.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -16,8 +17,6 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-static void *big_alloc(size_t size);
 
 struct wb_csv {
 	size_t ncols;
@@ -766,7 +765,7 @@ wb_csv *wb_csv_parse(const void *buf, size_t len, wb_csv_error *ret_err)
 		r = -ENOMEM;
 		goto fail;
 	}
-	csv->data = big_alloc(capacity * csv->ncols * sizeof(double));
+	csv->data = wb_big_alloc(capacity * csv->ncols * sizeof(double));
 	csv->cols = malloc(csv->ncols * sizeof(*csv->cols));
 	if (!csv->data || !csv->cols) {
 		set_errno_error(ret_err, ENOMEM);
@@ -789,72 +788,6 @@ fail:
 
 /* ---- reading ------------------------------------------------------- */
 
-/*
- * Memory for a whole trace. Fresh memory is paid for page by page, and on
- * a virtual machine that dominates reading a trace (measured here: 65 ms
- * to first touch 24 MB in 4 KiB pages, 14 ms in transparent huge pages),
- * so large buffers are aligned for huge pages and ask for them. free()
- * releases them.
- */
-static void *big_alloc(size_t size)
-{
-	const size_t huge = (size_t)2 << 20;
-	void *p;
-
-	if (size < 2 * huge)
-		return malloc(size);
-	if (posix_memalign(&p, huge, (size + huge - 1) / huge * huge) != 0)
-		return NULL;
-	(void)madvise(p, (size + huge - 1) / huge * huge, MADV_HUGEPAGE);
-	return p;
-}
-
-/* Reads fd to its end into a malloc'd buffer. 0 or a negative errno. */
-static int read_all(int fd, char **ret_buf, size_t *ret_len)
-{
-	struct stat st;
-	size_t cap = 64 * 1024, len = 0;
-	char *buf;
-
-	/* A regular file tells its size: one allocation, one read (and one
-	 * more to see the end). */
-	if (fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0 &&
-	    (uintmax_t)st.st_size < SIZE_MAX / 2)
-		cap = (size_t)st.st_size + 1;
-	buf = big_alloc(cap);
-	if (!buf)
-		return -ENOMEM;
-	for (;;) {
-		if (len == cap) {
-			if (cap > SIZE_MAX / 2)
-				goto fail_nomem;
-			char *nb = realloc(buf, cap * 2);
-			if (!nb)
-				goto fail_nomem;
-			buf = nb;
-			cap *= 2;
-		}
-		ssize_t n = read(fd, buf + len, cap - len);
-		if (n < 0) {
-			if (errno == EINTR)
-				continue;
-			int e = errno;
-			free(buf);
-			return -e;
-		}
-		if (n == 0)
-			break;
-		len += (size_t)n;
-	}
-	*ret_buf = buf;
-	*ret_len = len;
-	return 0;
-
-fail_nomem:
-	free(buf);
-	return -ENOMEM;
-}
-
 wb_csv *wb_csv_read_fd(int fd, wb_csv_error *ret_err)
 {
 	char *buf = NULL;
@@ -862,7 +795,7 @@ wb_csv *wb_csv_read_fd(int fd, wb_csv_error *ret_err)
 	wb_csv *csv;
 	int r;
 
-	r = read_all(fd, &buf, &len);
+	r = wb_read_fd(fd, SIZE_MAX / 2, &buf, &len);
 	if (r < 0) {
 		set_errno_error(ret_err, -r);
 		errno = -r;

@@ -5,6 +5,7 @@ lib_src = files(
   'csv.c',
   'repfile.c',
   'linkage.c',
+  'readfile.c',
   'rig.c',
   'sha256.c',
   'store.c',

@@ -35,6 +35,7 @@
 #include <unistd.h>
 
 #include "csv.h"
+#include "readfile.h"
 #include "rig.h"
 
 #define FILE_MAX ((size_t)1 << 20)
@@ -1003,7 +1004,6 @@ wb_rig *wb_rig_read_file(const char *path, wb_rig_error *ret_err)
 {
 	wb_rig_error e;
 	char *buf = NULL, *folder = NULL, *dir = NULL;
-	int fd = -1;
 	size_t len = 0;
 
 	memset(&e, 0, sizeof(e));
@@ -1011,52 +1011,18 @@ wb_rig *wb_rig_read_file(const char *path, wb_rig_error *ret_err)
 		fill_error(&e, "", EINVAL, 0, NULL, "no file given");
 		goto fail;
 	}
-	fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY);
-	if (fd < 0)
-		goto fail_errno;
-	struct stat st;
-	if (fstat(fd, &st) < 0)
-		goto fail_errno;
-	if (S_ISDIR(st.st_mode)) {
-		errno = EISDIR;
-		goto fail_errno;
-	}
-	/* Read to the end (a pipe or /dev/stdin has no size), at most
-	 * FILE_MAX. */
-	size_t cap = 4096;
-	buf = malloc(cap);
-	if (!buf)
-		goto fail_errno;
-	for (;;) {
-		if (len == cap) {
-			if (cap > FILE_MAX) {
-				fill_error(&e, path, EFBIG, 0, NULL,
-				           "larger than %zu bytes: not a rig file", FILE_MAX);
-				goto fail;
-			}
-			char *nb = realloc(buf, cap * 2);
-			if (!nb)
-				goto fail_errno;
-			buf = nb;
-			cap *= 2;
+	{
+		int r = wb_read_file(path, FILE_MAX, &buf, &len);
+		if (r == -EFBIG) {
+			fill_error(&e, path, EFBIG, 0, NULL, "larger than %zu bytes: not a rig file",
+			           FILE_MAX);
+			goto fail;
 		}
-		ssize_t n = read(fd, buf + len, cap - len);
-		if (n < 0) {
-			if (errno == EINTR)
-				continue;
+		if (r < 0) {
+			errno = -r;
 			goto fail_errno;
 		}
-		if (n == 0)
-			break;
-		len += (size_t)n;
 	}
-	if (len > FILE_MAX) {
-		fill_error(&e, path, EFBIG, 0, NULL, "larger than %zu bytes: not a rig file",
-		           FILE_MAX);
-		goto fail;
-	}
-	close(fd);
-	fd = -1;
 
 	folder = folder_of(path);
 	if (!folder)
@@ -1076,8 +1042,6 @@ wb_rig *wb_rig_read_file(const char *path, wb_rig_error *ret_err)
 fail_errno:
 	fill_error(&e, path, errno ? errno : EIO, 0, NULL, "%s", strerror(errno ? errno : EIO));
 fail:
-	if (fd >= 0)
-		close(fd);
 	free(buf);
 	free(folder);
 	free(dir);

@@ -3,6 +3,7 @@
  * Trace files: writer and reader of schemas/trace-format.md. The document
  * is the reference; the comments here say why the code does what it does.
  */
+#include "readfile.h"
 #include "trace.h"
 
 #include <errno.h>
@@ -959,73 +960,21 @@ fail:
 	return NULL;
 }
 
-/* The whole of fd, to its end (which may have moved since fstat: a trace
- * being written grows). */
-static int read_all(int fd, uint8_t **ret_buf, size_t *ret_len)
-{
-	struct stat st;
-	uint8_t *buf = NULL;
-	size_t len = 0, cap;
-
-	if (fstat(fd, &st) < 0)
-		return -errno;
-	if (S_ISDIR(st.st_mode))
-		return -EISDIR;
-	cap = st.st_size > 0 && (uint64_t)st.st_size < SIZE_MAX / 2
-	              ? (size_t)st.st_size + 1 : 65536;
-	buf = malloc(cap);
-	if (!buf)
-		return -ENOMEM;
-	for (;;) {
-		if (len == cap) {
-			if (cap > SIZE_MAX / 2) {
-				free(buf);
-				return -EFBIG;
-			}
-			uint8_t *nb = realloc(buf, cap * 2);
-			if (!nb) {
-				free(buf);
-				return -ENOMEM;
-			}
-			buf = nb;
-			cap *= 2;
-		}
-		ssize_t n = read(fd, buf + len, cap - len);
-		if (n < 0) {
-			if (errno == EINTR)
-				continue;
-			int r = -errno;
-			free(buf);
-			return r;
-		}
-		if (n == 0)
-			break;
-		len += (size_t)n;
-	}
-	*ret_buf = buf;
-	*ret_len = len;
-	return 0;
-}
-
 wb_trace *wb_trace_open(const char *path, unsigned flags, wb_trace_error *ret_err)
 {
 	wb_trace_error e;
 	uint8_t *buf = NULL;
 	size_t len = 0;
-	int fd, r;
+	int r;
 
 	memset(&e, 0, sizeof(e));
 	if (!path) {
 		r = set_errno(&e, EINVAL);
 		goto fail;
 	}
-	fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY);
-	if (fd < 0) {
-		r = set_errno(&e, errno);
-		goto fail;
-	}
-	r = read_all(fd, &buf, &len);
-	close(fd);
+	/* To its end, which may have moved since it was opened: a trace
+	 * being written grows. */
+	r = wb_read_file(path, SIZE_MAX / 2, (char **)&buf, &len);
 	if (r < 0) {
 		r = set_errno(&e, -r);
 		goto fail;
