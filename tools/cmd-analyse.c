@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "analysis.h"
@@ -58,6 +59,10 @@ static int write_trace(const char *path, const double *x, size_t n)
 	fd = mkstemp(tmp);
 	if (fd < 0)
 		return -errno;
+	/* mkstemp makes it 0600; the trace is an ordinary output file. */
+	mode_t mask = umask(0);
+	umask(mask);
+	(void)fchmod(fd, 0666 & ~mask);
 	f = fdopen(fd, "w");
 	if (!f) {
 		close(fd);
