@@ -12,6 +12,23 @@ lib_src = files(
   'trace.c',
 )
 
+# The migrations, embedded: nothing reads the source tree at run time. Each
+# file becomes an array of lines (-Wpedantic warns on string literals over
+# 4095 bytes); fs.read() makes meson reconfigure when a .sql file changes.
+store_migrations = ['001-initial.sql']
+fs = import('fs')
+store_migration_entries = []
+foreach f : store_migrations
+  store_lines = []
+  foreach l : fs.read(meson.project_source_root() / 'schemas' / f).split('\n')
+    store_lines += '"' + l.replace('\\', '\\\\').replace('"', '\\"').replace('?', '\\?') + '\\n"'
+  endforeach
+  store_migration_entries += '{ "@0@", (const char *const[]){ @1@, NULL } }'.format(
+    f, ', '.join(store_lines))
+endforeach
+configure_file(output : 'store-migrations.h',
+  configuration : {'WB_STORE_MIGRATIONS' : '{ ' + ', '.join(store_migration_entries) + ' }'})
+
 libwingbench = static_library('wingbench', lib_src,
   include_directories : config_inc,
   dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep],

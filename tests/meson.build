@@ -102,7 +102,7 @@ add_test_setup('valgrind',
 # Each public header compiles alone (includes what it needs).
 foreach h : ['filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
              'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
-             'lib/csv.h', 'lib/readfile.h', 'lib/repfile.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h',
+             'lib/csv.h', 'lib/readfile.h', 'lib/repfile.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h', 'lib/store.h',
              'lib/sha256.h', 'lib/trace.h', 'lib/analysis.h']
   name = h.underscorify()
   src = configure_file(output : 'header-' + name + '.c',

@@ -5,3 +5,7 @@ executable('bench-filtfilt', 'bench-filtfilt.c',
   c_args : bench_args,
   include_directories : config_inc,
   dependencies : [lib_dep])
+
+executable('bench-compare', 'bench-compare.c',
+  include_directories : config_inc,
+  dependencies : [lib_dep])
