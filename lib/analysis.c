@@ -35,7 +35,7 @@ struct wb_analysis {
 	/* Results of the last run, owned here. */
 	double *rep_means;
 	struct wb_rep_result *rep_results;
-	double *ens, *pens, *filtered;
+	double *ens, *pens, *filtered, *lift_sd;
 	char error[160];
 };
 
@@ -104,7 +104,8 @@ static void free_results(wb_analysis *a)
 	free(a->ens);
 	free(a->pens);
 	free(a->filtered);
-	a->rep_means = a->ens = a->pens = a->filtered = NULL;
+	free(a->lift_sd);
+	a->rep_means = a->ens = a->pens = a->filtered = a->lift_sd = NULL;
 	a->rep_results = NULL;
 }
 
@@ -276,6 +277,7 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	double stop_hz, ens_rate;
 	const char *why;
 	wb_cycle_metrics cm;
+	double *tmp = NULL;
 	int r;
 
 	a->error[0] = 0;
@@ -314,8 +316,10 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	a->ens = malloc(len * sizeof(double));
 	a->pens = malloc(len * sizeof(double));
 	a->filtered = malloc(len * sizeof(double));
+	a->lift_sd = calloc(len, sizeof(double));
+	tmp = malloc(2 * len * sizeof(double));
 	if (!lifts || !powers || !a->rep_means || !a->rep_results || !a->ens || !a->pens ||
-	    !a->filtered) {
+	    !a->filtered || !a->lift_sd || !tmp) {
 		r = -ENOMEM;
 		goto out;
 	}
@@ -341,6 +345,25 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	r = wb_filtfilt_run_cyclic(z, a->ens, a->filtered, len, m);
 	if (r < 0)
 		goto out;
+
+	/* The spread across repetitions, point by point (Welford's update:
+	 * tmp holds the running mean, lift_sd the sum of squares). */
+	{
+		double *mean = tmp, *y = tmp + len;
+		memset(mean, 0, len * sizeof(double));
+		for (size_t i = 0; i < R; i++) {
+			r = wb_filtfilt_run_cyclic(z, a->reps[i].lift, y, len, m);
+			if (r < 0)
+				goto out;
+			for (size_t k = 0; k < len; k++) {
+				double d = y[k] - mean[k];
+				mean[k] += d / (double)(i + 1);
+				a->lift_sd[k] += d * (y[k] - mean[k]);
+			}
+		}
+		for (size_t k = 0; k < len; k++)
+			a->lift_sd[k] = R > 1 ? sqrt(a->lift_sd[k] / (double)(R - 1)) : (double)NAN;
+	}
 
 	/* Step 8. */
 	r = wb_stats_cycle_metrics(a->ens, a->filtered, len, a->rep_means, R, &cm);
@@ -372,10 +395,12 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	ret->rep_mean_lift_n = a->rep_means;
 	ret->rep = a->rep_results;
 	ret->lift_n = a->filtered;
+	ret->lift_sd_n = a->lift_sd;
 	ret->lift_raw_n = a->ens;
 	ret->power_w = a->pens;
 	r = 0;
 out:
+	free(tmp);
 	free(lifts);
 	free(powers);
 	wb_filtfilt_free(z);

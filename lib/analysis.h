@@ -86,6 +86,11 @@ struct wb_result {
 	const double *rep_mean_lift_n;       /* R values */
 	const struct wb_rep_result *rep;     /* R values */
 	const double *lift_n;     /* filtered ensemble, Nc * M */
+	/* Per point, the standard deviation across repetitions of each
+	 * repetition's own filtered cycle-locked lift (its first Nc cycles,
+	 * the same filter): the +-1 sd band of a plot. NaN with one
+	 * repetition. Nc * M. */
+	const double *lift_sd_n;
 	const double *lift_raw_n; /* unfiltered ensemble, Nc * M */
 	const double *power_w;    /* power ensemble (unfiltered), Nc * M */
 };

@@ -7,6 +7,7 @@ lib_src = files(
   'linkage.c',
   'readfile.c',
   'rig.c',
+  'runstore.c',
   'sha256.c',
   'store.c',
   'trace.c',

@@ -206,8 +206,9 @@ static int from_trace(const char *path, double rate_hz, unsigned flags,
 		           wb_trace_frames(tr));
 	}
 	memset(&t, 0, sizeof(t));
-	r = take_channels(&t, src, wb_trace_frames(tr), wb_trace_get_info(tr)->sample_rate_hz,
-	                  rate_hz, ret_err);
+	double frate = wb_trace_get_info(tr)->sample_rate_hz;
+	r = take_channels(&t, src, wb_trace_frames(tr), frate,
+	                  flags & WB_REPFILE_OWN_RATE ? frate : rate_hz, ret_err);
 	if (r < 0) {
 		wb_repfile_clear(&t);
 		wb_trace_free(tr);
@@ -243,6 +244,13 @@ int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_
 	csv = wb_csv_read_file(path, ret_err);
 	if (!csv)
 		return -errno;
+	if (flags & WB_REPFILE_OWN_RATE) {
+		/* The file's rate, as from_csv works it out from t_s. */
+		double frate = 0;
+		r = wb_csv_rows(csv) >= 2 && wb_csv_columns(csv) >= 1 ?
+		            file_rate(wb_csv_column(csv, 0), wb_csv_rows(csv), &frate, NULL) : -EBADMSG;
+		rate_hz = r == 0 ? frate : 1;
+	}
 	r = wb_repfile_from_csv(csv, rate_hz, ret, ret_err);
 	if (r < 0)
 		wb_csv_free(csv);

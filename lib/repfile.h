@@ -44,6 +44,8 @@ enum {
 	/* A trace cut short (a crash while recording) is used up to its last
 	 * whole block instead of being refused. */
 	WB_REPFILE_ALLOW_TRUNCATED = 1 << 0,
+	/* Keep the file's own rate (rate_hz is then ignored). */
+	WB_REPFILE_OWN_RATE = 1 << 1,
 };
 
 /*

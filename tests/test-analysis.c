@@ -260,6 +260,13 @@ static void test_known_runs(void **state)
 		assert_true(fabs(res.min_lift_n - lo) < 5e-3 * (peak - lo));
 		wb_cheby2_free(f);
 
+		/* The band: repetitions differ by their offsets alone, which a
+		 * low-pass keeps, so the spread is their sd at every point. */
+		for (size_t k = 0; k < res.cycles * M; k += 7)
+			if (fabs(res.lift_sd_n[k] - rep_mean_sd) > 0.05 * rep_mean_sd + 1e-4)
+				fail_msg("sd band %g at %zu, repetitions' sd %g", res.lift_sd_n[k], k,
+				         rep_mean_sd);
+
 		/* Another filter on the same repetitions: the mean cannot change. */
 		struct wb_filter_settings fs2 = { 2, 20, 0, 3 * t.freq_hz };
 		double mean1 = res.mean_lift_n;
@@ -333,6 +340,7 @@ static void test_bad_input(void **state)
 	/* One repetition: no spread. */
 	assert_int_equal(wb_analysis_run(a, &fs, &res), 0);
 	assert_true(isnan(res.rep_sd_n) && isnan(res.ci95_n));
+	assert_true(isnan(res.lift_sd_n[0]));
 	assert_true(isfinite(res.mean_lift_n));
 
 	/* Filter edge at or above half the ensemble rate, bad order. */
