@@ -373,6 +373,55 @@ wb_stored_run *wb_stored_run_free(wb_stored_run *r)
 	return NULL;
 }
 
+struct load_ctx {
+	wb_stored_run *r;
+	const struct wb_store_rep *reps;
+	const char *const *paths;
+	char *why;
+	size_t why_size;
+	int said;
+};
+
+/* One stored repetition: the trace it recorded (the SHA-256 its reader
+ * worked out over every byte), then steps 1-5. */
+static int add_stored(size_t i, struct wb_repfile *t, void *user)
+{
+	struct load_ctx *c = user;
+	struct wb_trace_status st;
+	char hex[WB_SHA256_HEX_SIZE];
+	struct wb_rep rep;
+	int e;
+
+	if (!t->trace) {
+		wb_repfile_clear(t);
+		c->said = 1;
+		return say(c->why, c->why_size, -EBADMSG, "%s: not a trace file", c->paths[i]);
+	}
+	wb_trace_get_status(t->trace, &st);
+	wb_sha256_to_hex(st.sha256, hex);
+	if (strcmp(hex, c->reps[i].sha256_hex) != 0) {
+		wb_repfile_clear(t);
+		c->said = 1;
+		return say(c->why, c->why_size, -EBADMSG,
+		           "%s: SHA-256 %s, recorded %s: the trace was changed after it was "
+		           "recorded; refusing it", c->paths[i], hex, c->reps[i].sha256_hex);
+	}
+	for (int k = 0; k < WB_GAUGES; k++)
+		rep.gauge[k] = t->ch[k];
+	rep.v_motor = t->ch[6];
+	rep.v_shunt = t->ch[7];
+	rep.trigger = t->ch[8];
+	rep.n = t->n;
+	e = wb_analysis_add(c->r->a, &rep);
+	wb_repfile_clear(t);
+	if (e < 0) {
+		c->said = 1;
+		say(c->why, c->why_size, e, "%s: %s", c->paths[i],
+		    e == -EINVAL ? wb_analysis_error(c->r->a) : strerror(-e));
+	}
+	return e;
+}
+
 wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, char *why, size_t why_size)
 {
 	struct wb_store_calibration scal;
@@ -442,45 +491,31 @@ wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, char *why, size_t
 		e = say(why, why_size, -ENODATA, "run %lld: no repetition recorded", (long long)run_id);
 		goto fail;
 	}
-	for (size_t i = 0; i < nreps; i++) {
-		char path[4096], hex[WB_SHA256_HEX_SIZE];
-		uint8_t sha[WB_SHA256_DIGEST_SIZE];
-		struct wb_repfile t;
+	{
+		struct load_ctx ctx = { r, reps, NULL, why, why_size, 0 };
+		char **paths = calloc(nreps, sizeof(*paths));
 		wb_csv_error err;
-
-		snprintf(path, sizeof(path), "%s/%s", wb_store_trace_dir(s), reps[i].trace_path);
-		/* The trace must be the one that was recorded. */
-		e = wb_sha256_file(path, sha);
-		if (e < 0) {
-			say(why, why_size, e, "%s: %s", path, strerror(-e));
+		size_t failed = 0;
+		e = paths ? 0 : -ENOMEM;
+		for (size_t i = 0; e == 0 && i < nreps; i++)
+			if (asprintf(&paths[i], "%s/%s", wb_store_trace_dir(s), reps[i].trace_path) < 0) {
+				paths[i] = NULL;
+				e = -ENOMEM;
+			}
+		ctx.paths = (const char *const *)paths;
+		/* Read, checked and parsed two at a time, analysed in order. */
+		if (e == 0)
+			e = wb_repfile_load_all(ctx.paths, nreps, setup.rate_hz,
+			                        WB_REPFILE_ALLOW_TRUNCATED, 2, add_stored, &ctx, &failed,
+			                        &err);
+		if (e < 0 && !ctx.said)
+			say(why, why_size, e, "%s: %s", paths && paths[failed] ? paths[failed] : "run",
+			    e == -ENOMEM ? strerror(ENOMEM) : err.message);
+		for (size_t i = 0; paths && i < nreps; i++)
+			free(paths[i]);
+		free(paths);
+		if (e < 0)
 			goto fail;
-		}
-		wb_sha256_to_hex(sha, hex);
-		if (strcmp(hex, reps[i].sha256_hex) != 0) {
-			e = say(why, why_size, -EBADMSG,
-			        "%s: SHA-256 %s, recorded %s: the trace was changed after it was "
-			        "recorded; refusing it", path, hex, reps[i].sha256_hex);
-			goto fail;
-		}
-		e = wb_repfile_load(path, setup.rate_hz, WB_REPFILE_ALLOW_TRUNCATED, &t, &err);
-		if (e < 0) {
-			say(why, why_size, e, "%s: %s", path, err.message);
-			goto fail;
-		}
-		struct wb_rep rep;
-		for (int k = 0; k < WB_GAUGES; k++)
-			rep.gauge[k] = t.ch[k];
-		rep.v_motor = t.ch[6];
-		rep.v_shunt = t.ch[7];
-		rep.trigger = t.ch[8];
-		rep.n = t.n;
-		e = wb_analysis_add(r->a, &rep);
-		wb_repfile_clear(&t);
-		if (e < 0) {
-			say(why, why_size, e, "%s: %s", path,
-			    e == -EINVAL ? wb_analysis_error(r->a) : strerror(-e));
-			goto fail;
-		}
 	}
 	wb_store_reps_free(reps, nreps);
 	wb_store_calibration_clear(&scal);

@@ -6,6 +6,7 @@
 #include "sha256.h"
 
 #include <errno.h>
+#include <stdbool.h>
 #include <fcntl.h>
 #include <stdlib.h>
 #include <string.h>
@@ -118,6 +119,89 @@ static void compress(uint32_t h[8], const uint8_t m[BLOCK_SIZE])
 	h[7] += hh;
 }
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <cpuid.h>
+#include <immintrin.h>
+
+/*
+ * The same compression with the SHA extensions (Intel SHA-NI, also on AMD
+ * Zen): sha256rnds2 does two rounds on the state held as ABEF and CDGH,
+ * sha256msg1/msg2 extend the message schedule four words at a time:
+ * W_j = msg2(msg1(W_j-4, W_j-3) + (W_j-2, W_j-1 shifted by a word), W_j-1).
+ */
+__attribute__((target("sha,sse4.1,ssse3")))
+static void compress_ni(uint32_t h[8], const uint8_t *p, size_t blocks)
+{
+	const __m128i swap = _mm_set_epi64x(0x0c0d0e0f08090a0bLL, 0x0405060700010203LL);
+	__m128i t = _mm_loadu_si128((const __m128i *)&h[0]);  /* a b c d */
+	__m128i s1 = _mm_loadu_si128((const __m128i *)&h[4]); /* e f g h */
+	__m128i s0, w[4];
+
+	t = _mm_shuffle_epi32(t, 0xB1);   /* b a d c */
+	s1 = _mm_shuffle_epi32(s1, 0x1B); /* h g f e */
+	s0 = _mm_alignr_epi8(t, s1, 8);   /* f e b a: ABEF */
+	s1 = _mm_blend_epi16(s1, t, 0xF0); /* h g d c: CDGH */
+
+	for (; blocks--; p += BLOCK_SIZE) {
+		__m128i abef = s0, cdgh = s1;
+		for (unsigned j = 0; j < 16; j++) {
+			__m128i *cur = &w[j % 4], m;
+			if (j < 4)
+				*cur = _mm_shuffle_epi8(_mm_loadu_si128((const __m128i *)(p + 16 * j)), swap);
+			else {
+				__m128i x = _mm_sha256msg1_epu32(w[j % 4], w[(j + 1) % 4]);
+				x = _mm_add_epi32(x, _mm_alignr_epi8(w[(j + 3) % 4], w[(j + 2) % 4], 4));
+				*cur = _mm_sha256msg2_epu32(x, w[(j + 3) % 4]);
+			}
+			m = _mm_add_epi32(*cur, _mm_loadu_si128((const __m128i *)&K[4 * j]));
+			s1 = _mm_sha256rnds2_epu32(s1, s0, m);
+			s0 = _mm_sha256rnds2_epu32(s0, s1, _mm_shuffle_epi32(m, 0x0E));
+		}
+		s0 = _mm_add_epi32(s0, abef);
+		s1 = _mm_add_epi32(s1, cdgh);
+	}
+
+	t = _mm_shuffle_epi32(s0, 0x1B);   /* a b e f */
+	s1 = _mm_shuffle_epi32(s1, 0xB1);  /* g h c d */
+	s0 = _mm_blend_epi16(t, s1, 0xF0); /* a b c d */
+	s1 = _mm_alignr_epi8(s1, t, 8);    /* e f g h */
+	_mm_storeu_si128((__m128i *)&h[0], s0);
+	_mm_storeu_si128((__m128i *)&h[4], s1);
+}
+
+static bool have_sha_ni(void)
+{
+	unsigned a, b, c, d;
+	/* CPUID leaf 7: EBX bit 29 SHA; leaf 1: ECX bits 9 SSSE3, 19 SSE4.1 */
+	if (!__get_cpuid_count(7, 0, &a, &b, &c, &d) || !(b & (1u << 29)))
+		return false;
+	return __get_cpuid(1, &a, &b, &c, &d) && (c & (1u << 9)) && (c & (1u << 19));
+}
+#endif
+
+static int use_portable = -1; /* -1: not decided yet */
+
+void wb_sha256_force_portable(bool portable)
+{
+	use_portable = portable;
+}
+
+/* n whole blocks at p. */
+static void compress_blocks(uint32_t h[8], const uint8_t *p, size_t n)
+{
+#if defined(__x86_64__) && defined(__GNUC__)
+	/* A race here only decides the same thing twice. */
+	if (use_portable < 0)
+		use_portable = !have_sha_ni();
+	if (!use_portable) {
+		compress_ni(h, p, n);
+		return;
+	}
+#endif
+	for (; n--; p += BLOCK_SIZE)
+		compress(h, p);
+}
+
 void wb_sha256_reset(wb_sha256 *h)
 {
 	memcpy(h->h, H0, sizeof(h->h));
@@ -161,11 +245,12 @@ void wb_sha256_update(wb_sha256 *h, const void *data, size_t len)
 		len -= take;
 		if (h->fill < BLOCK_SIZE)
 			return;
-		compress(h->h, h->block);
+		compress_blocks(h->h, h->block, 1);
 		h->fill = 0;
 	}
-	for (; len >= BLOCK_SIZE; p += BLOCK_SIZE, len -= BLOCK_SIZE)
-		compress(h->h, p);
+	compress_blocks(h->h, p, len / BLOCK_SIZE);
+	p += len / BLOCK_SIZE * BLOCK_SIZE;
+	len %= BLOCK_SIZE;
 	if (len > 0) {
 		memcpy(h->block, p, len);
 		h->fill = len;
@@ -181,13 +266,13 @@ void wb_sha256_final(wb_sha256 *h, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
 	h->block[h->fill++] = 0x80;
 	if (h->fill > BLOCK_SIZE - 8) {
 		memset(h->block + h->fill, 0, BLOCK_SIZE - h->fill);
-		compress(h->h, h->block);
+		compress_blocks(h->h, h->block, 1);
 		h->fill = 0;
 	}
 	memset(h->block + h->fill, 0, BLOCK_SIZE - 8 - h->fill);
 	for (unsigned i = 0; i < 8; i++)
 		h->block[BLOCK_SIZE - 1 - i] = (uint8_t)(bits >> (8 * i));
-	compress(h->h, h->block);
+	compress_blocks(h->h, h->block, 1);
 
 	for (unsigned i = 0; i < 8; i++) {
 		ret_digest[4 * i] = (uint8_t)(h->h[i] >> 24);

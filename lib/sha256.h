@@ -11,6 +11,7 @@
  * to be constant-time or to wipe memory.
  */
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -68,3 +69,10 @@ void wb_sha256_to_hex(const uint8_t digest[WB_SHA256_DIGEST_SIZE],
  */
 int wb_sha256_from_hex(const char *hex, size_t len,
                        uint8_t ret_digest[WB_SHA256_DIGEST_SIZE]);
+
+/*
+ * On processors with the SHA extensions the compression uses them; this
+ * forces the portable code instead (or lets the processor decide again
+ * with false), so that tests can compare the two. Not for other uses.
+ */
+void wb_sha256_force_portable(bool portable);

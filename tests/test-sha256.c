@@ -189,6 +189,31 @@ static void test_random_splits(void **state)
 	wb_sha256_free(h);
 }
 
+/* The SHA-extension code and the portable code agree (on a processor
+ * without the extensions both runs take the portable path), on the
+ * vectors and on random messages of every length around whole blocks. */
+static void test_implementations_agree(void **state)
+{
+	static uint8_t msg[20000];
+	uint8_t a[WB_SHA256_DIGEST_SIZE], b[WB_SHA256_DIGEST_SIZE];
+
+	(void)state;
+	wb_sha256_force_portable(true);
+	test_fips_vectors(NULL);
+	test_million_a(NULL);
+	wb_sha256_force_portable(false);
+	for (int trial = 0; trial < 400; trial++) {
+		size_t n = trial < 200 ? (size_t)trial : tu_int(0, sizeof(msg));
+		for (size_t i = 0; i < n; i++)
+			msg[i] = (uint8_t)tu_next();
+		wb_sha256_force_portable(true);
+		wb_sha256_digest(msg, n, a);
+		wb_sha256_force_portable(false);
+		wb_sha256_digest(msg, n, b);
+		assert_memory_equal(a, b, sizeof(a));
+	}
+}
+
 static void test_hex(void **state)
 {
 	(void)state;
@@ -304,6 +329,7 @@ int main(void)
 		cmocka_unit_test(test_million_a),
 		cmocka_unit_test(test_padding_boundaries),
 		cmocka_unit_test(test_random_splits),
+		cmocka_unit_test(test_implementations_agree),
 		cmocka_unit_test(test_hex),
 		cmocka_unit_test(test_file),
 	};

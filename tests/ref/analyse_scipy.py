@@ -74,6 +74,9 @@ def load_cal(path, index=0, tool=None):
 
 
 def read_csv(path):
+    if path.endswith(".npy"):
+        # the same table, columns t_s, sg0..sg5, v_motor, v_shunt, trigger
+        return None, np.load(path)
     with open(path) as f:
         header = f.readline().strip().split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
