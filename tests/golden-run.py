@@ -1,5 +1,7 @@
 """`wingbench analyse` on golden/run-wing8235-20hz for every filter setting
-of expected.json, with the accuracy golden/README.md requires.
+of expected.json, with the accuracy golden/README.md requires; then the same
+run imported into a database and analysed again from its stored traces
+with `wingbench replay`, which must meet the same accuracy.
 
 Environment: WINGBENCH (the command), WB_GOLDEN (the golden folder).
 Standard library only.
@@ -34,21 +36,23 @@ def read_trace(path):
         return [float(line) for line in f]
 
 
-for a in exp["analyses"]:
-    print(f"order {a['order']}, As {a['atten_db']:g} dB, cut-off {a['cutoff_mult']:g} x f:")
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "lift.csv")
-        p = subprocess.run([wingbench, "analyse", "--rig", os.path.join(run, "rig.ini"),
-                            "--freq", repr(exp["freq_hz"]), "--order", str(a["order"]),
-                            "--atten", repr(a["atten_db"]), "--cutoff-mult", repr(a["cutoff_mult"]),
-                            "--json", "--trace-out", out] + reps,
-                           capture_output=True, text=True)
-        if p.returncode != 0:
-            print(p.stderr)
-            failures.append("exit status")
-            continue
-        r = json.loads(p.stdout)
-        trace = read_trace(out)
+def check_all(how, a, tmp):
+    print(f"{how}: order {a['order']}, As {a['atten_db']:g} dB, cut-off {a['cutoff_mult']:g} x f:")
+    out = os.path.join(tmp, "lift.csv")
+    filt = ["--order", str(a["order"]), "--atten", repr(a["atten_db"]),
+            "--cutoff-mult", repr(a["cutoff_mult"]), "--json", "--trace-out", out]
+    if how == "analyse":
+        cmd = [wingbench, "analyse", "--rig", os.path.join(run, "rig.ini"),
+               "--freq", repr(exp["freq_hz"])] + filt + reps
+    else:
+        cmd = [wingbench, "--db", os.path.join(tmp, "lab.db"), "replay", str(run_id)] + filt
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        print(p.stderr)
+        failures.append(f"{how}: exit status")
+        return
+    r = json.loads(p.stdout)
+    trace = read_trace(out)
     check("mean_lift_n", r["mean_lift_n"], a["mean_lift"], tol["mean"])
     check("mean_power_w", r["mean_power_w"], a["mean_power"], tol["mean"])
     check("lift_per_watt", r["lift_per_watt"], a["lift_per_watt"], tol["mean"])
@@ -78,6 +82,25 @@ for a in exp["analyses"]:
     t = exp["truth"]["mean_lift"]
     lim = max(0.01, r["ci95_n"] / t)
     check("vs truth", r["mean_lift_n"], t, lim)
+
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    for a in exp["analyses"]:
+        check_all("analyse", a, tmp)
+    p = subprocess.run([wingbench, "--db", os.path.join(tmp, "lab.db"), "import",
+                        "--rig", os.path.join(run, "rig.ini"), "--wing", exp["wing"],
+                        "--veins", ",".join(repr(v) for v in exp["veins_mm"]),
+                        "--mass", repr(exp["wing_mass_g"]), "--freq", repr(exp["freq_hz"]),
+                        "--amplitude", repr(exp["amplitude_deg"]), "--k", repr(exp["k"])] + reps,
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        print(p.stderr)
+        failures.append("import")
+    else:
+        run_id = int(p.stdout)
+        for a in exp["analyses"]:
+            check_all("replay", a, tmp)
 
 if failures:
     print("FAILED:", ", ".join(failures))

@@ -70,6 +70,9 @@ cli_tests = [
   'calibration',
   'linkage',
   'analyse',
+  'import',
+  'store',
+  'plot',
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),
@@ -102,7 +105,7 @@ add_test_setup('valgrind',
 # Each public header compiles alone (includes what it needs).
 foreach h : ['filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
              'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
-             'lib/csv.h', 'lib/readfile.h', 'lib/repfile.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h', 'lib/store.h',
+             'lib/csv.h', 'lib/readfile.h', 'lib/repfile.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h', 'lib/store.h', 'lib/runstore.h',
              'lib/sha256.h', 'lib/trace.h', 'lib/analysis.h']
   name = h.underscorify()
   src = configure_file(output : 'header-' + name + '.c',

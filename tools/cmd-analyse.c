@@ -46,43 +46,6 @@ static void usage(FILE *f)
 	      f);
 }
 
-/* Writes the trace to a temporary file beside path, then renames it: a
- * failure leaves no half-written file. */
-static int write_trace(const char *path, const double *x, size_t n)
-{
-	char tmp[4096], buf[WB_CSV_DOUBLE_MAX];
-	FILE *f;
-	int fd;
-
-	if (snprintf(tmp, sizeof(tmp), "%s.XXXXXX", path) >= (int)sizeof(tmp))
-		return -ENAMETOOLONG;
-	fd = mkstemp(tmp);
-	if (fd < 0)
-		return -errno;
-	/* mkstemp makes it 0600; the trace is an ordinary output file. */
-	mode_t mask = umask(0);
-	umask(mask);
-	(void)fchmod(fd, 0666 & ~mask);
-	f = fdopen(fd, "w");
-	if (!f) {
-		close(fd);
-		unlink(tmp);
-		return -errno;
-	}
-	fputs("lift_n\n", f);
-	for (size_t i = 0; i < n; i++) {
-		wb_csv_format_double(x[i], buf, sizeof(buf));
-		fputs(buf, f);
-		fputc('\n', f);
-	}
-	if (ferror(f) | fclose(f) || rename(tmp, path) < 0) {
-		int e = errno ? errno : EIO;
-		unlink(tmp);
-		return -e;
-	}
-	return 0;
-}
-
 /* Files read and parsed ahead of the analysis, which takes them in order. */
 #define LOAD_THREADS 2
 
@@ -126,41 +89,6 @@ static int add_rep(size_t i, struct wb_repfile *t, void *user)
 	return 0;
 }
 
-static void print_table(const struct wb_result *r, const struct wb_filter_settings *fs,
-                        char **files, const size_t *saturated, const double *file_rate)
-{
-	int dof = (int)r->reps - 1;
-
-	printf("run           %zu repetitions, %zu whole cycles of %zu samples at %g Hz\n",
-	       r->reps, r->cycles, r->samples_per_cycle, r->freq_hz);
-	printf("filter        Chebyshev II, order %u, %g dB from %g Hz", r->order, r->atten_db,
-	       r->stopband_hz);
-	if (!(fs->cutoff_hz > 0))
-		printf(" (%g x f)", fs->cutoff_mult);
-	printf(", zero-phase, cycle-locked, at %g Hz\n\n", r->ensemble_rate_hz);
-	if (isfinite(r->ci95_n))
-		printf("mean lift          %12.6f N   +- %.6f N (95 %%, Student t, %d dof)\n",
-		       r->mean_lift_n, r->ci95_n, dof);
-	else
-		printf("mean lift          %12.6f N   (one repetition: no interval)\n", r->mean_lift_n);
-	printf("peak lift          %12.6f N\n", r->peak_lift_n);
-	printf("min lift           %12.6f N\n", r->min_lift_n);
-	if (isfinite(r->rep_sd_n))
-		printf("repetition sd      %12.6f N\n", r->rep_sd_n);
-	printf("mean power         %12.6f W\n", r->mean_power_w);
-	printf("energy per cycle   %12.6f J\n", r->energy_per_cycle_j);
-	printf("lift per watt      %12.6f N/W\n", r->lift_per_watt);
-	printf("power loading      %12.6f g/W\n\n", r->power_loading_g_per_w);
-	printf("%3s  %-24s %12s %7s %10s %10s %9s\n", "#", "file", "mean lift N", "cycles",
-	       "freq Hz", "file Hz", "saturated");
-	for (size_t i = 0; i < r->reps; i++) {
-		const char *base = strrchr(files[i], '/');
-		printf("%3zu  %-24s %12.6f %7zu %10.4f %10g %9zu\n", i + 1, base ? base + 1 : files[i],
-		       r->rep_mean_lift_n[i], r->rep[i].cycles, r->rep[i].freq_hz, file_rate[i],
-		       saturated[i]);
-	}
-}
-
 int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 {
 	enum { OPT_RIG = 256, OPT_FREQ, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ, OPT_JSON, OPT_TRACE,
@@ -179,8 +107,8 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		{ 0 },
 	};
 	const char *rig_path = NULL, *trace_out = NULL;
-	double freq = 0, opt_atten = 0, opt_mult = 0, opt_hz = 0;
-	unsigned opt_order = 0;
+	double freq = 0;
+	struct wb_filter_opts fo = { 0 };
 	bool json = false, allow_truncated = false;
 	wb_rig *rig = NULL;
 	wb_atical *cal = NULL;
@@ -204,19 +132,19 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case OPT_ORDER:
-			if (wb_opt_unsigned("--order", optarg, &opt_order) < 0)
+			if (wb_filter_opts_set(&fo, "--order", optarg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case OPT_ATTEN:
-			if (wb_opt_double("--atten", optarg, &opt_atten) < 0)
+			if (wb_filter_opts_set(&fo, "--atten", optarg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case OPT_MULT:
-			if (wb_opt_double("--cutoff-mult", optarg, &opt_mult) < 0)
+			if (wb_filter_opts_set(&fo, "--cutoff-mult", optarg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case OPT_HZ:
-			if (wb_opt_double("--cutoff-hz", optarg, &opt_hz) < 0)
+			if (wb_filter_opts_set(&fo, "--cutoff-hz", optarg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case OPT_JSON:
@@ -244,15 +172,10 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		wb_error("analyse: --freq is required: the nominal flapping frequency in Hz, above 0");
 		return WB_EXIT_BAD_INPUT;
 	}
-	if (opt_mult != 0 && opt_hz != 0) {
-		wb_error("analyse: --cutoff-mult and --cutoff-hz exclude each other");
+	/* The options are checked before any file is read. */
+	memset(&fs, 0, sizeof(fs));
+	if (wb_filter_opts_apply("analyse", &fo, &fs) < 0)
 		return WB_EXIT_BAD_INPUT;
-	}
-	if ((opt_mult != 0 && !(opt_mult > 0)) || (opt_hz != 0 && !(opt_hz > 0)) ||
-	    (opt_atten != 0 && !(opt_atten > 0))) {
-		wb_error("analyse: --atten, --cutoff-mult and --cutoff-hz must be above 0");
-		return WB_EXIT_BAD_INPUT;
-	}
 	if (nfiles == 0) {
 		wb_error("analyse: no repetition given (REP.csv...)");
 		return WB_EXIT_BAD_INPUT;
@@ -289,16 +212,7 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		goto out;
 	}
 	wb_filter_settings_from_rig(rig, &fs);
-	if (opt_order)
-		fs.order = opt_order;
-	if (opt_atten > 0)
-		fs.atten_db = opt_atten;
-	if (opt_mult > 0) {
-		fs.cutoff_mult = opt_mult;
-		fs.cutoff_hz = 0;
-	}
-	if (opt_hz > 0)
-		fs.cutoff_hz = opt_hz;
+	wb_filter_opts_apply("analyse", &fo, &fs);
 
 	saturated = calloc(nfiles, sizeof(*saturated));
 	file_rate = calloc(nfiles, sizeof(*file_rate));
@@ -334,7 +248,7 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		goto out;
 	}
 	if (trace_out) {
-		int r = write_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
+		int r = wb_report_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
 		if (r < 0) {
 			wb_error("%s: %s", trace_out, strerror(-r));
 			rc = WB_EXIT_FAILURE;
@@ -361,7 +275,7 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		putchar('\n');
 		json_decref(o);
 	} else
-		print_table(&res, &fs, argv + optind, saturated, file_rate);
+		wb_report_table(&res, &fs, (const char *const *)argv + optind, saturated, file_rate);
 	rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
 out:
 	free(saturated);

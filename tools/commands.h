@@ -25,10 +25,19 @@ struct wb_globals {
 	const char *socket_path;
 };
 
+/* The daemon's database, used when --db is not given. */
+#define WB_DEFAULT_DB "/var/lib/wingbench/wingbench.db"
+
 int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_import(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_calibration(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_linkage(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_plot(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_export(int argc, char **argv, const struct wb_globals *g);
 
 /* Exit statuses. */
 enum {
@@ -54,3 +63,62 @@ int wb_opt_double(const char *opt, const char *arg, double *ret_value);
  * option; returns WB_EXIT_BAD_INPUT.
  */
 int wb_opt_failed(const char *cmd, int c, char **argv);
+
+struct wb_store;
+
+/*
+ * Opens the results database of --db (or WB_DEFAULT_DB) with lib/store.h's
+ * flags; on failure prints why and returns NULL.
+ */
+struct wb_store *wb_cmd_open_store(const struct wb_globals *g, unsigned flags);
+
+/*
+ * Parses "IN,OUT" (two numbers above 0, mm) for option opt; prints and
+ * returns -EINVAL when it is not that.
+ */
+int wb_opt_veins(const char *opt, const char *arg, double *ret_inner_mm, double *ret_outer_mm);
+
+struct wb_result;
+struct wb_filter_settings;
+
+/* The results as a table a technician reads: the metrics, then one line a
+ * repetition named files[i] (saturated and file_rate may be NULL). */
+void wb_report_table(const struct wb_result *r, const struct wb_filter_settings *fs,
+                     const char *const *files, const size_t *saturated,
+                     const double *file_rate);
+
+/* The filtered ensemble-averaged lift to path, one value a line under the
+ * header lift_n, through a temporary file renamed when complete. 0 or a
+ * negative errno. */
+int wb_report_trace(const char *path, const double *x, size_t n);
+
+/* The filter options of analyse, replay and plot: --order N, --atten DB,
+ * --cutoff-mult M or --cutoff-hz HZ; 0 = not given. */
+struct wb_filter_opts {
+	unsigned order;
+	double atten_db;
+	double cutoff_mult;
+	double cutoff_hz;
+};
+
+/* Parses the value of option opt (one of the four names above). Prints and
+ * returns -EINVAL when it is not a number. */
+int wb_filter_opts_set(struct wb_filter_opts *o, const char *opt, const char *arg);
+
+/* Checks the options given (the two cut-offs exclude each other, values
+ * above 0) and lays them over the defaults in *fs. Prints and returns
+ * -EINVAL when they are wrong. */
+int wb_filter_opts_apply(const char *cmd, const struct wb_filter_opts *o,
+                         struct wb_filter_settings *fs);
+
+/* A number for CSV output, shortest round trip; nothing when not finite. */
+void wb_report_csv_number(double x);
+
+/* A JSON number, or null when x is not finite (NaN: unknown). */
+typedef struct json_t json_t;
+json_t *wb_report_json_real(double x);
+
+/* "value +- ci95", both to the decimals that give the interval two
+ * significant digits, so that the value shows no more than it knows:
+ * "0.2599 +- 0.0023". */
+void wb_report_pm(double value, double ci95, char *buf, size_t size);

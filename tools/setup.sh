@@ -22,6 +22,7 @@ packages=(
 	libcmocka-dev
 	python3 python3-numpy python3-scipy
 	valgrind clang libclang-rt-14-dev
+	gnuplot-nox groff-base
 )
 
 install_packages() {

@@ -15,6 +15,7 @@
 #include "commands.h"
 #include "config.h"
 #include "csv.h"
+#include "store.h"
 
 typedef int (*command_fn)(int argc, char **argv, const struct wb_globals *g);
 
@@ -24,6 +25,12 @@ static const struct command {
 	command_fn run;
 	const char *summary;
 } commands[] = {
+	{ "import", wb_cmd_import, "store a recorded run (CSV repetitions) and its default analysis" },
+	{ "replay", wb_cmd_replay, "analyse a stored run again, after checking its traces" },
+	{ "runs", wb_cmd_runs, "list the stored runs, with mean lift +- ci95 and lift per watt" },
+	{ "compare", wb_cmd_compare, "compare wing layouts or vein diameters across frequencies" },
+	{ "export", wb_cmd_export, "write a stored run's traces as CSV, with its rig and calibration" },
+	{ "plot", wb_cmd_plot, "pictures (PNG, SVG) of a run's lift over its cycles, or of a comparison" },
 	{ "analyse", wb_cmd_analyse, "analyse one run's CSV repetitions: lift, power, lift per watt, ci95" },
 	{ "filter", wb_cmd_filter, "run the columns of a CSV through a Chebyshev II low-pass" },
 	{ "linkage", wb_cmd_linkage, "four-bar kinematics: k, swing, transmission angle; or design b, d" },
@@ -82,6 +89,35 @@ int wb_opt_double(const char *opt, const char *arg, double *ret_value)
 		wb_error("%s: expected a number, got \"%s\"", opt, arg);
 		return -EINVAL;
 	}
+}
+
+struct wb_store *wb_cmd_open_store(const struct wb_globals *g, unsigned flags)
+{
+	const char *path = g && g->db_path ? g->db_path : WB_DEFAULT_DB;
+	char *why = NULL;
+	wb_store *s = wb_store_open(path, flags, &why);
+
+	if (!s) {
+		wb_error("%s", why ? why : strerror(errno));
+		free(why);
+	}
+	return s;
+}
+
+int wb_opt_veins(const char *opt, const char *arg, double *ret_inner_mm, double *ret_outer_mm)
+{
+	const char *comma = strchr(arg, ',');
+	double in, out;
+
+	if (!comma || wb_csv_parse_number(arg, (size_t)(comma - arg), &in) < 0 ||
+	    wb_csv_parse_number(comma + 1, strlen(comma + 1), &out) < 0 || !(in > 0) ||
+	    !(out > 0)) {
+		wb_error("%s: expected two diameters above 0 mm as IN,OUT, got \"%s\"", opt, arg);
+		return -EINVAL;
+	}
+	*ret_inner_mm = in;
+	*ret_outer_mm = out;
+	return 0;
 }
 
 int wb_opt_failed(const char *cmd, int c, char **argv)

@@ -1,0 +1,135 @@
+#!/bin/bash
+# SPDX-License-Identifier: GPL-3.0-or-later
+#
+# wingbench import and replay with a real database: the golden run stored
+# and analysed again from its traces; a changed or missing trace refused;
+# bad input refused with nothing left behind (no row, no trace file, no
+# folder); two imports at once both stored.
+#
+# Environment: WINGBENCH, WB_GOLDEN; optionally WB_WRAPPER.
+
+set -u
+
+: "${WINGBENCH:?WINGBENCH must name the wingbench command}"
+: "${WB_GOLDEN:?WB_GOLDEN must name the golden data folder}"
+RUN=$WB_GOLDEN/run-wing8235-20hz
+
+wb() {
+	# shellcheck disable=SC2086
+	${WB_WRAPPER:-} "$WINGBENCH" "$@"
+}
+
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/cli-import.XXXXXX") || exit 1
+trap 'chmod -R u+w "$tmp" 2>/dev/null; rm -rf "$tmp"' EXIT INT TERM
+cd "$tmp" || exit 1
+cp "$RUN"/rig.ini "$RUN"/FT90017.cal "$RUN"/rep*.csv .
+DB=$tmp/lab.db
+IMPORT="--rig rig.ini --wing Wing8235 --veins 0.5,0.8 --mass 1.55 --freq 20 --amplitude 45 --k 1.282"
+
+failures=0
+checks=0
+fail() {
+	echo "FAIL: $*"
+	failures=$((failures + 1))
+}
+refused() { # STATUS PATTERN ARGS...
+	want=$1 pattern=$2
+	shift 2
+	checks=$((checks + 1))
+	wb "$@" >out 2>err
+	st=$?
+	if [ "$st" -ne "$want" ]; then
+		fail "$*: exit $st, expected $want ($(cat err))"
+	elif [ -s out ]; then
+		fail "$*: wrote to stdout on failure"
+	elif ! grep -Eq "$pattern" err; then
+		fail "$*: stderr '$(cat err)' does not match '$pattern'"
+	fi
+}
+json_num() { # KEY FILE: the first "KEY": number
+	awk -v k="\"$1\":" '$1 == k { gsub(/,/, "", $2); print $2; exit }' "$2"
+}
+
+# --- import, then replay gives the same numbers as analyse --------------------
+checks=$((checks + 1))
+# shellcheck disable=SC2086
+id=$(wb --db "$DB" import $IMPORT rep*.csv 2>err) || fail "import failed: $(cat err)"
+[ "$id" = 1 ] || fail "first run id is '$id', expected 1"
+[ "$(find lab.traces -name '*.wbt' | wc -l)" -eq 10 ] || fail "expected 10 trace files"
+wb analyse --rig rig.ini --freq 20 --json rep*.csv >a.json
+wb --db "$DB" replay 1 --json >r.json 2>err || fail "replay failed: $(cat err)"
+for k in mean_lift_n peak_lift_n min_lift_n ci95_n mean_power_w lift_per_watt; do
+	checks=$((checks + 1))
+	[ "$(json_num $k a.json)" = "$(json_num $k r.json)" ] ||
+		fail "replay $k $(json_num $k r.json) differs from analyse $(json_num $k a.json)"
+done
+grep -q '"wing": "Wing8235"' r.json || fail "replay JSON lacks the wing"
+grep -q '"run": 1' r.json || fail "replay JSON lacks the run id"
+checks=$((checks + 1))
+wb --db "$DB" replay 1 >table 2>err || fail "replay table failed: $(cat err)"
+grep -q '^mean lift' table || fail "replay table lacks the mean lift"
+
+# Other settings, saved beside the default analysis.
+checks=$((checks + 1))
+wb --db "$DB" replay 1 --order 2 --atten 20 --cutoff-mult 12 --save --json >s.json 2>err ||
+	fail "replay --save failed: $(cat err)"
+grep -q '"analysis": [0-9]' s.json || fail "replay --save gave no analysis id"
+[ "$(json_num peak_lift_n s.json)" != "$(json_num peak_lift_n r.json)" ] ||
+	fail "other filter settings gave the same peak"
+
+# --- two writers at once ----------------------------------------------------------
+# shellcheck disable=SC2086
+wb --db "$DB" import $IMPORT rep01.csv rep02.csv rep03.csv >id2 2>err2 &
+p1=$!
+# shellcheck disable=SC2086
+wb --db "$DB" import $IMPORT rep04.csv rep05.csv rep06.csv >id3 2>err3 &
+p2=$!
+checks=$((checks + 1))
+wait $p1 || fail "concurrent import 1 failed: $(cat err2)"
+wait $p2 || fail "concurrent import 2 failed: $(cat err3)"
+[ "$(sort -n id2 id3 | tr '\n' ' ')" = "2 3 " ] || fail "concurrent imports gave ids $(cat id2 id3)"
+wb --db "$DB" replay 2 >/dev/null 2>&1 || fail "replay of a concurrently imported run"
+wb --db "$DB" replay 3 >/dev/null 2>&1 || fail "replay of a concurrently imported run"
+
+# --- bad input leaves nothing behind -----------------------------------------------
+sed '5s/^\([^,]*\),[^,]*,/\1,abc,/' rep03.csv >bad.csv
+# shellcheck disable=SC2086
+refused 2 'bad\.csv:5: column 2 \(sg0\): expected a number' --db "$DB" import $IMPORT rep01.csv rep02.csv bad.csv
+checks=$((checks + 1))
+[ ! -e lab.traces/run-000004 ] || fail "a failed import left lab.traces/run-000004"
+# shellcheck disable=SC2086
+id=$(wb --db "$DB" import $IMPORT rep01.csv 2>err)
+[ "$id" = 4 ] || fail "after a failed import the next run is '$id', expected 4 ($(cat err))"
+awk -F, -v OFS=, 'NR > 1 { $10 = 0 } { print }' rep01.csv >flat.csv
+# shellcheck disable=SC2086
+refused 2 'flat\.csv: .*no whole cycle' --db "$DB" import $IMPORT rep01.csv flat.csv
+refused 2 '\-\-wing: expected a layout' --db "$DB" import --rig rig.ini --wing Wing99 --veins 0.5,0.8 \
+	--freq 20 --amplitude 45 --k 1.282 rep01.csv
+refused 2 '\-\-veins: expected two diameters' --db "$DB" import --rig rig.ini --wing Wing8235 \
+	--veins 0.5 --freq 20 --amplitude 45 --k 1.282 rep01.csv
+refused 2 'are required' --db "$DB" import --rig rig.ini --wing Wing8235 rep01.csv
+refused 2 'no repetition' --db "$DB" import $IMPORT
+
+# --- a changed or missing trace is refused ---------------------------------------------
+refused 2 'run 99: no such run' --db "$DB" replay 99
+refused 2 'RUN: expected a number' --db "$DB" replay x1
+refused 2 'RUN: expected a run id' --db "$DB" replay 1.5
+t=lab.traces/run-000001/rep-03.wbt
+chmod u+w "$t"
+printf '\125' | dd of="$t" bs=1 seek=5000 conv=notrunc 2>/dev/null
+# A flipped byte: the trace's own checksums see it first.
+refused 2 'rep-03\.wbt: .*checksum mismatch' --db "$DB" replay 1
+# A whole, valid trace put in its place: only the recorded SHA-256 sees it.
+if [ -n "${CSV2TRACE:-}" ]; then
+	chmod u+w "$t"
+	sed '2000s/,[^,]*$/,0.1/' rep03.csv >edited.csv
+	rm -f "$t"
+	"$CSV2TRACE" edited.csv "$t" || fail "csv2trace"
+	refused 2 'rep-03\.wbt: SHA-256 [0-9a-f]+, recorded [0-9a-f]+: the trace was changed' --db "$DB" replay 1
+fi
+rm -f lab.traces/run-000002/rep-02.wbt
+refused 2 'rep-02\.wbt: No such file' --db "$DB" replay 2
+refused 1 'nothere\.db' --db "$tmp/nothere.db" replay 1
+
+echo "$checks checks, $failures failures"
+[ "$failures" -eq 0 ]
