@@ -90,6 +90,9 @@ if scipy_found
   test('scipy-analysis', python3_ref,
     args : [files('scipy-analysis.py')],
     suite : 'scipy', env : test_env, depends : wingbench_exe, timeout : 900)
+  test('scipy-compare', python3_ref,
+    args : [files('scipy-compare.py')],
+    suite : 'scipy', env : test_env, depends : wingbench_exe, timeout : 900)
 endif
 
 # Fuzz targets double as regression tests over their seed corpus.

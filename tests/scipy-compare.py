@@ -1,0 +1,86 @@
+"""`wingbench compare` over runs generated across layouts, vein pairs and
+frequencies (tests/ref/simrun.py), imported one by one: every cell must be
+the mean lift (or lift per watt) and ci95 that the independent SciPy
+analysis (tests/ref/analyse_scipy.py) gives for the newest run of that
+group and frequency, and name that run.
+
+Environment: WINGBENCH, WB_SOURCE; WB_SEED (optional).
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+wingbench = os.environ["WINGBENCH"]
+ref = os.path.join(os.environ["WB_SOURCE"], "tests", "ref")
+seed = int(os.environ.get("WB_SEED", "20261212"))
+py = "/usr/bin/python3"
+print(f"# WB_SEED={seed}")
+
+layouts = ["Wing8235", "Wing6535"]
+veins = [(0.5, 0.8), (0.8, 1.0)]
+freqs = [8.0, 14.5, 22.0]
+failures = []
+
+with tempfile.TemporaryDirectory() as d:
+    db = os.path.join(d, "lab.db")
+    want = {}  # (layout, veins, freq) -> (run id, oracle result)
+    k = 0
+    for layout in layouts:
+        for v in veins:
+            for f in freqs:
+                # Two runs of the same group and frequency: the newer one counts.
+                for again in range(2 if k % 5 == 0 else 1):
+                    k += 1
+                    rd = os.path.join(d, f"run{k}")
+                    subprocess.run([py, os.path.join(ref, "simrun.py"), rd, "--freq", str(f),
+                                    "--reps", "3", "--measure", "1.5", "--seed", str(seed + k)],
+                                   check=True, capture_output=True)
+                    reps = sorted(os.path.join(rd, x) for x in os.listdir(rd) if x.endswith(".csv"))
+                    rig = os.path.join(rd, "rig.ini")
+                    p = subprocess.run([wingbench, "--db", db, "import", "--rig", rig, "--wing", layout,
+                                        "--veins", f"{v[0]},{v[1]}", "--freq", str(f),
+                                        "--amplitude", "45", "--k", "1.282"] + reps,
+                                       capture_output=True, text=True)
+                    if p.returncode != 0:
+                        failures.append(f"import {layout} {v} {f}: {p.stderr.strip()}")
+                        continue
+                    o = subprocess.run([py, os.path.join(ref, "analyse_scipy.py"), "--rig", rig,
+                                        "--freq", str(f)] + reps, check=True, capture_output=True,
+                                       text=True)
+                    want[(layout, v, f)] = (int(p.stdout), json.loads(o.stdout))
+
+    def check(by, metric):
+        p = subprocess.run([wingbench, "--db", db, "compare", "--by", by, "--metric", metric,
+                            "--format", "json"], capture_output=True, text=True)
+        if p.returncode != 0:
+            failures.append(f"compare --by {by}: {p.stderr.strip()}")
+            return
+        cells = [c for c in json.loads(p.stdout) if c.get(metric) is not None]
+        groups = layouts if by == "layout" else veins
+        if len(cells) != len(groups) * len(freqs):
+            failures.append(f"compare --by {by}: {len(cells)} cells, expected {len(groups) * len(freqs)}")
+        for c in cells:
+            key = c["wing"] if by == "layout" else tuple(c["veins_mm"])
+            # The newest run of the group at that frequency, over the other attribute.
+            cands = [(rid, r) for (lay, v, f), (rid, r) in want.items()
+                     if (lay if by == "layout" else v) == key and abs(f - c["freq_hz"]) < 1e-9]
+            rid, r = max(cands, key=lambda x: x[0])
+            if c["run"] != rid:
+                failures.append(f"{by} {key} {c['freq_hz']} Hz: run {c['run']}, newest is {rid}")
+                continue
+            got, exp = c[metric], r[metric]
+            if abs(got - exp) > 1e-3 * abs(exp):
+                failures.append(f"{by} {key} {c['freq_hz']} Hz: {metric} {got} vs SciPy {exp}")
+            if metric == "mean_lift_n" and abs(c["ci95"] - r["ci95_n"]) > 1e-2 * r["ci95_n"]:
+                failures.append(f"{by} {key} {c['freq_hz']} Hz: ci95 {c['ci95']} vs SciPy {r['ci95_n']}")
+        print(f"compare --by {by} --metric {metric}: {len(cells)} cells checked")
+
+    check("layout", "mean_lift_n")
+    check("veins", "mean_lift_n")
+    check("layout", "lift_per_watt")
+
+for f in failures:
+    print("FAIL:", f)
+sys.exit(1 if failures else 0)
