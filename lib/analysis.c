@@ -277,7 +277,7 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	double stop_hz, ens_rate;
 	const char *why;
 	wb_cycle_metrics cm;
-	double *tmp = NULL;
+	double *tmp = NULL, cis[3];
 	int r;
 
 	a->error[0] = 0;
@@ -317,7 +317,7 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	a->pens = malloc(len * sizeof(double));
 	a->filtered = malloc(len * sizeof(double));
 	a->lift_sd = calloc(len, sizeof(double));
-	tmp = malloc(2 * len * sizeof(double));
+	tmp = malloc((2 * len > 3 * R ? 2 * len : 3 * R) * sizeof(double));
 	if (!lifts || !powers || !a->rep_means || !a->rep_results || !a->ens || !a->pens ||
 	    !a->filtered || !a->lift_sd || !tmp) {
 		r = -ENOMEM;
@@ -334,6 +334,8 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 		r = wb_cycles_rep_means(lifts, R, nc, m, a->rep_means);
 	if (r < 0)
 		goto out;
+	for (size_t i = 0; i < R; i++)
+		a->rep_results[i] = a->reps[i].r;
 
 	/* Step 7: zero-phase over the cycle-locked ensemble, no edges. */
 	f = wb_cheby2_new(filter->order, filter->atten_db, stop_hz, ens_rate);
@@ -355,6 +357,10 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 			r = wb_filtfilt_run_cyclic(z, a->reps[i].lift, y, len, m);
 			if (r < 0)
 				goto out;
+			double peak = y[0];
+			for (size_t k = 1; k < len; k++)
+				peak = fmax(peak, y[k]);
+			a->rep_results[i].peak_lift_n = peak;
 			for (size_t k = 0; k < len; k++) {
 				double d = y[k] - mean[k];
 				mean[k] += d / (double)(i + 1);
@@ -369,9 +375,22 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	r = wb_stats_cycle_metrics(a->ens, a->filtered, len, a->rep_means, R, &cm);
 	if (r < 0)
 		goto out;
-	for (size_t i = 0; i < R; i++) {
-		a->rep_results[i] = a->reps[i].r;
-		a->rep_results[i].mean_lift_n = a->rep_means[i];
+	/* The other metrics' intervals, from each repetition's own values. */
+	{
+		double *per = tmp, *pw = tmp + R, *pl = tmp + 2 * R;
+		r = wb_cycles_rep_means(powers, R, nc, m, per);
+		if (r < 0)
+			goto out;
+		for (size_t i = 0; i < R; i++) {
+			a->rep_results[i].mean_lift_n = a->rep_means[i];
+			a->rep_results[i].mean_power_w = per[i];
+			pw[i] = a->rep_means[i] / per[i];
+			pl[i] = pw[i] * 1000 / G0;
+			per[i] = a->rep_results[i].peak_lift_n;
+		}
+		if (R < 2 || wb_stats_ci95(per, R, &cis[0]) < 0 || wb_stats_ci95(pw, R, &cis[1]) < 0 ||
+		    wb_stats_ci95(pl, R, &cis[2]) < 0)
+			cis[0] = cis[1] = cis[2] = NAN;
 	}
 
 	memset(ret, 0, sizeof(*ret));
@@ -384,6 +403,9 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	ret->energy_per_cycle_j = ret->mean_power_w / s->freq_hz;
 	ret->lift_per_watt = ret->mean_lift_n / ret->mean_power_w;
 	ret->power_loading_g_per_w = ret->mean_lift_n * 1000 / G0 / ret->mean_power_w;
+	ret->peak_lift_ci95_n = cis[0];
+	ret->lift_per_watt_ci95 = cis[1];
+	ret->power_loading_ci95_g_per_w = cis[2];
 	ret->cycles = nc;
 	ret->samples_per_cycle = m;
 	ret->reps = R;
@@ -503,6 +525,9 @@ json_t *wb_result_json(const struct wb_result *r)
 	json_object_set_new(o, "energy_per_cycle_j", num(r->energy_per_cycle_j));
 	json_object_set_new(o, "lift_per_watt", num(r->lift_per_watt));
 	json_object_set_new(o, "power_loading_g_per_w", num(r->power_loading_g_per_w));
+	json_object_set_new(o, "peak_lift_ci95_n", num(r->peak_lift_ci95_n));
+	json_object_set_new(o, "lift_per_watt_ci95", num(r->lift_per_watt_ci95));
+	json_object_set_new(o, "power_loading_ci95_g_per_w", num(r->power_loading_ci95_g_per_w));
 	json_object_set_new(o, "cycles", json_integer((json_int_t)r->cycles));
 	json_object_set_new(o, "samples_per_cycle", json_integer((json_int_t)r->samples_per_cycle));
 	json_object_set_new(o, "freq_hz", num(r->freq_hz));

@@ -58,6 +58,8 @@ struct wb_rep_result {
 	size_t cycles;            /* whole cycles between them */
 	double freq_hz;           /* measured: rate / mean edge spacing (0 without a cycle) */
 	double mean_lift_n;       /* over its first Nc cycles (set by wb_analysis_run) */
+	double mean_power_w;      /* likewise */
+	double peak_lift_n;       /* of its own filtered cycle-locked lift, likewise */
 };
 
 /*
@@ -75,6 +77,12 @@ struct wb_result {
 	double energy_per_cycle_j;
 	double lift_per_watt;     /* N/W */
 	double power_loading_g_per_w;
+	/* 95 % half-widths (Student t, R - 1 degrees of freedom) of the
+	 * repetitions' own peak lift, lift per watt (their mean lift over their
+	 * mean power) and power loading; NaN with one repetition. */
+	double peak_lift_ci95_n;
+	double lift_per_watt_ci95;
+	double power_loading_ci95_g_per_w;
 	size_t cycles;            /* Nc */
 	size_t samples_per_cycle; /* M */
 	size_t reps;              /* R */

@@ -114,6 +114,7 @@ static int save_analysis(wb_store *s, const struct wb_rig *rig, int64_t run_id,
 		res->mean_lift_n, res->peak_lift_n, res->min_lift_n, res->rep_sd_n, res->ci95_n,
 		res->mean_power_w, res->energy_per_cycle_j, res->lift_per_watt,
 		res->power_loading_g_per_w, (unsigned)res->cycles, (unsigned)res->samples_per_cycle,
+		res->peak_lift_ci95_n, res->lift_per_watt_ci95, res->power_loading_ci95_g_per_w,
 	};
 	return wb_store_analysis_add(s, run_id, &sa, &sr, res->rep_mean_lift_n, res->reps,
 	                             ret_analysis_id);

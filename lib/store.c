@@ -104,7 +104,8 @@ enum stmt_id {
 	"cutoff_mult, cutoff_hz, stopband_hz, padding, software_version, " \
 	"analysed_at_ns, mean_lift_n, peak_lift_n, min_lift_n, rep_sd_n, ci95_n, " \
 	"mean_power_w, energy_per_cycle_j, lift_per_watt, power_loading_g_per_w, " \
-	"cycles, samples_per_cycle, reps FROM analysis "
+	"cycles, samples_per_cycle, reps, peak_lift_ci95_n, lift_per_watt_ci95, " \
+	"power_loading_ci95_g_per_w FROM analysis "
 
 /*
  * One cell per (group, column), in two steps. First the winners: the
@@ -128,7 +129,7 @@ enum stmt_id {
 	"GROUP BY " GROUP ", col.pos) " \
 	"SELECT cell.pos, l.name, w.inner_vein_mm, w.outer_vein_mm, r.id, r.freq_hz, a.id, " \
 	"a.mean_lift_n, a.ci95_n, a.peak_lift_n, a.lift_per_watt, a.power_loading_g_per_w, " \
-	"cell.n_runs " \
+	"cell.n_runs, a.peak_lift_ci95_n, a.lift_per_watt_ci95, a.power_loading_ci95_g_per_w " \
 	"FROM cell JOIN run AS r ON r.id = cell.run_id " \
 	"JOIN wing AS w ON w.id = r.wing_id " \
 	"JOIN layout AS l ON l.id = w.layout_id " \
@@ -198,8 +199,10 @@ static const char *const stmt_sql[ST_MAX] = {
 	                    "software_version, analysed_at_ns, mean_lift_n, peak_lift_n, "
 	                    "min_lift_n, rep_sd_n, ci95_n, mean_power_w, energy_per_cycle_j, "
 	                    "lift_per_watt, power_loading_g_per_w, cycles, samples_per_cycle, "
-	                    "reps) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
-	                    "?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23)",
+	                    "reps, peak_lift_ci95_n, lift_per_watt_ci95, "
+	                    "power_loading_ci95_g_per_w) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, "
+	                    "?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, "
+	                    "?23, ?24, ?25, ?26)",
 	[ST_ANALYSIS_REP_ADD] = "INSERT INTO analysis_rep (analysis_id, run_id, rep, mean_lift_n) "
 	                        "VALUES (?1, ?2, ?3, ?4)",
 	[ST_ANALYSIS_GET] = ANALYSIS_COLUMNS "WHERE id = ?1",
@@ -1943,9 +1946,11 @@ static int analysis_check(wb_store *s, const struct wb_store_analysis *a,
 	if (!isfinite(res->mean_lift_n) || !isfinite(res->peak_lift_n) ||
 	    !isfinite(res->min_lift_n))
 		return fail(s, -EINVAL, "analysis: mean, peak and minimum lift must be finite");
-	if (!is_nonneg_or_nan(res->rep_sd_n) || !is_nonneg_or_nan(res->ci95_n))
-		return fail(s, -EINVAL, "analysis: rep_sd_n %g and ci95_n %g must be 0 or more "
-		            "(or undefined)", res->rep_sd_n, res->ci95_n);
+	if (!is_nonneg_or_nan(res->rep_sd_n) || !is_nonneg_or_nan(res->ci95_n) ||
+	    !is_nonneg_or_nan(res->peak_lift_ci95_n) || !is_nonneg_or_nan(res->lift_per_watt_ci95) ||
+	    !is_nonneg_or_nan(res->power_loading_ci95_g_per_w))
+		return fail(s, -EINVAL, "analysis: rep_sd_n %g, ci95_n %g and the other ci95s must "
+		            "be 0 or more (or undefined)", res->rep_sd_n, res->ci95_n);
 	if (!is_finite_or_nan(res->mean_power_w) || !is_finite_or_nan(res->energy_per_cycle_j) ||
 	    !is_finite_or_nan(res->lift_per_watt) || !is_finite_or_nan(res->power_loading_g_per_w))
 		return fail(s, -EINVAL, "analysis: power figures must be finite or undefined "
@@ -2039,6 +2044,9 @@ int wb_store_analysis_add(wb_store *s, int64_t run_id, const struct wb_store_ana
 	sqlite3_bind_int64(st, 21, res->cycles);
 	sqlite3_bind_int64(st, 22, res->samples_per_cycle);
 	sqlite3_bind_int64(st, 23, (int64_t)nreps);
+	bind_double(st, 24, res->peak_lift_ci95_n);
+	bind_double(st, 25, res->lift_per_watt_ci95);
+	bind_double(st, 26, res->power_loading_ci95_g_per_w);
 	r = step_done(s, st, "adding an analysis");
 	if (r < 0)
 		goto end;
@@ -2102,6 +2110,9 @@ static int analysis_from_row(wb_store *s, sqlite3_stmt *st,
 			.power_loading_g_per_w = column_double(st, 20),
 			.cycles = (unsigned)sqlite3_column_int64(st, 21),
 			.samples_per_cycle = (unsigned)sqlite3_column_int64(st, 22),
+			.peak_lift_ci95_n = column_double(st, 24),
+			.lift_per_watt_ci95 = column_double(st, 25),
+			.power_loading_ci95_g_per_w = column_double(st, 26),
 		},
 	};
 	int64_t nreps = sqlite3_column_int64(st, 23);
@@ -2409,13 +2420,16 @@ int wb_store_compare(wb_store *s, enum wb_store_group by, enum wb_store_metric m
 			break;
 		case WB_STORE_METRIC_PEAK_LIFT_N:
 			c->value = column_double(st, 9);
+			c->ci95 = column_double(st, 13);
 			break;
 		case WB_STORE_METRIC_LIFT_PER_WATT:
 			c->value = column_double(st, 10);
+			c->ci95 = column_double(st, 14);
 			break;
 		case WB_STORE_METRIC_POWER_LOADING_G_PER_W:
 		default:
 			c->value = column_double(st, 11);
+			c->ci95 = column_double(st, 15);
 			break;
 		}
 	}

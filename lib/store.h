@@ -363,6 +363,11 @@ struct wb_store_result {
 	double power_loading_g_per_w;
 	unsigned cycles;          /* >= 1 */
 	unsigned samples_per_cycle; /* >= 1 */
+	/* 95 % half-widths of the other metrics, from their per-repetition
+	 * values (NaN with one repetition, or unknown). */
+	double peak_lift_ci95_n;
+	double lift_per_watt_ci95;
+	double power_loading_ci95_g_per_w;
 };
 
 /*

@@ -155,6 +155,11 @@ CREATE TABLE analysis (
 	energy_per_cycle_j     REAL,
 	lift_per_watt          REAL,
 	power_loading_g_per_w  REAL,
+	-- 95 % half-widths (Student t) of the per-repetition peak lift, lift
+	-- per watt and power loading; NULL with one repetition
+	peak_lift_ci95_n       REAL,
+	lift_per_watt_ci95     REAL,
+	power_loading_ci95_g_per_w REAL,
 	cycles                 INTEGER NOT NULL CHECK (cycles >= 1),
 	samples_per_cycle      INTEGER NOT NULL CHECK (samples_per_cycle >= 1),
 	reps                   INTEGER NOT NULL CHECK (reps >= 1),
@@ -233,6 +238,9 @@ SELECT r.id AS run_id,
        a.energy_per_cycle_j AS energy_per_cycle_j,
        a.lift_per_watt AS lift_per_watt,
        a.power_loading_g_per_w AS power_loading_g_per_w,
+       a.peak_lift_ci95_n AS peak_lift_ci95_n,
+       a.lift_per_watt_ci95 AS lift_per_watt_ci95,
+       a.power_loading_ci95_g_per_w AS power_loading_ci95_g_per_w,
        a.cycles AS cycles,
        a.samples_per_cycle AS samples_per_cycle,
        a.reps AS reps

@@ -83,6 +83,7 @@ reference() { # FREQ FILE...
 	mean=$(json_key mean_lift_n <ref.json)
 	ci95=$(json_key ci95_n <ref.json)
 	lpw=$(json_key lift_per_watt <ref.json)
+	lpwci=$(json_key lift_per_watt_ci95 <ref.json)
 }
 
 # import WING VEINS FREQ REP...: prints the new run's id.
@@ -121,7 +122,7 @@ reference 20 "$R"/rep0[6-9].csv "$R"/rep10.csv; mC=$mean cC=$ci95
 reference 15 "$R"/rep0[1-3].csv; mD=$mean cD=$ci95
 reference 15 "$R"/rep01.csv; mE=$mean
 check "analyse: one repetition has no ci95" [ "$ci95" = null ]
-reference 20 "$R"/rep0[4-6].csv; mF=$mean cF=$ci95 pF=$lpw
+reference 20 "$R"/rep0[4-6].csv; mF=$mean cF=$ci95 pF=$lpw pcF=$lpwci
 db_sum=$(sha256sum <"$DB")
 
 # --- runs --------------------------------------------------------------------------------
@@ -201,7 +202,7 @@ check "compare by veins JSON: the cell names its wing" grep -q '^  "wing": "Wing
 wb --db "$DB" compare --by layout --metric lift_per_watt --freq 20 --format json >cmp.json 2>err ||
 	fail "compare --metric lift_per_watt: $(cat err)"
 cells layout lift_per_watt <cmp.json >cmp.txt
-check "compare lift_per_watt: F's, no ci95" grep -qx "Wing8235 20.0 $pF null $F 3" cmp.txt
+check "compare lift_per_watt: F's, with its ci95" grep -qx "Wing8235 20.0 $pF $pcF $F 3" cmp.txt
 check "compare lift_per_watt: one column" [ "$(wc -l <cmp.txt)" -eq 2 ]
 
 # CSV: long, every (row, frequency), an empty cell empty.

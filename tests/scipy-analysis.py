@@ -68,7 +68,9 @@ for i, (freq, units, ver, csv_rate, axis, sign, tool, filt) in enumerate(cases):
         want = json.loads(o.stdout)
         print(label)
         for key, t in (("mean_lift_n", "mean"), ("mean_power_w", "mean"), ("lift_per_watt", "mean"),
-                       ("peak_lift_n", "peak"), ("min_lift_n", "peak"), ("ci95_n", "ci95")):
+                       ("peak_lift_n", "peak"), ("min_lift_n", "peak"), ("ci95_n", "ci95"),
+                       ("lift_per_watt_ci95", "ci95"), ("power_loading_ci95_g_per_w", "ci95"),
+                       ("peak_lift_ci95_n", "ci95")):
             e = abs(ours[key] - want[key]) / abs(want[key])
             print(f"  {key:14s} {ours[key]:.9g} scipy {want[key]:.9g} rel.err {e:.1e}")
             if e > tol[t]:

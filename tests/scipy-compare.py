@@ -73,8 +73,9 @@ with tempfile.TemporaryDirectory() as d:
             got, exp = c[metric], r[metric]
             if abs(got - exp) > 1e-3 * abs(exp):
                 failures.append(f"{by} {key} {c['freq_hz']} Hz: {metric} {got} vs SciPy {exp}")
-            if metric == "mean_lift_n" and abs(c["ci95"] - r["ci95_n"]) > 1e-2 * r["ci95_n"]:
-                failures.append(f"{by} {key} {c['freq_hz']} Hz: ci95 {c['ci95']} vs SciPy {r['ci95_n']}")
+            ci_key = {"mean_lift_n": "ci95_n", "lift_per_watt": "lift_per_watt_ci95"}[metric]
+            if abs(c["ci95"] - r[ci_key]) > 1e-2 * r[ci_key]:
+                failures.append(f"{by} {key} {c['freq_hz']} Hz: ci95 {c['ci95']} vs SciPy {r[ci_key]}")
         print(f"compare --by {by} --metric {metric}: {len(cells)} cells checked")
 
     check("layout", "mean_lift_n")

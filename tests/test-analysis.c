@@ -228,6 +228,14 @@ static void test_known_runs(void **state)
 		}
 		/* Power: mean of (v0 + va s)(i0 + ia s) over whole cycles. */
 		double pw = t.v0 * t.i0 + t.va * t.ia / 2;
+		/* Every repetition has that power: the interval of lift per watt
+		 * is the lift's over the power, power loading's in g. */
+		assert_true(fabs(res.lift_per_watt_ci95 - ci / pw) < 5e-3 * ci / pw + 1e-6);
+		assert_true(fabs(res.power_loading_ci95_g_per_w - ci / pw * 1000 / 9.80665) <
+		            5e-3 * ci / pw * 1000 / 9.80665 + 1e-4);
+		assert_true(res.peak_lift_ci95_n >= 0);
+		for (size_t r = 0; r < R; r++)
+			assert_true(fabs(res.rep[r].mean_power_w - pw) < 2e-3 * pw);
 		assert_true(fabs(res.mean_power_w - pw) < 2e-3 * pw);
 		assert_true(fabs(res.lift_per_watt - res.mean_lift_n / res.mean_power_w) < 1e-12);
 		assert_true(fabs(res.power_loading_g_per_w -
@@ -341,6 +349,8 @@ static void test_bad_input(void **state)
 	assert_int_equal(wb_analysis_run(a, &fs, &res), 0);
 	assert_true(isnan(res.rep_sd_n) && isnan(res.ci95_n));
 	assert_true(isnan(res.lift_sd_n[0]));
+	assert_true(isnan(res.lift_per_watt_ci95) && isnan(res.peak_lift_ci95_n) &&
+	            isnan(res.power_loading_ci95_g_per_w));
 	assert_true(isfinite(res.mean_lift_n));
 
 	/* Filter edge at or above half the ensemble rate, bad order. */

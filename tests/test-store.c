@@ -1310,6 +1310,21 @@ static double metric_of(const struct wb_store_result *r, enum wb_store_metric me
 	}
 }
 
+/* Its interval: each metric's own. */
+static double ci_of(const struct wb_store_result *r, enum wb_store_metric metric)
+{
+	switch (metric) {
+	case WB_STORE_METRIC_MEAN_LIFT_N:
+		return r->ci95_n;
+	case WB_STORE_METRIC_PEAK_LIFT_N:
+		return r->peak_lift_ci95_n;
+	case WB_STORE_METRIC_LIFT_PER_WATT:
+		return r->lift_per_watt_ci95;
+	default:
+		return r->power_loading_ci95_g_per_w;
+	}
+}
+
 struct compare_acc {
 	const struct model *m;
 	enum wb_store_group by;
@@ -1388,8 +1403,8 @@ static int compare_cb(const struct wb_store_compare_row *row, void *userdata)
 		assert_int_equal(cell->n_runs, n);
 		/* Exactly the stored value, not an average. */
 		assert_true(cell->value == metric_of(&want->res, acc->metric));
-		if (acc->metric == WB_STORE_METRIC_MEAN_LIFT_N && !isnan(want->res.ci95_n))
-			assert_true(cell->ci95 == want->res.ci95_n);
+		if (!isnan(ci_of(&want->res, acc->metric)))
+			assert_true(cell->ci95 == ci_of(&want->res, acc->metric));
 		else
 			assert_true(isnan(cell->ci95));
 		assert_true(cell->run_freq_hz == freqs[want->f]);

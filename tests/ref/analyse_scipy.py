@@ -170,6 +170,15 @@ def main():
     yf = signal.sosfiltfilt(sos, big, padlen=0)[k * M: k * M + len(ens)]
     R = len(a.reps)
     rep_means = L.reshape(R, -1).mean(axis=1)
+    rep_power = P.reshape(R, -1).mean(axis=1)
+    rep_lpw = rep_means / rep_power
+    tq = stats.t.ppf(0.975, R - 1) if R > 1 else float("nan")
+    rep_peak = []
+    for Lr in L:
+        xr = Lr.ravel()
+        br = xr[(np.arange(len(xr) + 2 * k * M) - k * M) % len(xr)]
+        rep_peak.append(signal.sosfiltfilt(sos, br, padlen=0)[k * M: k * M + len(xr)].max())
+    ci95_of = lambda v: float(tq * np.std(v, ddof=1) / math.sqrt(R)) if R > 1 else None
     sd = float(np.std(rep_means, ddof=1))
     ci = float(stats.t.ppf(0.975, R - 1) * sd / math.sqrt(R))
     mean_lift = float(ens.mean())
@@ -180,6 +189,8 @@ def main():
         "mean_power_w": mean_power, "energy_per_cycle_j": mean_power / f,
         "lift_per_watt": mean_lift / mean_power,
         "power_loading_g_per_w": mean_lift * 1000 / 9.80665 / mean_power,
+        "peak_lift_ci95_n": ci95_of(np.array(rep_peak)), "lift_per_watt_ci95": ci95_of(rep_lpw),
+        "power_loading_ci95_g_per_w": ci95_of(rep_lpw * 1000 / 9.80665),
         "cycles": nc, "samples_per_cycle": M, "freq_hz": f,
     }
     if a.trace_out:
