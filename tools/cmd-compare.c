@@ -46,7 +46,6 @@ static void usage(FILE *f)
 	      f);
 }
 
-enum format { FORMAT_TABLE, FORMAT_CSV, FORMAT_JSON };
 
 static const char *const metric_units[WB_STORE_METRIC_MAX] = {
 	[WB_STORE_METRIC_MEAN_LIFT_N] = "N",
@@ -297,7 +296,7 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 		{ 0 },
 	};
 	enum wb_store_metric metric = WB_STORE_METRIC_MEAN_LIFT_N;
-	enum format format = FORMAT_TABLE;
+	enum wb_format format = WB_FORMAT_TABLE;
 	struct table t = { 0 };
 	double *freqs = NULL;
 	size_t nfreqs = 0;
@@ -333,16 +332,8 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 				goto out;
 			break;
 		case OPT_FORMAT:
-			if (strcmp(optarg, "table") == 0)
-				format = FORMAT_TABLE;
-			else if (strcmp(optarg, "csv") == 0)
-				format = FORMAT_CSV;
-			else if (strcmp(optarg, "json") == 0)
-				format = FORMAT_JSON;
-			else {
-				wb_error("--format: expected table, csv or json, got \"%s\"", optarg);
+			if (wb_opt_format(optarg, &format) < 0)
 				goto out;
-			}
 			break;
 		case 'h':
 			usage(stdout);
@@ -375,9 +366,9 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 	if (!t.freqs_hz) /* no row: the columns asked for, if any */
 		t.freqs_hz = freqs, t.ncols = nfreqs, freqs = NULL;
 
-	if (format == FORMAT_JSON)
+	if (format == WB_FORMAT_JSON)
 		r = print_json(&t, wb_store_metric_name(metric));
-	else if (format == FORMAT_CSV)
+	else if (format == WB_FORMAT_CSV)
 		print_csv(&t, wb_store_metric_name(metric));
 	else
 		r = print_table(&t, by == WB_STORE_BY_LAYOUT, metric);

@@ -37,7 +37,6 @@ static void usage(FILE *f)
 	      f);
 }
 
-enum format { FORMAT_TABLE, FORMAT_CSV, FORMAT_JSON };
 
 /* A run and its newest default analysis (analysis 0: none). */
 struct row {
@@ -263,7 +262,7 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 		{ 0 },
 	};
 	struct wb_store_run_filter filter = { 0 };
-	enum format format = FORMAT_TABLE;
+	enum wb_format format = WB_FORMAT_TABLE;
 	struct rows rows = { 0 };
 	wb_store *s;
 	int c, r, rc = WB_EXIT_FAILURE;
@@ -291,16 +290,8 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 			}
 			break;
 		case OPT_FORMAT:
-			if (strcmp(optarg, "table") == 0)
-				format = FORMAT_TABLE;
-			else if (strcmp(optarg, "csv") == 0)
-				format = FORMAT_CSV;
-			else if (strcmp(optarg, "json") == 0)
-				format = FORMAT_JSON;
-			else {
-				wb_error("--format: expected table, csv or json, got \"%s\"", optarg);
+			if (wb_opt_format(optarg, &format) < 0)
 				return WB_EXIT_BAD_INPUT;
-			}
 			break;
 		case 'h':
 			usage(stdout);
@@ -340,12 +331,12 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 		wb_store_analysis_record_clear(&rec);
 	}
 
-	if (format == FORMAT_JSON) {
+	if (format == WB_FORMAT_JSON) {
 		if (print_json(&rows) < 0) {
 			wb_error("runs: cannot write the list");
 			goto out;
 		}
-	} else if (format == FORMAT_CSV)
+	} else if (format == WB_FORMAT_CSV)
 		print_csv(&rows);
 	else
 		print_table(&rows);

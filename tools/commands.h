@@ -122,3 +122,9 @@ json_t *wb_report_json_real(double x);
  * significant digits, so that the value shows no more than it knows:
  * "0.2599 +- 0.0023". */
 void wb_report_pm(double value, double ci95, char *buf, size_t size);
+
+/* --format table|csv|json of the listing commands. */
+enum wb_format { WB_FORMAT_TABLE, WB_FORMAT_CSV, WB_FORMAT_JSON };
+
+/* Parses a --format value; prints and returns -EINVAL for another. */
+int wb_opt_format(const char *arg, enum wb_format *ret_format);

@@ -143,3 +143,16 @@ void wb_report_pm(double value, double ci95, char *buf, size_t size)
 	decimals = decimals < 0 ? 0 : decimals > 15 ? 15 : decimals;
 	snprintf(buf, size, "%.*f +- %.*f", decimals, value, decimals, ci95);
 }
+
+int wb_opt_format(const char *arg, enum wb_format *ret_format)
+{
+	static const char *const names[] = { "table", "csv", "json" };
+
+	for (int i = 0; i < 3; i++)
+		if (strcmp(arg, names[i]) == 0) {
+			*ret_format = (enum wb_format)i;
+			return 0;
+		}
+	wb_error("--format: expected table, csv or json, got \"%s\"", arg);
+	return -EINVAL;
+}
