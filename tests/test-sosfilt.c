@@ -12,6 +12,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdbool.h>
 #include <string.h>
 
 #include "cheby2.h"
@@ -71,8 +72,18 @@ static void direct_form(const wb_cheby2 *f, const double *x, double *y, size_t n
 	}
 }
 
+/* Whether long double really is wider than double here (valgrind, for
+ * one, computes it as double): the reference is only as good as that. */
+static bool long_double_is_wide(void)
+{
+	volatile long double one = 1, tiny = 1e-17L;
+	return one + tiny != one;
+}
+
 static void test_causal_direct_form(void **state)
 {
+	double tol = long_double_is_wide() ? 1e-9 : 1e-6;
+
 	enum { N = 3000 };
 	static double x[N], y[N], ref[N];
 
@@ -87,7 +98,7 @@ static void test_causal_direct_form(void **state)
 			x[i] = tu_gauss();
 		wb_sosfilt_run(s, x, y, N);
 		direct_form(f, x, ref, N);
-		assert_true(max_diff(y, ref, N) <= 1e-9 * max_abs(ref, N));
+		assert_true(max_diff(y, ref, N) <= tol * max_abs(ref, N));
 		wb_sosfilt_free(s);
 		wb_cheby2_free(f);
 	}
