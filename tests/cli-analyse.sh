@@ -9,47 +9,9 @@
 #
 # Environment: WINGBENCH, WB_GOLDEN; optionally WB_WRAPPER (e.g. valgrind).
 
-set -u
+. "$(dirname "$0")/cli-common.sh" cli-analyse
 
-: "${WINGBENCH:?WINGBENCH must name the wingbench command}"
-: "${WB_GOLDEN:?WB_GOLDEN must name the golden data folder}"
-RUN=$WB_GOLDEN/run-wing8235-20hz
-
-wb() {
-	# shellcheck disable=SC2086
-	${WB_WRAPPER:-} "$WINGBENCH" "$@"
-}
-
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/cli-analyse.XXXXXX") || exit 1
-trap 'rm -rf "$tmp"' EXIT INT TERM
-cd "$tmp" || exit 1
 cp "$RUN"/rig.ini "$RUN"/FT90017.cal "$RUN"/rep0[1-3].csv .
-
-failures=0
-checks=0
-fail() {
-	echo "FAIL: $*"
-	failures=$((failures + 1))
-}
-
-# refused STATUS PATTERN ARGS...: wingbench ARGS exits STATUS, says
-# something matching PATTERN (grep -E) on stderr and nothing on stdout.
-refused() {
-	want=$1 pattern=$2
-	shift 2
-	checks=$((checks + 1))
-	wb "$@" >out 2>err
-	st=$?
-	if [ "$st" -ne "$want" ]; then
-		fail "analyse $*: exit $st, expected $want ($(cat err))"
-	elif [ -s out ]; then
-		fail "analyse $*: wrote to stdout on failure"
-	elif ! grep -Eq "$pattern" err; then
-		fail "analyse $*: stderr '$(cat err)' does not match '$pattern'"
-	elif ! grep -q '^wingbench: ' err; then
-		fail "analyse $*: message does not start with 'wingbench: '"
-	fi
-}
 
 REPS="rep01.csv rep02.csv rep03.csv"
 
@@ -180,5 +142,4 @@ if [ -n "${CSV2TRACE:-}" ]; then
 	refused 2 'header\.wbt: ' analyse --rig rig.ini --freq 20 header.wbt
 fi
 
-echo "$checks checks, $failures failures"
-[ "$failures" -eq 0 ]
+finish

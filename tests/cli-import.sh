@@ -8,44 +8,12 @@
 #
 # Environment: WINGBENCH, WB_GOLDEN; optionally WB_WRAPPER.
 
-set -u
+. "$(dirname "$0")/cli-common.sh" cli-import
 
-: "${WINGBENCH:?WINGBENCH must name the wingbench command}"
-: "${WB_GOLDEN:?WB_GOLDEN must name the golden data folder}"
-RUN=$WB_GOLDEN/run-wing8235-20hz
-
-wb() {
-	# shellcheck disable=SC2086
-	${WB_WRAPPER:-} "$WINGBENCH" "$@"
-}
-
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/cli-import.XXXXXX") || exit 1
-trap 'chmod -R u+w "$tmp" 2>/dev/null; rm -rf "$tmp"' EXIT INT TERM
-cd "$tmp" || exit 1
 cp "$RUN"/rig.ini "$RUN"/FT90017.cal "$RUN"/rep*.csv .
 DB=$tmp/lab.db
 IMPORT="--rig rig.ini --wing Wing8235 --veins 0.5,0.8 --mass 1.55 --freq 20 --amplitude 45 --k 1.282"
 
-failures=0
-checks=0
-fail() {
-	echo "FAIL: $*"
-	failures=$((failures + 1))
-}
-refused() { # STATUS PATTERN ARGS...
-	want=$1 pattern=$2
-	shift 2
-	checks=$((checks + 1))
-	wb "$@" >out 2>err
-	st=$?
-	if [ "$st" -ne "$want" ]; then
-		fail "$*: exit $st, expected $want ($(cat err))"
-	elif [ -s out ]; then
-		fail "$*: wrote to stdout on failure"
-	elif ! grep -Eq "$pattern" err; then
-		fail "$*: stderr '$(cat err)' does not match '$pattern'"
-	fi
-}
 json_num() { # KEY FILE: the first "KEY": number
 	awk -v k="\"$1\":" '$1 == k { gsub(/,/, "", $2); print $2; exit }' "$2"
 }
@@ -131,5 +99,4 @@ rm -f lab.traces/run-000002/rep-02.wbt
 refused 2 'rep-02\.wbt: No such file' --db "$DB" replay 2
 refused 1 'nothere\.db' --db "$tmp/nothere.db" replay 1
 
-echo "$checks checks, $failures failures"
-[ "$failures" -eq 0 ]
+finish

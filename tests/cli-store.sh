@@ -13,55 +13,8 @@
 #
 # Environment: WINGBENCH, WB_GOLDEN; optionally WB_WRAPPER (e.g. valgrind).
 
-set -u
-
-: "${WINGBENCH:?WINGBENCH must name the wingbench command}"
-: "${WB_GOLDEN:?WB_GOLDEN must name the golden data folder}"
-RUN=$WB_GOLDEN/run-wing8235-20hz
-
-wb() {
-	# shellcheck disable=SC2086
-	${WB_WRAPPER:-} "$WINGBENCH" "$@"
-}
-
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/cli-store.XXXXXX") || exit 1
-trap 'chmod -R u+w "$tmp" 2>/dev/null; rm -rf "$tmp"' EXIT INT TERM
-cd "$tmp" || exit 1
+. "$(dirname "$0")/cli-common.sh" cli-store
 DB=$tmp/wb.db
-
-failures=0
-checks=0
-fail() {
-	echo "FAIL: $*"
-	failures=$((failures + 1))
-}
-check() { # DESCRIPTION COMMAND...: the command succeeds
-	local what=$1
-	shift
-	checks=$((checks + 1))
-	"$@" || fail "$what"
-}
-
-# refused STATUS PATTERN ARGS...: wingbench ARGS exits STATUS, says
-# something matching PATTERN (grep -E) on stderr and nothing on stdout.
-refused() {
-	want=$1 pattern=$2
-	shift 2
-	checks=$((checks + 1))
-	wb "$@" >out 2>err
-	st=$?
-	if [ "$st" -ne "$want" ]; then
-		fail "$*: exit $st, expected $want ($(cat err))"
-	elif [ -s out ]; then
-		fail "$*: wrote to stdout on failure"
-	elif ! grep -Eq "$pattern" err; then
-		fail "$*: stderr '$(cat err)' does not match '$pattern'"
-	elif ! grep -q '^wingbench: ' err; then
-		fail "$*: message does not start with 'wingbench: '"
-	elif [ "$(wc -l <err)" -ne 1 ]; then
-		fail "$*: more than one line on stderr: $(cat err)"
-	fi
-}
 
 # Top-level number KEY of a JSON document on stdin, as printed.
 json_key() {
@@ -310,5 +263,4 @@ for cmd in runs compare export; do
 	fi
 done
 
-echo "$checks checks, $failures failures"
-[ "$failures" -eq 0 ]
+finish
