@@ -13,45 +13,21 @@
 #
 # Environment: WINGBENCH, WB_GOLDEN; optionally WB_WRAPPER (e.g. valgrind).
 
-set -u
-
-: "${WINGBENCH:?WINGBENCH must name the wingbench command}"
-: "${WB_GOLDEN:?WB_GOLDEN must name the golden data folder}"
-RUN=$WB_GOLDEN/run-wing8235-20hz
-
-wb() {
-	# shellcheck disable=SC2086
-	${WB_WRAPPER:-} "$WINGBENCH" "$@"
-}
+. "$(dirname "$0")/cli-common.sh" cli-plot
 
 if ! command -v gnuplot >/dev/null; then
 	echo "SKIP: gnuplot is not installed (Debian: gnuplot-nox)"
 	exit 77
 fi
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/cli-plot.XXXXXX") || exit 1
-trap 'rm -rf "$tmp"' EXIT INT TERM
-cd "$tmp" || exit 1
 cp "$RUN"/rig.ini "$RUN"/FT90017.cal "$RUN"/rep*.csv .
 DB=$tmp/lab.db
 mkdir out
 
-failures=0
-checks=0
-fail() {
-	echo "FAIL: $*"
-	failures=$((failures + 1))
-}
-
 # --- the database ---------------------------------------------------------------
 wb --db "$DB" import --rig rig.ini --wing Wing8235 --veins 0.5,0.8 --mass 1.55 --freq 20 \
-	--amplitude 45 --k 1.282 rep*.csv >id1 2>err
-st=$?
-if [ "$st" -ne 0 ] && grep -q 'import: unknown command' err; then
-	echo "SKIP: wingbench has no import command yet"
-	exit 77
-fi
-[ "$st" -eq 0 ] || { echo "FAIL: import of the golden run: $(cat err)"; exit 1; }
+	--amplitude 45 --k 1.282 rep*.csv >id1 2>err ||
+	{ echo "FAIL: import of the golden run: $(cat err)"; exit 1; }
 wb --db "$DB" import --rig rig.ini --wing Wing6535 --veins 0.5,1.0 --freq 20 \
 	--amplitude 45 --k 1.282 rep01.csv rep02.csv rep03.csv rep04.csv >id2 2>err ||
 	{ echo "FAIL: import of the second run: $(cat err)"; exit 1; }
@@ -284,5 +260,4 @@ gone "$tmp/early:$PATH" 'gnuplot failed with exit status 3' plot run "$id1" \
 	--cycles "${cycles:-1}" -o out/new.png
 gone "$tmp/none:$PATH" 'without drawing' plot run "$id1" -o out/keep.png
 
-echo "$checks checks, $failures failures"
-[ "$failures" -eq 0 ]
+finish
