@@ -183,7 +183,7 @@ static int use_portable = -1; /* -1: not decided yet */
 
 void wb_sha256_force_portable(bool portable)
 {
-	use_portable = portable;
+	use_portable = portable ? 1 : -1;
 }
 
 /* n whole blocks at p. */
