@@ -89,12 +89,14 @@ test)
 	rc=0
 	rm -f build/meson-logs/testlog.json build-asan/meson-logs/testlog.json
 	meson test -C build --print-errorlogs --num-processes 2 || rc=1
-	# The unit and golden tests once more with AddressSanitizer and UBSan;
+	# The unit, golden, command-line and fuzz-corpus tests once more with
+	# AddressSanitizer and UBSan;
 	# any report aborts the test and so fails it.
 	build build-asan --buildtype=debug -Db_sanitize=address,undefined -Db_lundef=false
 	ASAN_OPTIONS=abort_on_error=1:detect_leaks=1 \
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-		meson test -C build-asan --suite unit --suite golden --print-errorlogs --num-processes 2 || rc=1
+		meson test -C build-asan --suite unit --suite golden --suite cli --suite fuzz \
+			--print-errorlogs --num-processes 2 || rc=1
 	summarise build/meson-logs/testlog.json build-asan/meson-logs/testlog.json || rc=1
 	exit $rc
 	;;
