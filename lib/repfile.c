@@ -387,3 +387,16 @@ int wb_repfile_load_all(const char *const *paths, size_t n, double rate_hz, unsi
 	free(l.slots);
 	return r;
 }
+
+struct wb_rep wb_repfile_rep(const struct wb_repfile *t)
+{
+	struct wb_rep rep;
+
+	for (int k = 0; k < WB_GAUGES; k++)
+		rep.gauge[k] = t->ch[k];
+	rep.v_motor = t->ch[6];
+	rep.v_shunt = t->ch[7];
+	rep.trigger = t->ch[8];
+	rep.n = t->n;
+	return rep;
+}

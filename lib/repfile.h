@@ -18,6 +18,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "analysis.h"
 #include "csv.h"
 #include "trace.h"
 
@@ -86,3 +87,7 @@ int wb_repfile_load_all(const char *const *paths, size_t n, double rate_hz, unsi
                         unsigned threads,
                          int (*fn)(size_t i, struct wb_repfile *t, void *user), void *user,
                          size_t *ret_failed, wb_csv_error *ret_err);
+
+/* The repetition as the analysis takes it: t's channels, not copied (valid
+ * while t is). */
+struct wb_rep wb_repfile_rep(const struct wb_repfile *t);

@@ -273,12 +273,7 @@ int wb_run_import(wb_store *s, const struct wb_rig *rig, const char *const *path
 		if (r == 0) {
 			struct wb_rep rep;
 			wb_atical_saturation sat = { 0 };
-			for (int k = 0; k < WB_GAUGES; k++)
-				rep.gauge[k] = t.ch[k];
-			rep.v_motor = t.ch[6];
-			rep.v_shunt = t.ch[7];
-			rep.trigger = t.ch[8];
-			rep.n = t.n;
+			rep = wb_repfile_rep(&t);
 			r = wb_analysis_add(a, &rep);
 			if (r == -EINVAL)
 				say(why, why_size, r, "%s: %s", paths[i], wb_analysis_error(a));
@@ -407,12 +402,7 @@ static int add_stored(size_t i, struct wb_repfile *t, void *user)
 		           "%s: SHA-256 %s, recorded %s: the trace was changed after it was "
 		           "recorded; refusing it", c->paths[i], hex, c->reps[i].sha256_hex);
 	}
-	for (int k = 0; k < WB_GAUGES; k++)
-		rep.gauge[k] = t->ch[k];
-	rep.v_motor = t->ch[6];
-	rep.v_shunt = t->ch[7];
-	rep.trigger = t->ch[8];
-	rep.n = t->n;
+	rep = wb_repfile_rep(t);
 	e = wb_analysis_add(c->r->a, &rep);
 	wb_repfile_clear(t);
 	if (e < 0) {

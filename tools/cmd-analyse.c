@@ -67,12 +67,7 @@ static int add_rep(size_t i, struct wb_repfile *t, void *user)
 	struct wb_rep rep;
 	int r;
 
-	for (int k = 0; k < WB_GAUGES; k++)
-		rep.gauge[k] = t->ch[k];
-	rep.v_motor = t->ch[6];
-	rep.v_shunt = t->ch[7];
-	rep.trigger = t->ch[8];
-	rep.n = t->n;
+	rep = wb_repfile_rep(t);
 	r = wb_analysis_add(c->a, &rep);
 	if (r == 0)
 		r = wb_atical_saturation_count(c->cal, rep.gauge, rep.n,
