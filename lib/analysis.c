@@ -458,10 +458,6 @@ void wb_filter_settings_from_rig(const struct wb_rig *rig, struct wb_filter_sett
 struct wb_atical *wb_analysis_load_calibration(const struct wb_rig *rig,
                                                struct wb_atical_error *ret_err)
 {
-	wb_atical_transform tool = {
-		{ rig->sensor.tool_dx_mm, rig->sensor.tool_dy_mm, rig->sensor.tool_dz_mm },
-		{ rig->sensor.tool_rx_deg, rig->sensor.tool_ry_deg, rig->sensor.tool_rz_deg },
-	};
 	wb_atical *cal;
 	int r;
 
@@ -479,13 +475,22 @@ struct wb_atical *wb_analysis_load_calibration(const struct wb_rig *rig,
 	                          ret_err);
 	if (!cal)
 		return NULL;
-	r = wb_atical_set_tool_transform(cal, &tool);
+	r = wb_analysis_set_rig_tool(rig, cal);
 	if (r < 0) {
 		wb_atical_free(cal);
 		errno = -r;
 		return NULL;
 	}
 	return cal;
+}
+
+int wb_analysis_set_rig_tool(const struct wb_rig *rig, struct wb_atical *cal)
+{
+	wb_atical_transform tool = {
+		{ rig->sensor.tool_dx_mm, rig->sensor.tool_dy_mm, rig->sensor.tool_dz_mm },
+		{ rig->sensor.tool_rx_deg, rig->sensor.tool_ry_deg, rig->sensor.tool_rz_deg },
+	};
+	return wb_atical_set_tool_transform(cal, &tool);
 }
 
 static json_t *num(double x)

@@ -167,6 +167,9 @@ struct wb_atical_error;
 struct wb_atical *wb_analysis_load_calibration(const struct wb_rig *rig,
                                                struct wb_atical_error *ret_err);
 
+/* Sets the rig's tool transform ([sensor] tool_*) on cal: 0 or -EINVAL. */
+int wb_analysis_set_rig_tool(const struct wb_rig *rig, struct wb_atical *cal);
+
 /*
  * The results as one JSON object with DESIGN.md's field names (jansson;
  * the caller owns the reference). Undefined values (ci95 of one

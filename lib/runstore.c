@@ -139,15 +139,10 @@ int wb_run_import(wb_store *s, const struct wb_rig *rig, const char *const *path
 
 	if (n == 0)
 		return say(why, why_size, -EINVAL, "no repetition given");
-	cal = wb_analysis_load_calibration(rig, &cerr);
-	if (!cal) {
-		char msg[512];
-		if (rig->sensor.calibration_path) {
-			wb_atical_error_format(&cerr, rig->sensor.calibration_path, msg, sizeof(msg));
-			return say(why, why_size, -(cerr.error ? cerr.error : EIO), "%s", msg);
-		}
-		return say(why, why_size, -EINVAL, "%s: %s", rig->path, cerr.message);
-	}
+	if (!rig->sensor.calibration_path)
+		return say(why, why_size, -EINVAL, "%s: sensor.calibration: the rig file names no "
+		                                   "calibration file", rig->path);
+	/* Read once: the text recorded is the text the matrix comes from. */
 	r = wb_read_file(rig->sensor.calibration_path, CAL_MAX, &cal_text, &cal_len);
 	if (r < 0) {
 		say(why, why_size, r, "%s: %s", rig->sensor.calibration_path, strerror(-r));
@@ -167,6 +162,22 @@ int wb_run_import(wb_store *s, const struct wb_rig *rig, const char *const *path
 		}
 		cal_text = t;
 		cal_text[cal_len] = 0;
+	}
+	cal = wb_atical_parse(cal_text, cal_len, rig->sensor.calibration_index, &cerr);
+	if (!cal) {
+		char msg[512];
+		wb_atical_error_format(&cerr, rig->sensor.calibration_path, msg, sizeof(msg));
+		r = say(why, why_size, -(cerr.error ? cerr.error : EIO), "%s", msg);
+		goto out;
+	}
+	/* The store keeps the file's own matrix, without the rig's tool
+	 * transform (the rig has its own record); the analysis uses both. */
+	memset(&scal, 0, sizeof(scal));
+	wb_atical_matrix(cal, scal.matrix);
+	r = wb_analysis_set_rig_tool(rig, cal);
+	if (r < 0) {
+		say(why, why_size, r, "%s: the rig's tool transform: %s", rig->path, strerror(-r));
+		goto out;
 	}
 	wb_sha256_digest(cal_text, cal_len, cal_sha);
 
@@ -189,24 +200,10 @@ int wb_run_import(wb_store *s, const struct wb_rig *rig, const char *const *path
 		goto out;
 	}
 	in_tx = true;
-	memset(&scal, 0, sizeof(scal));
 	scal.contents = cal_text;
 	scal.serial = wb_atical_get_info(cal)->serial;
 	scal.force_units = wb_atical_get_info(cal)->force_units;
 	scal.torque_units = wb_atical_get_info(cal)->torque_units;
-	{
-		/* The store keeps the file's own matrix, without the rig's tool
-		 * transform (the rig has its own record). */
-		wb_atical *plain = wb_atical_parse(cal_text, cal_len, rig->sensor.calibration_index,
-		                                   NULL);
-		if (!plain) {
-			r = say(why, why_size, -EIO, "%s: cannot be read again",
-			        rig->sensor.calibration_path);
-			goto out;
-		}
-		wb_atical_matrix(plain, scal.matrix);
-		wb_atical_free(plain);
-	}
 	r = wb_store_wing_get_or_add(s, imp->layout, imp->inner_mm, imp->outer_mm, imp->mass_g,
 	                             &wing_id);
 	if (r == 0)
@@ -453,14 +450,9 @@ wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, char *why, size_t
 	}
 	{
 		wb_atical_error cerr;
-		wb_atical_transform tool = {
-			{ r->rig->sensor.tool_dx_mm, r->rig->sensor.tool_dy_mm, r->rig->sensor.tool_dz_mm },
-			{ r->rig->sensor.tool_rx_deg, r->rig->sensor.tool_ry_deg,
-			  r->rig->sensor.tool_rz_deg },
-		};
 		r->cal = wb_atical_parse(scal.contents, strlen(scal.contents),
 		                         r->rig->sensor.calibration_index, &cerr);
-		if (!r->cal || wb_atical_set_tool_transform(r->cal, &tool) < 0) {
+		if (!r->cal || wb_analysis_set_rig_tool(r->rig, r->cal) < 0) {
 			e = say(why, why_size, -EBADMSG, "run %lld: calibration as recorded: %s",
 			        (long long)run_id, cerr.message);
 			goto fail;
