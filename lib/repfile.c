@@ -128,8 +128,10 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 	return 0;
 }
 
-int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
-                        wb_csv_error *ret_err)
+/* A parsed CSV repetition, converted to rate_hz, or kept at its own rate
+ * with WB_REPFILE_OWN_RATE. */
+static int from_csv(wb_csv *csv, double rate_hz, unsigned flags, struct wb_repfile *ret,
+                    wb_csv_error *ret_err)
 {
 	struct wb_repfile t;
 	const double *src[WB_REPFILE_CHANNELS];
@@ -137,7 +139,7 @@ int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
 	double frate = 0;
 	int r;
 
-	if (!(rate_hz > 0) || !isfinite(rate_hz))
+	if (!(flags & WB_REPFILE_OWN_RATE) && (!(rate_hz > 0) || !isfinite(rate_hz)))
 		return -EINVAL;
 	if (wb_csv_columns(csv) != WB_REPFILE_CHANNELS + 1)
 		return bad(ret_err, 1, 0, NULL, "%zu columns, expected the %d of t_s,sg0,...,trigger",
@@ -154,7 +156,8 @@ int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
 	memset(&t, 0, sizeof(t));
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
 		src[c] = wb_csv_column(csv, c + 1);
-	r = take_channels(&t, src, n, frate, rate_hz, ret_err);
+	r = take_channels(&t, src, n, frate, flags & WB_REPFILE_OWN_RATE ? frate : rate_hz,
+	                  ret_err);
 	if (r < 0) {
 		wb_repfile_clear(&t);
 		return r;
@@ -162,6 +165,12 @@ int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
 	t.csv = csv;
 	*ret = t;
 	return 0;
+}
+
+int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
+                        wb_csv_error *ret_err)
+{
+	return from_csv(csv, rate_hz, 0, ret, ret_err);
 }
 
 /* A trace file: its channels by name, refused when damaged, and when cut
@@ -244,14 +253,7 @@ int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_
 	csv = wb_csv_read_file(path, ret_err);
 	if (!csv)
 		return -errno;
-	if (flags & WB_REPFILE_OWN_RATE) {
-		/* The file's rate, as from_csv works it out from t_s. */
-		double frate = 0;
-		r = wb_csv_rows(csv) >= 2 && wb_csv_columns(csv) >= 1 ?
-		            file_rate(wb_csv_column(csv, 0), wb_csv_rows(csv), &frate, NULL) : -EBADMSG;
-		rate_hz = r == 0 ? frate : 1;
-	}
-	r = wb_repfile_from_csv(csv, rate_hz, ret, ret_err);
+	r = from_csv(csv, rate_hz, flags, ret, ret_err);
 	if (r < 0)
 		wb_csv_free(csv);
 	return r;
