@@ -23,35 +23,13 @@
 #include "cycles.h"
 #include "edges.h"
 #include "stats.h"
-
-static uint64_t seed = 1, rng_state;
-
-static void rng_reset(void) {
-        rng_state = seed;
-}
-
-/* splitmix64 */
-static uint64_t rng_next(void) {
-        uint64_t z = (rng_state += UINT64_C(0x9e3779b97f4a7c15));
-
-        z = (z ^ (z >> 30)) * UINT64_C(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)) * UINT64_C(0x94d049bb133111eb);
-        return z ^ (z >> 31);
-}
-
-static double uniform(double lo, double hi) {
-        return lo + (hi - lo) * (double)(rng_next() >> 11) * 0x1p-53;
-}
-
-static size_t uniform_size(size_t lo, size_t hi) {
-        return lo + (size_t)(rng_next() % (uint64_t)(hi - lo + 1));
-}
+#include "testutil.h"
 
 #define check(cond, ...)                                                   \
         do {                                                               \
                 if (!(cond)) {                                             \
-                        print_error("WB_SEED=%" PRIu64 ": %s:%d: ", seed,  \
-                                    __FILE__, __LINE__);                   \
+                        print_error("WB_SEED=%" PRIu64 ": %s:%d: ",        \
+                                    tu_seed_value(), __FILE__, __LINE__);  \
                         print_error(__VA_ARGS__);                          \
                         print_error("\n");                                 \
                         fail();                                            \
@@ -68,10 +46,10 @@ static size_t uniform_size(size_t lo, size_t hi) {
  * (relative), from a fractional start; returns the samples needed. */
 static size_t make_edges(double *e, size_t n_cycles, double len,
                          double jitter) {
-        e[0] = uniform(0.0, 5.0);
+        e[0] = tu_uniform(0.0, 5.0);
         for (size_t j = 1; j <= n_cycles; j++)
-                e[j] = e[j - 1] + len * uniform(1.0 - jitter, 1.0 + jitter);
-        return (size_t)ceil(e[n_cycles]) + 1 + uniform_size(0, 5);
+                e[j] = e[j - 1] + len * tu_uniform(1.0 - jitter, 1.0 + jitter);
+        return (size_t)ceil(e[n_cycles]) + 1 + tu_int(0, 5);
 }
 
 /* Phase (cycles since e[0]) at sample position t, linear within each
@@ -89,12 +67,12 @@ static double phase_at(const double *e, size_t n_edges, double t) {
 static void test_linear_exact(void **state) {
         static double x[MAX_N], y[MAX_OUT], e[MAX_CYCLES + 1];
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 50; c++) {
-                size_t nc = uniform_size(1, MAX_CYCLES), m = uniform_size(2, MAX_M);
-                double len = RATE_HZ / uniform(5.0, 25.0);
+                size_t nc = tu_int(1, MAX_CYCLES), m = tu_int(2, MAX_M);
+                double len = RATE_HZ / tu_uniform(5.0, 25.0);
                 size_t n = make_edges(e, nc, len, 0.1);
-                double a = uniform(-10.0, 10.0), b = uniform(-1e-2, 1e-2);
+                double a = tu_uniform(-10.0, 10.0), b = tu_uniform(-1e-2, 1e-2);
                 double tol = 1e-12 * (fabs(a) + fabs(b) * (double)n);
 
                 /* Sometimes the last edge on the last sample. */
@@ -124,12 +102,12 @@ static void test_linear_exact(void **state) {
 static void test_sine_phase(void **state) {
         static double x[MAX_N], y[MAX_OUT], e[MAX_CYCLES + 1];
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 60; c++) {
-                double freq_hz = uniform(5.0, 25.0), len = RATE_HZ / freq_hz;
-                size_t m = (size_t)lround(len), nc = uniform_size(2, MAX_CYCLES);
-                double jitter = c % 4 == 0 ? 0.0 : uniform(0.0, 0.1);
-                double amp = uniform(0.1, 2.0), off = uniform(-1.0, 1.0);
+                double freq_hz = tu_uniform(5.0, 25.0), len = RATE_HZ / freq_hz;
+                size_t m = (size_t)lround(len), nc = tu_int(2, MAX_CYCLES);
+                double jitter = c % 4 == 0 ? 0.0 : tu_uniform(0.0, 0.1);
+                double amp = tu_uniform(0.1, 2.0), off = tu_uniform(-1.0, 1.0);
                 size_t n = make_edges(e, nc, len, jitter);
 
                 for (size_t i = 0; i < n; i++)
@@ -194,14 +172,14 @@ static void test_multi(void **state) {
         const double *xs[3] = { x[0], x[1], x[2] };
         double *ys[3] = { y[0], y[1], y[2] };
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 20; c++) {
-                size_t nc = uniform_size(1, MAX_CYCLES), m = uniform_size(2, MAX_M);
-                size_t n = make_edges(e, nc, RATE_HZ / uniform(5.0, 25.0), 0.1);
+                size_t nc = tu_int(1, MAX_CYCLES), m = tu_int(2, MAX_M);
+                size_t n = make_edges(e, nc, RATE_HZ / tu_uniform(5.0, 25.0), 0.1);
 
                 for (size_t ch = 0; ch < 3; ch++)
                         for (size_t i = 0; i < n; i++)
-                                x[ch][i] = uniform(-5.0, 5.0);
+                                x[ch][i] = tu_uniform(-5.0, 5.0);
                 assert_int_equal(wb_cycles_normalise_multi(xs, 3, n, e, nc + 1,
                                                            m, ys), 0);
                 for (size_t ch = 0; ch < 3; ch++) {
@@ -299,16 +277,16 @@ static void test_ensemble(void **state) {
         const double *rp[MAX_REPS], *rev[MAX_REPS];
         double means[MAX_REPS], offs[MAX_REPS];
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 40; c++) {
-                size_t r = uniform_size(1, MAX_REPS), nc = uniform_size(1, MAX_CYCLES);
-                size_t m = uniform_size(2, MAX_M), len = nc * m;
+                size_t r = tu_int(1, MAX_REPS), nc = tu_int(1, MAX_CYCLES);
+                size_t m = tu_int(2, MAX_M), len = nc * m;
                 double off_sum = 0.0, mean_ens, mean_reps;
 
                 for (size_t k = 0; k < len; k++)
-                        base[k] = uniform(-1.0, 1.0);
+                        base[k] = tu_uniform(-1.0, 1.0);
                 for (size_t i = 0; i < r; i++) {
-                        offs[i] = uniform(-0.5, 0.5);
+                        offs[i] = tu_uniform(-0.5, 0.5);
                         off_sum += offs[i];
                         for (size_t k = 0; k < len; k++)
                                 reps[i][k] = base[k] + offs[i];
@@ -395,10 +373,10 @@ static void test_pipeline(void **state) {
         double len = RATE_HZ / 20.0, off_sum = 0.0;
         size_t m = (size_t)lround(len), r = 10;
 
-        rng_reset();
+        tu_reseed();
         for (size_t i = 0; i < r; i++) {
-                size_t cyc = uniform_size(8, MAX_CYCLES), n = make_edges(e, cyc, len, 0.05);
-                double off = uniform(0.2, 0.3), start = uniform(0.0, 30.0);
+                size_t cyc = tu_int(8, MAX_CYCLES), n = make_edges(e, cyc, len, 0.05);
+                double off = tu_uniform(0.2, 0.3), start = tu_uniform(0.0, 30.0);
                 size_t got = 0;
 
                 for (size_t s = 0; s < n; s++) {
@@ -455,9 +433,6 @@ int main(void) {
                 cmocka_unit_test(test_ensemble_invalid),
                 cmocka_unit_test(test_pipeline),
         };
-        const char *s = getenv("WB_SEED");
-
-        if (s && *s)
-                seed = strtoull(s, NULL, 0);
+        tu_seed();
         return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -20,31 +20,13 @@
 #include <cmocka.h>
 
 #include "edges.h"
-
-static uint64_t seed = 1, rng_state;
-
-static void rng_reset(void) {
-        rng_state = seed;
-}
-
-/* splitmix64 */
-static uint64_t rng_next(void) {
-        uint64_t z = (rng_state += UINT64_C(0x9e3779b97f4a7c15));
-
-        z = (z ^ (z >> 30)) * UINT64_C(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)) * UINT64_C(0x94d049bb133111eb);
-        return z ^ (z >> 31);
-}
-
-static double uniform(double lo, double hi) {
-        return lo + (hi - lo) * (double)(rng_next() >> 11) * 0x1p-53;
-}
+#include "testutil.h"
 
 #define check(cond, ...)                                                   \
         do {                                                               \
                 if (!(cond)) {                                             \
-                        print_error("WB_SEED=%" PRIu64 ": %s:%d: ", seed,  \
-                                    __FILE__, __LINE__);                   \
+                        print_error("WB_SEED=%" PRIu64 ": %s:%d: ",        \
+                                    tu_seed_value(), __FILE__, __LINE__);  \
                         print_error(__VA_ARGS__);                          \
                         print_error("\n");                                 \
                         fail();                                            \
@@ -66,14 +48,14 @@ static double uniform(double lo, double hi) {
  */
 static size_t make_trigger(double *x, size_t *ret_n, double *e, double thr_v,
                            double slope_v, double lo_v, double hi_v) {
-        double freq_hz = uniform(5.0, 25.0), len = RATE_HZ / freq_hz;
-        size_t n = (size_t)uniform(2.0 * len + 10.0, (double)MAX_N);
+        double freq_hz = tu_uniform(5.0, 25.0), len = RATE_HZ / freq_hz;
+        size_t n = (size_t)tu_uniform(2.0 * len + 10.0, (double)MAX_N);
         size_t ne = 0;
 
         /* Edges from 0.6 cycle in to 0.6 cycle before the end. */
-        for (double p = uniform(0.6, 1.2) * len;
+        for (double p = tu_uniform(0.6, 1.2) * len;
              p < (double)n - 0.6 * len && ne < MAX_EDGES;
-             p += len * uniform(0.9, 1.1))
+             p += len * tu_uniform(0.9, 1.1))
                 e[ne++] = p;
         for (size_t i = 0, k0 = 0; i < n; i++) {
                 double v = lo_v;
@@ -104,12 +86,12 @@ static size_t make_trigger(double *x, size_t *ret_n, double *e, double thr_v,
 static void test_ramps_exact(void **state) {
         static double x[MAX_N], e[MAX_EDGES], pos[MAX_EDGES];
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 60; c++) {
-                double thr_v = uniform(1.0, 4.0);
+                double thr_v = tu_uniform(1.0, 4.0);
                 /* Both samples around the crossing lie on the ramp. */
-                double slope_v = uniform(0.05, 0.95) * fmin(thr_v, 5.0 - thr_v);
-                double hyst_v = c % 2 ? uniform(0.0, thr_v - 0.1) : 0.0;
+                double slope_v = tu_uniform(0.05, 0.95) * fmin(thr_v, 5.0 - thr_v);
+                double hyst_v = c % 2 ? tu_uniform(0.0, thr_v - 0.1) : 0.0;
                 size_t n, ne, got = 0;
 
                 ne = make_trigger(x, &n, e, thr_v, slope_v, 0.0, 5.0);
@@ -131,18 +113,18 @@ static void test_ramps_exact(void **state) {
 static void test_hysteresis_noise(void **state) {
         static double x[MAX_N], e[MAX_EDGES], pos[MAX_EDGES];
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 40; c++) {
-                double thr_v = 2.5, slope_v = uniform(0.01, 0.05);
+                double thr_v = 2.5, slope_v = tu_uniform(0.01, 0.05);
                 /* A >= 1.5 slope: the alternating noise surely
                  * re-crosses right after the first crossing. */
-                double a_v = uniform(1.5 * slope_v, 0.2);
+                double a_v = tu_uniform(1.5 * slope_v, 0.2);
                 size_t n, ne, got = 0;
 
                 ne = make_trigger(x, &n, e, thr_v, slope_v, 0.0, 5.0);
                 for (size_t i = 0; i < n; i++)
                         /* Alternating in even cases: certain re-crossings. */
-                        x[i] += c % 2 ? uniform(-a_v, a_v)
+                        x[i] += c % 2 ? tu_uniform(-a_v, a_v)
                                       : (i % 2 ? a_v : -a_v);
 
                 assert_int_equal(wb_edges_find(x, n, thr_v, 0.0, 0.0, NULL, 0,
@@ -167,7 +149,7 @@ static void test_hysteresis_noise(void **state) {
 static void test_start(void **state) {
         static double x[MAX_N], e[MAX_EDGES], all[MAX_EDGES], pos[MAX_EDGES];
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 40; c++) {
                 double hyst_v = c % 2 ? 0.3 : 0.0;
                 size_t n, n_all = 0, got = 0, expect = 0, first = 0;
@@ -175,13 +157,13 @@ static void test_start(void **state) {
 
                 make_trigger(x, &n, e, 2.5, 0.7, 0.0, 5.0);
                 for (size_t i = 0; i < n; i++)
-                        x[i] += uniform(-0.1, 0.1);
+                        x[i] += tu_uniform(-0.1, 0.1);
                 assert_int_equal(wb_edges_find(x, n, 2.5, hyst_v, 0.0, all,
                                                MAX_EDGES, &n_all), 0);
                 assert_true(n_all > 0);
                 /* Sometimes exactly on an edge: it counts (>=). */
-                start = c % 4 == 1 ? all[(size_t)uniform(0.0, (double)n_all)]
-                                   : uniform(-10.0, (double)n + 10.0);
+                start = c % 4 == 1 ? all[(size_t)tu_uniform(0.0, (double)n_all)]
+                                   : tu_uniform(-10.0, (double)n + 10.0);
                 for (size_t k = 0; k < n_all; k++)
                         if (all[k] >= start) {
                                 if (expect == 0)
@@ -219,7 +201,7 @@ static void test_capacity(void **state) {
         double pos[8];
         size_t n, ne, got = 0;
 
-        rng_reset();
+        tu_reseed();
         do
                 ne = make_trigger(x, &n, e, 2.5, 1.0, 0.0, 5.0);
         while (ne <= 4);
@@ -368,9 +350,6 @@ int main(void) {
                 cmocka_unit_test(test_edge_cases),
                 cmocka_unit_test(test_invalid),
         };
-        const char *s = getenv("WB_SEED");
-
-        if (s && *s)
-                seed = strtoull(s, NULL, 0);
+        tu_seed();
         return cmocka_run_group_tests(tests, NULL, NULL);
 }

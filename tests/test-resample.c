@@ -24,57 +24,16 @@
 #include <cmocka.h>
 
 #include "filters/resample.h"
-
-static uint64_t seed = 20240611;
-static uint64_t rng_state;
+#include "testutil.h"
 
 #define CHECK(cond, ...)                                                      \
         do {                                                                  \
                 if (!(cond)) {                                                \
-                        print_error("WB_SEED=%" PRIu64 ": ", seed);           \
+                        print_error("WB_SEED=%" PRIu64 ": ",                  \
+                                    tu_seed_value());                         \
                         fail_msg(__VA_ARGS__);                                \
                 }                                                             \
         } while (0)
-
-/* splitmix64: small, and every seed gives a good stream. */
-static uint64_t rng_next(void)
-{
-        uint64_t z = (rng_state += UINT64_C(0x9e3779b97f4a7c15));
-
-        z = (z ^ (z >> 30)) * UINT64_C(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)) * UINT64_C(0x94d049bb133111eb);
-        return z ^ (z >> 31);
-}
-
-/* Uniform in [lo, hi). */
-static double uniform(double lo, double hi)
-{
-        return lo + (hi - lo) * (double)(rng_next() >> 11) * 0x1p-53;
-}
-
-/* Uniform in [lo, hi]. */
-static size_t uniform_size(size_t lo, size_t hi)
-{
-        return lo + (size_t)(rng_next() % (uint64_t)(hi - lo + 1));
-}
-
-static int setup_seed(void **state)
-{
-        const char *e = getenv("WB_SEED");
-
-        if (e && *e)
-                seed = strtoull(e, NULL, 0);
-        (void)state;
-        return 0;
-}
-
-/* Each test starts from the seed, so one can be run alone. */
-static int reseed(void **state)
-{
-        rng_state = seed;
-        (void)state;
-        return 0;
-}
 
 static double *xmalloc(size_t n)
 {
@@ -193,8 +152,8 @@ static void check_passband(enum wb_resample_quality q, unsigned tones,
                 double *x = xmalloc(n);
 
                 for (unsigned t = 0; t < tones; t++) {
-                        double f_hz = uniform(0.02, 0.8) * nyq_hz;
-                        double amp = uniform(0.1, 10), ph = uniform(0, 2 * M_PI);
+                        double f_hz = tu_uniform(0.02, 0.8) * nyq_hz;
+                        double amp = tu_uniform(0.1, 10), ph = tu_uniform(0, 2 * M_PI);
                         struct fit fit;
                         double shift;
                         size_t len;
@@ -253,8 +212,8 @@ static void test_long_drift(void **state)
         for (size_t p = 0; p < sizeof(slow) / sizeof(slow[0]); p++) {
                 double in_hz = slow[p].in_hz, out_hz = slow[p].out_hz;
                 size_t n = (size_t)(120 * in_hz), m = margin(in_hz, out_hz), len;
-                double f_hz = uniform(5, 50), amp = uniform(0.5, 2);
-                double ph = uniform(0, 2 * M_PI), shift, *x = xmalloc(n), *y;
+                double f_hz = tu_uniform(5, 50), amp = tu_uniform(0.5, 2);
+                double ph = tu_uniform(0, 2 * M_PI), shift, *x = xmalloc(n), *y;
                 struct fit fit;
 
                 make_sine(x, n, in_hz, amp, f_hz, ph);
@@ -280,7 +239,7 @@ static void test_double_precision(void **state)
 
         (void)state;
         for (size_t i = 0; i < n; i++)
-                x[i] = uniform(-1, 1);
+                x[i] = tu_uniform(-1, 1);
         y = convert(5000, 2000, WB_RESAMPLE_HQ, x, n, &len);
         for (size_t k = 0; k < len; k++)
                 floats += (double)(float)y[k] == y[k];
@@ -297,7 +256,7 @@ static void test_ratio_one(void **state)
 
         (void)state;
         for (size_t i = 0; i < n; i++)
-                x[i] = uniform(-1, 1);
+                x[i] = tu_uniform(-1, 1);
         y = convert(2000, 2000, WB_RESAMPLE_DEFAULT, x, n, &len);
         assert_int_equal(len, n);
         for (size_t i = 0; i < n; i++)
@@ -327,7 +286,7 @@ static void test_dc(void **state)
                 double in_hz = pairs[p].in_hz, out_hz = pairs[p].out_hz;
                 size_t m = margin(in_hz, out_hz);
                 size_t n = (size_t)ceil((double)(2 * m + 500) * in_hz / out_hz);
-                double c = uniform(-5, 5), *x = xmalloc(n);
+                double c = tu_uniform(-5, 5), *x = xmalloc(n);
 
                 for (size_t i = 0; i < n; i++)
                         x[i] = c;
@@ -380,9 +339,9 @@ static void test_alias(void **state)
 
                 for (unsigned t = 0; t < 8; t++) {
                         bool near = t % 2 == 0;
-                        double f_hz = near ? uniform(1.01, 1.1) * out_hz / 2
-                                           : uniform(out_hz / 2 * 1.01, in_hz / 2 * 0.98);
-                        double amp = uniform(0.1, 10), ph = uniform(0, 2 * M_PI);
+                        double f_hz = near ? tu_uniform(1.01, 1.1) * out_hz / 2
+                                           : tu_uniform(out_hz / 2 * 1.01, in_hz / 2 * 0.98);
+                        double amp = tu_uniform(0.1, 10), ph = tu_uniform(0, 2 * M_PI);
 
                         make_sine(x, n, in_hz, amp, f_hz, ph);
                         for (size_t qi = 0; qi < 2; qi++) {
@@ -414,23 +373,23 @@ static void test_alias(void **state)
 static void check_stream(double in_hz, double out_hz,
                          enum wb_resample_quality q, bool small_room)
 {
-        size_t n = uniform_size(1, 30000), len, max_block = uniform_size(1, 4000);
+        size_t n = tu_int(1, 30000), len, max_block = tu_int(1, 4000);
         double *x = xmalloc(n), *ref, *y, *got;
         wb_resample *r = wb_resample_new(in_hz, out_hz, q, max_block);
         size_t done = 0, i = 0, room, k;
 
         assert_non_null(r);
         for (size_t j = 0; j < n; j++)
-                x[j] = sin(0.01 * (double)j) + uniform(-1, 1);
+                x[j] = sin(0.01 * (double)j) + tu_uniform(-1, 1);
         ref = convert(in_hz, out_hz, q, x, n, &len);
         y = xmalloc(len + 1);
         /* room for the largest small_room too */
         got = xmalloc(wb_resample_max_out(r) + 8);
 
         while (i < n) {
-                size_t b = uniform_size(0, max_block < n - i ? max_block : n - i);
+                size_t b = tu_int(0, (unsigned)(max_block < n - i ? max_block : n - i));
 
-                room = small_room ? uniform_size(0, 7) : wb_resample_max_out(r);
+                room = small_room ? tu_int(0, 7) : wb_resample_max_out(r);
                 assert_int_equal(wb_resample_process(r, x + i, b, got, room, &k), 0);
                 CHECK(k <= room, "wrote %zu samples into room for %zu", k, room);
                 CHECK(done + k <= len, "%zu samples, more than %zu", done + k, len);
@@ -439,7 +398,7 @@ static void check_stream(double in_hz, double out_hz,
                 i += b;
         }
         do {
-                room = small_room ? uniform_size(1, 7) : wb_resample_max_out(r);
+                room = small_room ? tu_int(1, 7) : wb_resample_max_out(r);
                 assert_int_equal(wb_resample_flush(r, got, room, &k), 0);
                 CHECK(k <= room, "flush wrote %zu samples into room for %zu", k, room);
                 CHECK(done + k <= len, "%zu samples, more than %zu", done + k, len);
@@ -486,7 +445,7 @@ static void test_reset(void **state)
         (void)state;
         assert_non_null(r);
         for (size_t i = 0; i < n; i++)
-                x[i] = uniform(-1, 1);
+                x[i] = tu_uniform(-1, 1);
         ref = convert(5000, 2000, WB_RESAMPLE_DEFAULT, x, n, &len);
         y = xmalloc(wb_resample_max_out(r) + len);
 
@@ -675,19 +634,20 @@ static void test_tiny(void **state)
 int main(void)
 {
         const struct CMUnitTest tests[] = {
-                cmocka_unit_test_setup(test_len, reseed),
-                cmocka_unit_test_setup(test_invalid, reseed),
-                cmocka_unit_test_setup(test_tiny, reseed),
-                cmocka_unit_test_setup(test_ratio_one, reseed),
-                cmocka_unit_test_setup(test_dc, reseed),
-                cmocka_unit_test_setup(test_passband_vhq, reseed),
-                cmocka_unit_test_setup(test_passband_hq, reseed),
-                cmocka_unit_test_setup(test_long_drift, reseed),
-                cmocka_unit_test_setup(test_double_precision, reseed),
-                cmocka_unit_test_setup(test_alias, reseed),
-                cmocka_unit_test_setup(test_stream, reseed),
-                cmocka_unit_test_setup(test_reset, reseed),
+                cmocka_unit_test_setup(test_len, tu_reseed_setup),
+                cmocka_unit_test_setup(test_invalid, tu_reseed_setup),
+                cmocka_unit_test_setup(test_tiny, tu_reseed_setup),
+                cmocka_unit_test_setup(test_ratio_one, tu_reseed_setup),
+                cmocka_unit_test_setup(test_dc, tu_reseed_setup),
+                cmocka_unit_test_setup(test_passband_vhq, tu_reseed_setup),
+                cmocka_unit_test_setup(test_passband_hq, tu_reseed_setup),
+                cmocka_unit_test_setup(test_long_drift, tu_reseed_setup),
+                cmocka_unit_test_setup(test_double_precision, tu_reseed_setup),
+                cmocka_unit_test_setup(test_alias, tu_reseed_setup),
+                cmocka_unit_test_setup(test_stream, tu_reseed_setup),
+                cmocka_unit_test_setup(test_reset, tu_reseed_setup),
         };
 
-        return cmocka_run_group_tests(tests, setup_seed, NULL);
+        tu_seed();
+        return cmocka_run_group_tests(tests, NULL, NULL);
 }

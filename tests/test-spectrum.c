@@ -21,58 +21,16 @@
 #include <cmocka.h>
 
 #include "filters/spectrum.h"
-
-static uint64_t seed = 20240611;
-static uint64_t rng_state;
+#include "testutil.h"
 
 #define CHECK(cond, ...)                                                      \
         do {                                                                  \
                 if (!(cond)) {                                                \
-                        print_error("WB_SEED=%" PRIu64 ": ", seed);           \
+                        print_error("WB_SEED=%" PRIu64 ": ",                  \
+                                    tu_seed_value());                         \
                         fail_msg(__VA_ARGS__);                                \
                 }                                                             \
         } while (0)
-
-/* splitmix64: small, and every seed gives a good stream. */
-static uint64_t rng_next(void)
-{
-        uint64_t z = (rng_state += UINT64_C(0x9e3779b97f4a7c15));
-
-        z = (z ^ (z >> 30)) * UINT64_C(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)) * UINT64_C(0x94d049bb133111eb);
-        return z ^ (z >> 31);
-}
-
-/* Uniform in [lo, hi). */
-static double uniform(double lo, double hi)
-{
-        return lo + (hi - lo) * (double)(rng_next() >> 11) * 0x1p-53;
-}
-
-/* Standard normal, Box-Muller (1 - u keeps the log finite). */
-static double gauss(void)
-{
-        double u = uniform(0, 1), v = uniform(0, 1);
-
-        return sqrt(-2 * log(1 - u)) * cos(2 * M_PI * v);
-}
-
-static int setup_seed(void **state)
-{
-        const char *e = getenv("WB_SEED");
-
-        if (e && *e)
-                seed = strtoull(e, NULL, 0);
-        (void)state;
-        return 0;
-}
-
-static int reseed(void **state)
-{
-        rng_state = seed;
-        (void)state;
-        return 0;
-}
 
 static double *xmalloc(size_t n)
 {
@@ -168,12 +126,12 @@ static void test_on_bin(void **state)
                         continue;
                 }
                 for (int t = 0; t < 10; t++) {
-                        size_t m = 2 + (size_t)(rng_next() % (uint64_t)(bins - 4));
-                        double amp = uniform(0.01, 100), a2 = amp * amp;
+                        size_t m = tu_int(2, (unsigned)(bins - 3));
+                        double amp = tu_uniform(0.01, 100), a2 = amp * amp;
 
-                        fill(x, n, uniform(-1e6, 1e6) * amp);
+                        fill(x, n, tu_uniform(-1e6, 1e6) * amp);
                         add_sine(x, n, sizes[z].rate_hz, amp,
-                                 (double)m * wb_spectrum_bin_hz(s), uniform(0, 2 * M_PI));
+                                 (double)m * wb_spectrum_bin_hz(s), tu_uniform(0, 2 * M_PI));
                         assert_int_equal(wb_spectrum_power(s, x, p, bins), 0);
                         for (size_t k = 0; k < bins; k++) {
                                 double want = k == m ? a2 / 2
@@ -214,11 +172,11 @@ static void test_parseval(void **state)
                         double mean = 0, sw = 0, swx2 = 0, sum = 0;
 
                         for (size_t i = 0; i < n; i++)
-                                x[i] = 3 + uniform(0.1, 2) * gauss();
-                        add_sine(x, n, rate_hz, uniform(0, 5), uniform(0, rate_hz / 2),
-                                 uniform(0, 2 * M_PI));
-                        add_sine(x, n, rate_hz, uniform(0, 5), uniform(0, rate_hz / 2),
-                                 uniform(0, 2 * M_PI));
+                                x[i] = 3 + tu_uniform(0.1, 2) * tu_gauss();
+                        add_sine(x, n, rate_hz, tu_uniform(0, 5), tu_uniform(0, rate_hz / 2),
+                                 tu_uniform(0, 2 * M_PI));
+                        add_sine(x, n, rate_hz, tu_uniform(0, 5), tu_uniform(0, rate_hz / 2),
+                                 tu_uniform(0, 2 * M_PI));
                         for (size_t i = 0; i < n; i++)
                                 mean += x[i] / (double)n;
                         for (size_t i = 0; i < n; i++) {
@@ -244,13 +202,13 @@ static void test_parseval(void **state)
         {
                 size_t n = 8000, bins;
                 wb_spectrum *s = wb_spectrum_new(n, 2000);
-                double *x = xmalloc(n), *p, sigma = uniform(0.1, 10), sum = 0;
+                double *x = xmalloc(n), *p, sigma = tu_uniform(0.1, 10), sum = 0;
 
                 assert_non_null(s);
                 bins = wb_spectrum_bins(s);
                 p = xmalloc(bins);
                 for (size_t i = 0; i < n; i++)
-                        x[i] = sigma * gauss();
+                        x[i] = sigma * tu_gauss();
                 assert_int_equal(wb_spectrum_power(s, x, p, bins), 0);
                 for (size_t k = 0; k < bins; k++)
                         sum += p[k];
@@ -305,12 +263,12 @@ static void test_peak_tone(void **state)
 
                 assert_non_null(s);
                 for (int t = 0; t < 100; t++) {
-                        double f_hz = uniform(bands[b].lo_hz, bands[b].hi_hz);
+                        double f_hz = tu_uniform(bands[b].lo_hz, bands[b].hi_hz);
                         double got = NAN, err;
 
-                        fill(x, n, uniform(-100, 100));
-                        add_sine(x, n, rate_hz, uniform(0.01, 100), f_hz,
-                                 uniform(0, 2 * M_PI));
+                        fill(x, n, tu_uniform(-100, 100));
+                        add_sine(x, n, rate_hz, tu_uniform(0.01, 100), f_hz,
+                                 tu_uniform(0, 2 * M_PI));
                         assert_int_equal(wb_spectrum_peak_hz(s, x, bands[b].lo_hz / 2,
                                                              rate_hz / 2, &got), 0);
                         err = fabs(got - f_hz) / df;
@@ -338,7 +296,7 @@ static void test_peak_grid(void **state)
                         double want = f_hz + half * 0.125;
 
                         fill(x, n, 0);
-                        add_sine(x, n, 2000, 1, want, uniform(0, 2 * M_PI));
+                        add_sine(x, n, 2000, 1, want, tu_uniform(0, 2 * M_PI));
                         assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 100, &got), 0);
                         CHECK(fabs(got - want) < 1e-4 * 0.25,
                               "%.9g Hz estimated %.9g Hz", want, got);
@@ -363,14 +321,14 @@ static void test_peak_two_tones(void **state)
         (void)state;
         assert_non_null(s);
         for (int t = 0; t < 100; t++) {
-                double f1 = uniform(5, 25), f2, a2 = uniform(0.2, 0.7), got = NAN;
+                double f1 = tu_uniform(5, 25), f2, a2 = tu_uniform(0.2, 0.7), got = NAN;
 
                 do
-                        f2 = uniform(5, 25);
+                        f2 = tu_uniform(5, 25);
                 while (fabs(f2 - f1) < 10 * df);
                 fill(x, n, 0);
-                add_sine(x, n, rate_hz, 1, f1, uniform(0, 2 * M_PI));
-                add_sine(x, n, rate_hz, a2, f2, uniform(0, 2 * M_PI));
+                add_sine(x, n, rate_hz, 1, f1, tu_uniform(0, 2 * M_PI));
+                add_sine(x, n, rate_hz, a2, f2, tu_uniform(0, 2 * M_PI));
 
                 assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 100, &got), 0);
                 CHECK(fabs(got - f1) < 0.01 * df,
@@ -413,11 +371,11 @@ static void test_peak_noise(void **state)
                 int trials = 200;
 
                 for (int t = 0; t < trials; t++) {
-                        double f_hz = uniform(5, 25), got = NAN, err;
+                        double f_hz = tu_uniform(5, 25), got = NAN, err;
 
                         for (size_t i = 0; i < n; i++)
-                                x[i] = sigma * gauss();
-                        add_sine(x, n, rate_hz, 1, f_hz, uniform(0, 2 * M_PI));
+                                x[i] = sigma * tu_gauss();
+                        add_sine(x, n, rate_hz, 1, f_hz, tu_uniform(0, 2 * M_PI));
                         assert_int_equal(wb_spectrum_peak_hz(s, x, 2, 30, &got), 0);
                         err = (got - f_hz) / df;
                         CHECK(fabs(err) < 6 * 3 * crb, "sigma %g: %.9g Hz estimated "
@@ -538,16 +496,17 @@ static void test_power_edges(void **state)
 int main(void)
 {
         const struct CMUnitTest tests[] = {
-                cmocka_unit_test_setup(test_new, reseed),
-                cmocka_unit_test_setup(test_on_bin, reseed),
-                cmocka_unit_test_setup(test_parseval, reseed),
-                cmocka_unit_test_setup(test_power_edges, reseed),
-                cmocka_unit_test_setup(test_peak_tone, reseed),
-                cmocka_unit_test_setup(test_peak_grid, reseed),
-                cmocka_unit_test_setup(test_peak_two_tones, reseed),
-                cmocka_unit_test_setup(test_peak_noise, reseed),
-                cmocka_unit_test_setup(test_peak_errors, reseed),
+                cmocka_unit_test_setup(test_new, tu_reseed_setup),
+                cmocka_unit_test_setup(test_on_bin, tu_reseed_setup),
+                cmocka_unit_test_setup(test_parseval, tu_reseed_setup),
+                cmocka_unit_test_setup(test_power_edges, tu_reseed_setup),
+                cmocka_unit_test_setup(test_peak_tone, tu_reseed_setup),
+                cmocka_unit_test_setup(test_peak_grid, tu_reseed_setup),
+                cmocka_unit_test_setup(test_peak_two_tones, tu_reseed_setup),
+                cmocka_unit_test_setup(test_peak_noise, tu_reseed_setup),
+                cmocka_unit_test_setup(test_peak_errors, tu_reseed_setup),
         };
 
-        return cmocka_run_group_tests(tests, setup_seed, NULL);
+        tu_seed();
+        return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -23,33 +23,15 @@
 #include <cmocka.h>
 
 #include "stats.h"
-
-static uint64_t seed = 1, rng_state;
-
-static void rng_reset(void) {
-        rng_state = seed;
-}
-
-/* splitmix64 */
-static uint64_t rng_next(void) {
-        uint64_t z = (rng_state += UINT64_C(0x9e3779b97f4a7c15));
-
-        z = (z ^ (z >> 30)) * UINT64_C(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)) * UINT64_C(0x94d049bb133111eb);
-        return z ^ (z >> 31);
-}
-
-static double uniform(double lo, double hi) {
-        return lo + (hi - lo) * (double)(rng_next() >> 11) * 0x1p-53;
-}
+#include "testutil.h"
 
 /* A probability in (0, 1): half the time log-uniform in a tail down to
  * 1e-300, else uniform. */
 static double random_p(void) {
-        double q = rng_next() % 2 ? pow(10.0, uniform(-300.0, log10(0.5)))
-                                  : uniform(1e-9, 0.5);
+        double q = tu_below(2) ? pow(10.0, tu_uniform(-300.0, log10(0.5)))
+                               : tu_uniform(1e-9, 0.5);
 
-        if (rng_next() % 2)
+        if (tu_below(2))
                 return q;
         return q < 1e-15 ? 1.0 - 1e-15 : 1.0 - q;
 }
@@ -57,8 +39,8 @@ static double random_p(void) {
 #define check(cond, ...)                                                   \
         do {                                                               \
                 if (!(cond)) {                                             \
-                        print_error("WB_SEED=%" PRIu64 ": %s:%d: ", seed,  \
-                                    __FILE__, __LINE__);                   \
+                        print_error("WB_SEED=%" PRIu64 ": %s:%d: ",        \
+                                    tu_seed_value(), __FILE__, __LINE__);  \
                         print_error(__VA_ARGS__);                          \
                         print_error("\n");                                 \
                         fail();                                            \
@@ -364,7 +346,7 @@ static void test_t_cdf_table(void **state) {
  * 1/2 + t / (2 sqrt(2 + t^2)).
  */
 static void test_t_closed_forms(void **state) {
-        rng_reset();
+        tu_reseed();
         for (int i = 0; i < 2000; i++) {
                 double p = random_p(), q = p < 0.5 ? p : 1.0 - p;
                 double sign = p < 0.5 ? -1.0 : 1.0, t1, t2, b;
@@ -386,10 +368,10 @@ static void test_t_closed_forms(void **state) {
                 }
 
                 /* Lower tails, t < 0, computed without cancellation. */
-                t1 = -pow(10.0, uniform(-3.0, 250.0));
+                t1 = -pow(10.0, tu_uniform(-3.0, 250.0));
                 check(close_rel(cdf(t1, 1), atan(-1.0 / t1) / M_PI, 1e-12),
                       "P(T <= %.17g; 1)", t1);
-                t2 = -pow(10.0, uniform(-3.0, 150.0));
+                t2 = -pow(10.0, tu_uniform(-3.0, 150.0));
                 b = sqrt(2.0 + t2 * t2);
                 check(close_rel(cdf(t2, 2), 1.0 / (b * (b - t2)), 1e-12),
                       "P(T <= %.17g; 2)", t2);
@@ -398,9 +380,9 @@ static void test_t_closed_forms(void **state) {
 
 /* cdf(quantile(p)) = p relative to the smaller tail, for any df. */
 static void test_t_round_trip(void **state) {
-        rng_reset();
+        tu_reseed();
         for (int i = 0; i < 3000; i++) {
-                double p = random_p(), df = pow(10.0, uniform(0.0, 6.0));
+                double p = random_p(), df = pow(10.0, tu_uniform(0.0, 6.0));
                 double t = quantile(p, df), back = cdf(t, df);
                 double q = fmin(p, 1.0 - p);
 
@@ -418,9 +400,9 @@ static void test_t_monotone(void **state) {
         const double z975 = 1.959963984540054;
         double prev;
 
-        rng_reset();
+        tu_reseed();
         for (int i = 0; i < 20; i++) {
-                double df = pow(10.0, uniform(0.0, 8.0));
+                double df = pow(10.0, tu_uniform(0.0, 8.0));
 
                 prev = -INFINITY;
                 for (double lp = -300.0; lp < -0.302; lp += 0.5) {
@@ -486,16 +468,16 @@ static void test_mean_sd(void **state) {
          *   n (n - 1) var = (n sum k^2 - (sum k)^2) 2^-2b.
          * (No long double: valgrind computes it in double.)
          */
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 200; c++) {
-                size_t n = 2 + (size_t)(rng_next() % 999);
-                int b = 10 + (int)(rng_next() % 23);
-                double mu = round(uniform(-1e3, 1e3) * 1024.0) / 1024.0;
+                size_t n = tu_int(2, 1000);
+                int b = (int)tu_int(10, 32);
+                double mu = round(tu_uniform(-1e3, 1e3) * 1024.0) / 1024.0;
                 double scale = ldexp(1.0, -b), sum = 0.0, sd_ref;
                 int64_t sk = 0, skk = 0;
 
                 for (size_t i = 0; i < n; i++) {
-                        int64_t k = (int64_t)(rng_next() % (2u << 20)) - (1 << 20);
+                        int64_t k = (int64_t)tu_below(2u << 20) - (1 << 20);
 
                         x[i] = mu + (double)k * scale;
                         sum += x[i];
@@ -578,12 +560,12 @@ static void test_ci95(void **state) {
         assert_true(close_rel(ci, 12.706204736174698 * (rep[1] - rep[0]) / 2.0, 1e-12));
 
         /* Random: t(0.975, n - 1) sd / sqrt(n). */
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 50; c++) {
-                size_t n = 2 + (size_t)(rng_next() % 199);
+                size_t n = tu_int(2, 200);
 
                 for (size_t i = 0; i < n; i++)
-                        x[i] = uniform(0.1, 0.4);
+                        x[i] = tu_uniform(0.1, 0.4);
                 assert_int_equal(wb_stats_sd(x, n, &sd), 0);
                 assert_int_equal(wb_stats_t_quantile(0.975, (double)(n - 1), &t), 0);
                 assert_int_equal(wb_stats_ci95(x, n, &ci), 0);
@@ -605,19 +587,19 @@ static void test_cycle_metrics(void **state) {
         wb_cycle_metrics m, before;
         double want;
 
-        rng_reset();
+        tu_reseed();
         for (int c = 0; c < 30; c++) {
-                size_t n = 1 + (size_t)(rng_next() % 2000), r = 2 + (size_t)(rng_next() % 9);
+                size_t n = tu_int(1, 2000), r = tu_int(2, 10);
                 double hi = -INFINITY, lo = INFINITY;
 
                 for (size_t i = 0; i < n; i++) {
-                        ens[i] = uniform(-0.1, 0.6);
-                        filt[i] = uniform(-0.1, 0.6);
+                        ens[i] = tu_uniform(-0.1, 0.6);
+                        filt[i] = tu_uniform(-0.1, 0.6);
                         hi = fmax(hi, filt[i]);
                         lo = fmin(lo, filt[i]);
                 }
                 for (size_t i = 0; i < r; i++)
-                        reps[i] = uniform(0.2, 0.3);
+                        reps[i] = tu_uniform(0.2, 0.3);
                 assert_int_equal(wb_stats_cycle_metrics(ens, filt, n, reps, r, &m), 0);
                 assert_int_equal(wb_stats_mean(ens, n, &want), 0);
                 check(m.mean == want, "case %d mean", c);
@@ -666,9 +648,6 @@ int main(void) {
                 cmocka_unit_test(test_ci95),
                 cmocka_unit_test(test_cycle_metrics),
         };
-        const char *s = getenv("WB_SEED");
-
-        if (s && *s)
-                seed = strtoull(s, NULL, 0);
+        tu_seed();
         return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -10,8 +10,9 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
-static uint64_t tu_state;
+static uint64_t tu_state, tu_seed_used;
 
 static inline uint64_t tu_next(void)
 {
@@ -22,11 +23,53 @@ static inline uint64_t tu_next(void)
 	return z ^ (z >> 31);
 }
 
+/*
+ * A fixed seed, not read from WB_SEED nor printed: for programs whose data
+ * need only be the same on every run, where a printed seed that nothing
+ * can replay would only clutter the output (the benchmarks).
+ */
+static inline void tu_seed_fixed(uint64_t value)
+{
+	tu_seed_used = tu_state = value;
+}
+
+/* The seed from WB_SEED (unset or empty: the default), printed once. */
 static inline void tu_seed(void)
 {
 	const char *s = getenv("WB_SEED");
-	tu_state = s ? strtoull(s, NULL, 0) : 20261212u;
-	fprintf(stderr, "# WB_SEED=%" PRIu64 "\n", tu_state);
+	tu_seed_fixed(s && *s ? strtoull(s, NULL, 0) : 20261212u);
+	fprintf(stderr, "# WB_SEED=%" PRIu64 "\n", tu_seed_used);
+}
+
+/*
+ * The seed tu_seed() chose, for failure messages: a message that names it
+ * (WB_SEED=<n>) can be replayed without the start of the log.
+ */
+static inline uint64_t tu_seed_value(void)
+{
+	return tu_seed_used;
+}
+
+/*
+ * Back to the seed. A test that calls this first (or has it as its cmocka
+ * setup) draws the same numbers whether it runs alone or after the others,
+ * so a failure reproduces with that one test alone.
+ */
+static inline void tu_reseed(void)
+{
+	tu_state = tu_seed_used;
+}
+
+/*
+ * tu_reseed() as a cmocka setup function, for tests that each start from
+ * the seed: cmocka_unit_test_setup(test_x, tu_reseed_setup). Here once
+ * rather than as a wrapper in every file that wants it.
+ */
+static inline int tu_reseed_setup(void **state)
+{
+	(void)state;
+	tu_reseed();
+	return 0;
 }
 
 /* Uniform in [lo, hi). */
@@ -39,6 +82,30 @@ static inline double tu_uniform(double lo, double hi)
 static inline double tu_loguniform(double lo, double hi)
 {
 	return exp(tu_uniform(log(lo), log(hi)));
+}
+
+/* Uniform in [0, 1). */
+static inline double tu_unit(void)
+{
+	return (double)(tu_next() >> 11) * 0x1p-53;
+}
+
+/* Uniform in [0, n), n >= 1. */
+static inline unsigned tu_below(unsigned n)
+{
+	return (unsigned)(tu_next() % n);
+}
+
+/* A finite double with uniformly random bits. */
+static inline double tu_bits_double(void)
+{
+	for (;;) {
+		uint64_t b = tu_next();
+		double x;
+		memcpy(&x, &b, sizeof(x));
+		if (isfinite(x))
+			return x;
+	}
 }
 
 static inline unsigned tu_int(unsigned lo, unsigned hi)

@@ -20,6 +20,7 @@
 
 #include "cheby2.h"
 #include "sosfilt.h"
+#include "../testutil.h"
 
 #define ORDER 8
 #define ATTEN_DB 40.0
@@ -32,24 +33,6 @@ static double now(void)
 	struct timespec ts;
 	clock_gettime(CLOCK_MONOTONIC, &ts);
 	return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static uint64_t rng = 42;
-
-static double gauss(void)
-{
-	/* splitmix64 + Box-Muller: deterministic test data */
-	uint64_t z;
-	double u, v;
-	z = (rng += 0x9e3779b97f4a7c15u);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-	u = ((z ^ (z >> 31)) >> 11) * 0x1p-53 + 0x1p-54;
-	z = (rng += 0x9e3779b97f4a7c15u);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-	v = ((z ^ (z >> 31)) >> 11) * 0x1p-53;
-	return sqrt(-2 * log(u)) * cos(2 * M_PI * v);
 }
 
 int main(int argc, char **argv)
@@ -71,8 +54,10 @@ int main(int argc, char **argv)
 		fprintf(stderr, "bench-filtfilt: bad size or out of memory\n");
 		return 1;
 	}
+	/* Gaussian noise, the same on every run: a fixed seed, not WB_SEED. */
+	tu_seed_fixed(42);
 	for (size_t i = 0; i < total; i++)
-		x[i] = gauss();
+		x[i] = tu_gauss();
 	for (int c = 0; c < CHANNELS; c++) {
 		xp[c] = x + c * n;
 		yp[c] = y + c * n;
