@@ -30,12 +30,19 @@ add_project_arguments(
   ),
   language : 'c')
 
+# libFuzzer targets (tests/fuzz): coverage for everything they link.
+if get_option('fuzz')
+  if cc.get_id() != 'clang'
+    error('-Dfuzz=true needs clang (CC=clang)')
+  endif
+  add_project_arguments('-fsanitize=fuzzer-no-link', language : 'c')
+  add_project_link_arguments('-fsanitize=fuzzer-no-link', language : 'c')
+endif
+
 m_dep = cc.find_library('m')
 threads_dep = dependency('threads')
-comedi_dep = dependency('comedilib')
 soxr_dep = dependency('soxr')
 sqlite_dep = dependency('sqlite3', version : '>= 3.38')
-systemd_dep = dependency('libsystemd')
 jansson_dep = dependency('jansson')
 expat_dep = dependency('expat')
 inih_dep = dependency('inih')
@@ -65,27 +72,37 @@ endif
 
 golden_dir = meson.project_source_root() / '..' / 'shared' / 'golden'
 
+# The daemon's folders (lib/paths.h): under systemd, StateDirectory= and
+# RuntimeDirectory= give /var/lib/wingbench and /run/wingbench.
+state_dir = get_option('prefix') / get_option('localstatedir') / 'lib' / 'wingbench'
+sysconf_dir = get_option('prefix') / get_option('sysconfdir') / 'wingbench'
+
 conf = configuration_data()
 conf.set_quoted('WB_VERSION', meson.project_version())
+conf.set_quoted('WB_STATE_DIR', state_dir)
+conf.set_quoted('WB_RUNTIME_DIR', '/run/wingbench')
+conf.set_quoted('WB_SYSCONF_DIR', sysconf_dir)
 configure_file(output : 'config.h', configuration : conf)
 config_inc = include_directories('.')
 
 subdir('filters')
 subdir('lib')
+subdir('daemon')
 subdir('tools')
 subdir('tests')
 
 summary({
-  'comedilib' : comedi_dep.version(),
   'soxr' : soxr_dep.version(),
   'liquid-dsp' : liquid_lib.found(),
   'sqlite3' : sqlite_dep.version(),
-  'libsystemd' : systemd_dep.version(),
   'jansson' : jansson_dep.version(),
   'expat' : expat_dep.version(),
   'inih' : inih_dep.version(),
   'cmocka' : cmocka_dep.version(),
   'scipy reference' : scipy_found,
+  'libFuzzer targets' : get_option('fuzz'),
   'golden data' : golden_dir,
   'systemd units' : systemd_unit_dir,
+  'state folder' : state_dir,
+  'rig file' : sysconf_dir / 'rig.ini',
 }, section : 'Dependencies')

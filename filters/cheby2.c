@@ -38,20 +38,51 @@ struct wb_cheby2 {
 	double max_pole_radius;
 };
 
-const char *wb_cheby2_invalid(unsigned order, double atten_db,
-                              double stopband_hz, double rate_hz)
+static int invalid(enum wb_cheby2_param param, const char *why,
+                   enum wb_cheby2_param *ret_param, const char **ret_why)
+{
+	if (ret_param)
+		*ret_param = param;
+	if (ret_why)
+		*ret_why = why;
+	return -EINVAL;
+}
+
+int wb_cheby2_check(unsigned order, double atten_db, double stopband_hz, double rate_hz,
+                    enum wb_cheby2_param *ret_param, const char **ret_why)
 {
 	if (order < 1 || order > WB_CHEBY2_MAX_ORDER)
-		return "order must be 1..16";
+		return invalid(WB_CHEBY2_ORDER, "order must be 1..16", ret_param, ret_why);
 	if (!isfinite(atten_db) || atten_db <= 0)
-		return "stop-band attenuation must be a finite number of dB above 0";
-	if (!isfinite(rate_hz) || rate_hz <= 0)
-		return "sample rate must be a finite frequency above 0 Hz";
-	if (!isfinite(stopband_hz) || stopband_hz <= 0 || stopband_hz >= rate_hz / 2)
-		return "stop-band edge must lie between 0 Hz and half the sample rate";
+		return invalid(WB_CHEBY2_ATTEN,
+		               "stop-band attenuation must be a finite number of dB above 0",
+		               ret_param, ret_why);
 	/* 10^(As/10) overflows a double above about 3000 dB. */
 	if (atten_db > 1000)
-		return "stop-band attenuation must be at most 1000 dB";
+		return invalid(WB_CHEBY2_ATTEN, "stop-band attenuation must be at most 1000 dB",
+		               ret_param, ret_why);
+	if (!isfinite(rate_hz) || rate_hz <= 0)
+		return invalid(WB_CHEBY2_RATE, "sample rate must be a finite frequency above 0 Hz",
+		               ret_param, ret_why);
+	if (!isfinite(stopband_hz) || stopband_hz <= 0 || stopband_hz >= rate_hz / 2)
+		return invalid(WB_CHEBY2_STOPBAND,
+		               "stop-band edge must lie between 0 Hz and half the sample rate",
+		               ret_param, ret_why);
+	return 0;
+}
+
+const char *wb_cheby2_param_name(enum wb_cheby2_param param)
+{
+	switch (param) {
+	case WB_CHEBY2_ORDER:
+		return "order";
+	case WB_CHEBY2_ATTEN:
+		return "atten_db";
+	case WB_CHEBY2_STOPBAND:
+		return "stopband_hz";
+	case WB_CHEBY2_RATE:
+		return "rate_hz";
+	}
 	return NULL;
 }
 
@@ -257,7 +288,7 @@ wb_cheby2 *wb_cheby2_new(unsigned order, double atten_db, double stopband_hz,
 	wb_cheby2 *f;
 	unsigned n = order;
 
-	if (wb_cheby2_invalid(order, atten_db, stopband_hz, rate_hz)) {
+	if (wb_cheby2_check(order, atten_db, stopband_hz, rate_hz, NULL, NULL) < 0) {
 		errno = EINVAL;
 		return NULL;
 	}

@@ -18,13 +18,29 @@
 
 typedef struct wb_cheby2 wb_cheby2;
 
+/* The design parameters, as wb_cheby2_check() names the one at fault. */
+enum wb_cheby2_param {
+	WB_CHEBY2_ORDER = 1,
+	WB_CHEBY2_ATTEN,
+	WB_CHEBY2_STOPBAND,
+	WB_CHEBY2_RATE,
+};
+
 /*
- * Checks design parameters. Returns NULL when they are valid, else a
- * sentence that names the parameter and what is allowed (static storage):
- * order 1..16, atten_db > 0 and finite, 0 < stopband_hz < rate_hz / 2.
+ * Checks design parameters: order 1..16, 0 < atten_db <= 1000 (finite),
+ * a finite rate_hz above 0, 0 < stopband_hz < rate_hz / 2. Returns 0 when
+ * they are valid, else -EINVAL with *ret_param the parameter at fault and
+ * *ret_why a phrase saying what it must be ("must be 1..16", static
+ * storage); either pointer may be NULL. Parameters are checked in the
+ * order order, atten_db, rate_hz, stopband_hz, so the edge is judged
+ * against a valid rate.
  */
-const char *wb_cheby2_invalid(unsigned order, double atten_db,
-                              double stopband_hz, double rate_hz);
+int wb_cheby2_check(unsigned order, double atten_db, double stopband_hz, double rate_hz,
+                    enum wb_cheby2_param *ret_param, const char **ret_why);
+
+/* The parameter's name as the API spells it: "order", "atten_db",
+ * "stopband_hz", "rate_hz"; NULL for another value. */
+const char *wb_cheby2_param_name(enum wb_cheby2_param param);
 
 /* Designs the filter. NULL with errno EINVAL for invalid parameters,
  * ENOMEM when out of memory. */

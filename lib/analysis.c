@@ -7,14 +7,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <jansson.h>
-
 #include "analysis.h"
-#include "atical.h"
 #include "cheby2.h"
 #include "cycles.h"
 #include "edges.h"
-#include "rig.h"
 #include "sosfilt.h"
 #include "stats.h"
 
@@ -36,62 +32,52 @@ struct wb_analysis {
 	double *rep_means;
 	struct wb_rep_result *rep_results;
 	double *ens, *pens, *filtered, *lift_sd;
-	char error[160];
 };
 
-static int fail(wb_analysis *a, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-
-static int fail(wb_analysis *a, const char *fmt, ...)
-{
-	va_list ap;
-	va_start(ap, fmt);
-	vsnprintf(a->error, sizeof(a->error), fmt, ap);
-	va_end(ap);
-	return -EINVAL;
-}
-
-const char *wb_analysis_setup_invalid(const struct wb_analysis_setup *s)
+int wb_analysis_setup_check(const struct wb_analysis_setup *s, wb_error *ret_err)
 {
 	if (!s)
-		return "no setup";
+		return wb_error_invalid(ret_err, NULL, "no setup");
 	if (!isfinite(s->rate_hz) || s->rate_hz <= 0)
-		return "sample rate must be a finite frequency above 0 Hz";
+		return wb_error_invalid(ret_err, "rate_hz", "sample rate must be a finite frequency above 0 Hz");
 	if (!isfinite(s->freq_hz) || s->freq_hz <= 0 || s->freq_hz > s->rate_hz / 4)
-		return "flapping frequency must be above 0 Hz and at most a quarter of the sample rate";
+		return wb_error_invalid(ret_err, "freq_hz", "flapping frequency %g Hz: it must be above 0 Hz "
+		            "and at most a quarter of the sample rate (%g Hz)", s->freq_hz,
+		            s->rate_hz / 4);
 	if (!isfinite(s->tare_s) || s->tare_s <= 0 || !(s->tare_s * s->rate_hz >= 1))
-		return "tare window must be at least one sample long";
+		return wb_error_invalid(ret_err, "tare_s", "tare window must be at least one sample long");
 	if (!isfinite(s->settle_s) || s->settle_s < 0)
-		return "settle time must be 0 s or more";
+		return wb_error_invalid(ret_err, "settle_s", "settle time must be 0 s or more");
 	for (int i = 0; i < 6; i++)
 		for (int j = 0; j < WB_GAUGES; j++)
 			if (!isfinite(s->cal[i][j]))
-				return "calibration matrix must be finite";
+				return wb_error_invalid(ret_err, "cal", "calibration matrix must be finite");
 	if (s->lift_axis > 5)
-		return "lift axis must be one of Fx Fy Fz Tx Ty Tz";
+		return wb_error_invalid(ret_err, "lift_axis", "lift axis must be one of Fx Fy Fz Tx Ty Tz");
 	if (s->lift_sign != 1 && s->lift_sign != -1)
-		return "lift sign must be 1 or -1";
+		return wb_error_invalid(ret_err, "lift_sign", "lift sign must be 1 or -1");
 	if (!isfinite(s->shunt_ohm) || s->shunt_ohm <= 0)
-		return "shunt resistance must be above 0 ohm";
+		return wb_error_invalid(ret_err, "shunt_ohm", "shunt resistance must be above 0 ohm");
 	if (!isfinite(s->shunt_gain) || s->shunt_gain <= 0)
-		return "shunt gain must be above 0";
+		return wb_error_invalid(ret_err, "shunt_gain", "shunt gain must be above 0");
 	if (!isfinite(s->threshold_v))
-		return "trigger threshold must be finite";
+		return wb_error_invalid(ret_err, "threshold_v", "trigger threshold must be finite");
 	if (!isfinite(s->hysteresis_v) || s->hysteresis_v < 0)
-		return "trigger hysteresis must be 0 V or more";
-	return NULL;
+		return wb_error_invalid(ret_err, "hysteresis_v", "trigger hysteresis must be 0 V or more");
+	return 0;
 }
 
-wb_analysis *wb_analysis_new(const struct wb_analysis_setup *setup)
+wb_analysis *wb_analysis_new(const struct wb_analysis_setup *setup, wb_error *ret_err)
 {
 	wb_analysis *a;
 
-	if (wb_analysis_setup_invalid(setup)) {
-		errno = EINVAL;
+	if (wb_analysis_setup_check(setup, ret_err) < 0)
+		return NULL;
+	a = calloc(1, sizeof(*a));
+	if (!a) {
+		wb_error_errno(ret_err, ENOMEM, NULL);
 		return NULL;
 	}
-	a = calloc(1, sizeof(*a));
-	if (!a)
-		return NULL;
 	a->s = *setup;
 	a->m = (size_t)llround(setup->rate_hz / setup->freq_hz);
 	return a;
@@ -133,11 +119,6 @@ const struct wb_rep_result *wb_analysis_rep(const wb_analysis *a, size_t i)
 	return i < a->nreps ? &a->reps[i].r : NULL;
 }
 
-const char *wb_analysis_error(const wb_analysis *a)
-{
-	return a->error;
-}
-
 static bool all_finite(const double *x, size_t n)
 {
 	for (size_t i = 0; i < n; i++)
@@ -146,7 +127,7 @@ static bool all_finite(const double *x, size_t n)
 	return true;
 }
 
-int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep)
+int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 {
 	const struct wb_analysis_setup *s = &a->s;
 	size_t idx = a->nreps + 1, n, ntare, nedges, ncyc;
@@ -157,9 +138,8 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep)
 
 	memset(&r, 0, sizeof(r));
 
-	a->error[0] = 0;
 	if (!rep)
-		return fail(a, "repetition %zu: no data", idx);
+		return wb_error_invalid(ret_err, NULL, "repetition %zu: no data", idx);
 	n = rep->n;
 	memcpy(ch, rep->gauge, sizeof(rep->gauge));
 	ch[6] = rep->v_motor;
@@ -167,14 +147,16 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep)
 	ch[8] = rep->trigger;
 	for (int c = 0; c < 9; c++) {
 		if (!ch[c])
-			return fail(a, "repetition %zu: channel %d missing", idx, c);
+			return wb_error_invalid(ret_err, NULL, "repetition %zu: channel %d missing", idx, c);
 		if (!all_finite(ch[c], n))
-			return fail(a, "repetition %zu: channel %d has a sample that is not a finite number",
+			return wb_error_invalid(ret_err, NULL,
+			            "repetition %zu: channel %d has a sample that is not a finite number",
 			            idx, c);
 	}
 	ntare = (size_t)llround(s->tare_s * s->rate_hz);
 	if (n < ntare + 2)
-		return fail(a, "repetition %zu: %zu samples, shorter than its tare window (%zu)", idx, n,
+		return wb_error_invalid(ret_err, NULL,
+		            "repetition %zu: %zu samples, shorter than its tare window (%zu)", idx, n,
 		            ntare);
 
 	/* Step 1: tare. */
@@ -216,8 +198,8 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep)
 	if (ret < 0)
 		goto fail;
 	if (nedges < 2) {
-		ret = fail(a, "repetition %zu: %zu crank trigger edge%s after tare and settle, "
-		              "no whole cycle (threshold %g V)",
+		ret = wb_error_invalid(ret_err, NULL, "repetition %zu: %zu crank trigger edge%s after tare and "
+		           "settle, no whole cycle (threshold %g V)",
 		           idx, nedges, nedges == 1 ? "" : "s", s->threshold_v);
 		goto fail;
 	}
@@ -258,6 +240,8 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep)
 	return 0;
 
 fail:
+	if (ret != -EINVAL)
+		wb_error_errno(ret_err, -ret, NULL);
 	free(r.lift);
 	free(r.power);
 	free(lift);
@@ -267,7 +251,7 @@ fail:
 }
 
 int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
-                    struct wb_result *ret)
+                    struct wb_result *ret, wb_error *ret_err)
 {
 	const struct wb_analysis_setup *s = &a->s;
 	size_t R = a->nreps, m = a->m, nc, len;
@@ -275,31 +259,33 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	wb_cheby2 *f = NULL;
 	wb_filtfilt *z = NULL;
 	double stop_hz, ens_rate;
-	const char *why;
+	const char *why, *cut_field;
+	enum wb_cheby2_param param;
 	wb_cycle_metrics cm;
 	double *tmp = NULL, cis[3];
 	int r;
 
-	a->error[0] = 0;
 	if (R == 0)
-		return fail(a, "no repetition to analyse");
+		return wb_error_invalid(ret_err, NULL, "no repetition to analyse");
 	if (!filter)
-		return fail(a, "no filter settings");
+		return wb_error_invalid(ret_err, NULL, "no filter settings");
+	cut_field = filter->cutoff_hz > 0 ? "cutoff_hz" : "cutoff_mult";
 	if (filter->cutoff_hz > 0)
 		stop_hz = filter->cutoff_hz;
 	else if (isfinite(filter->cutoff_mult) && filter->cutoff_mult > 0)
 		stop_hz = filter->cutoff_mult * s->freq_hz;
 	else
-		return fail(a, "cut-off must be given in Hz or as a multiple of the flapping "
-		               "frequency above 0");
+		return wb_error_invalid(ret_err, cut_field, "cut-off must be given in Hz or as a multiple of "
+		            "the flapping frequency above 0");
 	ens_rate = (double)m * s->freq_hz;
 	if (!isfinite(stop_hz) || stop_hz >= ens_rate / 2)
-		return fail(a, "cut-off %g Hz must lie below half the ensemble rate (%g Hz, %zu "
-		               "samples a cycle at %g Hz)",
+		return wb_error_invalid(ret_err, cut_field, "cut-off %g Hz must lie below half the ensemble rate "
+		            "(%g Hz, %zu samples a cycle at %g Hz)",
 		            stop_hz, ens_rate / 2, m, s->freq_hz);
-	why = wb_cheby2_invalid(filter->order, filter->atten_db, stop_hz, ens_rate);
-	if (why)
-		return fail(a, "filter: %s", why);
+	if (wb_cheby2_check(filter->order, filter->atten_db, stop_hz, ens_rate, &param, &why) < 0)
+		return wb_error_invalid(ret_err, param == WB_CHEBY2_ORDER ? "order" :
+		                     param == WB_CHEBY2_ATTEN ? "atten_db" : cut_field,
+		            "filter: %s", why);
 
 	/* Step 6: the first Nc cycles of every repetition. */
 	nc = a->reps[0].r.cycles;
@@ -422,126 +408,12 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	ret->power_w = a->pens;
 	r = 0;
 out:
+	if (r < 0)
+		wb_error_errno(ret_err, -r, NULL);
 	free(tmp);
 	free(lifts);
 	free(powers);
 	wb_filtfilt_free(z);
 	wb_cheby2_free(f);
 	return r;
-}
-
-void wb_analysis_setup_from_rig(const struct wb_rig *rig, const struct wb_atical *cal,
-                                double freq_hz, struct wb_analysis_setup *ret)
-{
-	memset(ret, 0, sizeof(*ret));
-	ret->rate_hz = rig->daq.rate_hz;
-	ret->freq_hz = freq_hz;
-	ret->tare_s = rig->run.tare_s;
-	ret->settle_s = rig->run.settle_s;
-	wb_atical_matrix(cal, ret->cal);
-	ret->lift_axis = (unsigned)rig->sensor.lift_axis;
-	ret->lift_sign = rig->sensor.lift_sign;
-	ret->shunt_ohm = rig->power.shunt_ohm;
-	ret->shunt_gain = rig->power.shunt_gain;
-	ret->threshold_v = rig->trigger.threshold_v;
-	ret->hysteresis_v = rig->trigger.hysteresis_v;
-}
-
-void wb_filter_settings_from_rig(const struct wb_rig *rig, struct wb_filter_settings *ret)
-{
-	ret->order = rig->filter.order;
-	ret->atten_db = rig->filter.atten_db;
-	ret->cutoff_mult = rig->filter.cutoff_mult;
-	ret->cutoff_hz = rig->filter.cutoff_hz;
-}
-
-struct wb_atical *wb_analysis_load_calibration(const struct wb_rig *rig,
-                                               struct wb_atical_error *ret_err)
-{
-	wb_atical *cal;
-	int r;
-
-	if (!rig->sensor.calibration_path) {
-		if (ret_err) {
-			memset(ret_err, 0, sizeof(*ret_err));
-			ret_err->error = ENOENT;
-			snprintf(ret_err->message, sizeof(ret_err->message),
-			         "sensor.calibration: the rig file names no calibration file");
-		}
-		errno = ENOENT;
-		return NULL;
-	}
-	cal = wb_atical_read_file(rig->sensor.calibration_path, rig->sensor.calibration_index,
-	                          ret_err);
-	if (!cal)
-		return NULL;
-	r = wb_analysis_set_rig_tool(rig, cal);
-	if (r < 0) {
-		wb_atical_free(cal);
-		errno = -r;
-		return NULL;
-	}
-	return cal;
-}
-
-int wb_analysis_set_rig_tool(const struct wb_rig *rig, struct wb_atical *cal)
-{
-	wb_atical_transform tool = {
-		{ rig->sensor.tool_dx_mm, rig->sensor.tool_dy_mm, rig->sensor.tool_dz_mm },
-		{ rig->sensor.tool_rx_deg, rig->sensor.tool_ry_deg, rig->sensor.tool_rz_deg },
-	};
-	return wb_atical_set_tool_transform(cal, &tool);
-}
-
-static json_t *num(double x)
-{
-	return isfinite(x) ? json_real(x) : json_null();
-}
-
-json_t *wb_result_json(const struct wb_result *r)
-{
-	json_t *o = json_object(), *means = json_array(), *reps = json_array(), *filter;
-
-	if (!o || !means || !reps)
-		goto fail;
-	for (size_t i = 0; i < r->reps; i++) {
-		const struct wb_rep_result *p = &r->rep[i];
-		json_t *bias = json_array();
-		for (int g = 0; g < WB_GAUGES; g++)
-			json_array_append_new(bias, json_real(p->bias_v[g]));
-		json_array_append_new(means, json_real(r->rep_mean_lift_n[i]));
-		json_array_append_new(reps, json_pack("{s:i, s:o, s:I, s:I, s:o, s:o}",
-		                                      "index", (int)i + 1, "bias_v", bias,
-		                                      "edges", (json_int_t)p->edges,
-		                                      "cycles", (json_int_t)p->cycles,
-		                                      "freq_hz", num(p->freq_hz),
-		                                      "mean_lift_n", num(p->mean_lift_n)));
-	}
-	filter = json_pack("{s:s, s:i, s:f, s:f, s:f}", "kind", "cheby2-zero-phase-cyclic",
-	                   "order", (int)r->order, "atten_db", r->atten_db,
-	                   "stopband_hz", r->stopband_hz, "rate_hz", r->ensemble_rate_hz);
-	json_object_set_new(o, "mean_lift_n", num(r->mean_lift_n));
-	json_object_set_new(o, "peak_lift_n", num(r->peak_lift_n));
-	json_object_set_new(o, "min_lift_n", num(r->min_lift_n));
-	json_object_set_new(o, "rep_mean_lift_n", means);
-	json_object_set_new(o, "rep_sd_n", num(r->rep_sd_n));
-	json_object_set_new(o, "ci95_n", num(r->ci95_n));
-	json_object_set_new(o, "mean_power_w", num(r->mean_power_w));
-	json_object_set_new(o, "energy_per_cycle_j", num(r->energy_per_cycle_j));
-	json_object_set_new(o, "lift_per_watt", num(r->lift_per_watt));
-	json_object_set_new(o, "power_loading_g_per_w", num(r->power_loading_g_per_w));
-	json_object_set_new(o, "peak_lift_ci95_n", num(r->peak_lift_ci95_n));
-	json_object_set_new(o, "lift_per_watt_ci95", num(r->lift_per_watt_ci95));
-	json_object_set_new(o, "power_loading_ci95_g_per_w", num(r->power_loading_ci95_g_per_w));
-	json_object_set_new(o, "cycles", json_integer((json_int_t)r->cycles));
-	json_object_set_new(o, "samples_per_cycle", json_integer((json_int_t)r->samples_per_cycle));
-	json_object_set_new(o, "freq_hz", num(r->freq_hz));
-	json_object_set_new(o, "filter", filter);
-	json_object_set_new(o, "repetitions", reps);
-	return o;
-fail:
-	json_decref(o);
-	json_decref(means);
-	json_decref(reps);
-	return NULL;
 }

@@ -24,7 +24,7 @@
 
 #include "atical.h"
 #include "readfile.h"
-#include "csv.h"
+#include "number.h"
 
 /* ---- units ---------------------------------------------------------- */
 
@@ -269,7 +269,7 @@ struct row {
 struct parser {
 	XML_Parser xp;
 	wb_atical *cal;
-	wb_atical_error err;
+	wb_error err;
 	bool failed;
 	unsigned index;
 	unsigned depth;
@@ -313,16 +313,14 @@ __attribute__((format(printf, 4, 5)))
 static void fail(struct parser *p, unsigned long line, const char *element,
                  const char *fmt, ...)
 {
+	char shown[WB_ERROR_FIELD_MAX];
 	va_list ap;
 
 	if (p->failed)
 		return;
-	p->err.error = EBADMSG;
-	p->err.line = line;
-	printable(p->err.element, sizeof(p->err.element), element,
-	          sizeof(p->err.element) - 4);
+	printable(shown, sizeof(shown), element, sizeof(shown) - 4);
 	va_start(ap, fmt);
-	vsnprintf(p->err.message, sizeof(p->err.message), fmt, ap);
+	wb_error_setv(&p->err, EBADMSG, NULL, line, shown, fmt, ap);
 	va_end(ap);
 	stop(p);
 }
@@ -331,9 +329,7 @@ static void fail_errno(struct parser *p, int e)
 {
 	if (p->failed)
 		return;
-	memset(&p->err, 0, sizeof(p->err));
-	p->err.error = e;
-	snprintf(p->err.message, sizeof(p->err.message), "%s", strerror(e));
+	wb_error_errno(&p->err, e, NULL);
 	stop(p);
 }
 
@@ -373,7 +369,7 @@ static bool is_space(char c)
 	return c == ' ' || c == '\t' || c == '\n' || c == '\r';
 }
 
-/* Why wb_csv_parse_number refused a number, for a message. */
+/* Why wb_number_parse refused a number, for a message. */
 static const char *number_problem(int r)
 {
 	switch (r) {
@@ -402,7 +398,7 @@ static bool number_att(struct parser *p, const XML_Char **atts, const char *name
 	while (len && is_space(*s))
 		s++, len--;
 	double v;
-	int r = wb_csv_parse_number(s, len, &v);
+	int r = wb_number_parse(s, len, &v);
 	if (r < 0) {
 		char q[40];
 		printable(q, sizeof(q), find_att(atts, name), 24);
@@ -471,7 +467,7 @@ static bool parse_values(struct parser *p, const char *s, unsigned long line,
 		while (*c && !is_space(*c))
 			c++;
 		size_t len = (size_t)(c - start);
-		int r = wb_csv_parse_number(start, len, &v[count]);
+		int r = wb_number_parse(start, len, &v[count]);
 		if (r < 0) {
 			char tok[40], q[40];
 			snprintf(tok, sizeof(tok), "%.*s", (int)(len < 30 ? len : 30), start);
@@ -578,7 +574,7 @@ static void start_axis(struct parser *p, bool user, const XML_Char **atts,
                        unsigned long line)
 {
 	const char *tag = user ? "UserAxis" : "Axis";
-	char element[WB_ATICAL_ELEMENT_MAX];
+	char element[WB_ERROR_FIELD_MAX];
 	const char *name = need_att(p, atts, "Name", line, tag);
 	if (!name)
 		return;
@@ -687,7 +683,7 @@ static void end_calibration(struct parser *p)
 		for (unsigned g = 0; g < 6; g++)
 			if (!isfinite(cal->basic[a][g]) || !isfinite(cal->user[a][g]) ||
 			    !isfinite(cal->rated[a])) {
-				char element[WB_ATICAL_ELEMENT_MAX];
+				char element[WB_ERROR_FIELD_MAX];
 				snprintf(element, sizeof(element), "Axis %s", axis_names[a]);
 				fail(p, p->axis[a].line, element,
 				     "values out of range once converted and transformed");
@@ -711,7 +707,7 @@ static void end_calibration(struct parser *p)
 			double tol = 1e-4 * rowmax + p->user[a].half_ulp[g];
 			double diff = fabs(got - want[g]);
 			if (!(diff <= tol)) {
-				char element[WB_ATICAL_ELEMENT_MAX];
+				char element[WB_ERROR_FIELD_MAX];
 				snprintf(element, sizeof(element), "UserAxis %s", axis_names[a]);
 				fail(p, p->user[a].line, element,
 				     "value %u (G%u) is %.10g, the Axis rows and the BasicTransform give %.10g "
@@ -784,12 +780,6 @@ static void XMLCALL on_entity_decl(void *ud, const XML_Char *name, int is_param,
 	     "the DTD declares entity \"%s\"; a calibration file has none", q);
 }
 
-static void set_error(wb_atical_error *ret_err, const wb_atical_error *err)
-{
-	if (ret_err)
-		*ret_err = *err;
-}
-
 static void xml_error(struct parser *p)
 {
 	enum XML_Error code = XML_GetErrorCode(p->xp);
@@ -812,8 +802,8 @@ static void xml_error(struct parser *p)
 	     col, hint);
 }
 
-wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index,
-                           wb_atical_error *ret_err)
+wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index, const char *name,
+                           wb_error *ret_err)
 {
 	struct parser *p = NULL;
 	wb_atical *cal = NULL;
@@ -822,10 +812,7 @@ wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index,
 	p = calloc(1, sizeof(*p));
 	cal = calloc(1, sizeof(*cal));
 	if (!p || !cal) {
-		e = ENOMEM;
-		wb_atical_error err = { .error = ENOMEM };
-		snprintf(err.message, sizeof(err.message), "%s", strerror(ENOMEM));
-		set_error(ret_err, &err);
+		e = wb_error_errno(ret_err, ENOMEM, name);
 		goto fail;
 	}
 	p->cal = cal;
@@ -866,7 +853,7 @@ wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index,
 	if (index >= p->calibrations) {
 		fail(p, 0, "", "calibration index %u out of range: the file holds %u (index 0..%u)",
 		     index, p->calibrations, p->calibrations - 1);
-		p->err.error = ERANGE;
+		p->err.code = ERANGE;
 		goto fail_parsed;
 	}
 
@@ -893,69 +880,38 @@ wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index,
 	return cal;
 
 fail_parsed:
-	e = p->err.error;
-	set_error(ret_err, &p->err);
+	e = -p->err.code;
+	wb_error_set_file(&p->err, name);
+	if (ret_err)
+		*ret_err = p->err;
 	if (p->xp)
 		XML_ParserFree(p->xp);
 fail:
 	free(p);
 	wb_atical_free(cal);
-	errno = e;
+	errno = -e;
 	return NULL;
 }
 
 /* ---- reading --------------------------------------------------------- */
 
-static void errno_error(wb_atical_error *ret_err, int e)
-{
-	wb_atical_error err = { .error = e };
-	snprintf(err.message, sizeof(err.message), "%s", strerror(e));
-	set_error(ret_err, &err);
-}
-
-wb_atical *wb_atical_read_file(const char *path, unsigned index,
-                               wb_atical_error *ret_err)
+wb_atical *wb_atical_read_file(const char *path, unsigned index, wb_error *ret_err)
 {
 	wb_atical *cal = NULL;
 	char *buf = NULL;
 	size_t len = 0;
 	int e, r;
 
-	/* One byte more than allowed, so that the parser says a longer file
-	 * is too large; much longer ones are not read to their end. */
-	r = wb_read_file(path, (size_t)WB_ATICAL_MAX_BYTES + 1, &buf, &len);
-	if (r == -EFBIG) {
-		wb_atical_error err = { .error = EBADMSG };
-		snprintf(err.message, sizeof(err.message),
-		         "%zu bytes: too large for a calibration file (at most %u)",
-		         (size_t)WB_ATICAL_MAX_BYTES + 1, WB_ATICAL_MAX_BYTES);
-		set_error(ret_err, &err);
-		errno = EBADMSG;
-		return NULL;
-	}
+	r = wb_read_file(path, WB_ATICAL_MAX_BYTES, &buf, &len, ret_err);
 	if (r < 0) {
-		errno_error(ret_err, -r);
 		errno = -r;
 		return NULL;
 	}
-	cal = wb_atical_parse(buf, len, index, ret_err);
+	cal = wb_atical_parse(buf, len, index, path, ret_err);
 	e = errno;
 	free(buf);
 	errno = e;
 	return cal;
-}
-
-int wb_atical_error_format(const wb_atical_error *err, const char *file,
-                           char *buf, size_t size)
-{
-	char line[24] = "";
-
-	if (err->line)
-		snprintf(line, sizeof(line), ":%lu", err->line);
-	if (err->element[0])
-		return snprintf(buf, size, "%s%s: %s: %s", file, line, err->element,
-		                err->message);
-	return snprintf(buf, size, "%s%s: %s", file, line, err->message);
 }
 
 /* ---- getters and the tool transform ---------------------------------- */

@@ -72,6 +72,8 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "error.h"
+
 typedef struct wb_atical wb_atical;
 
 /* Rows of the matrix and of force/torque vectors. */
@@ -88,32 +90,6 @@ enum {
 
 /* A calibration file larger than this is refused (they are a few kB). */
 #define WB_ATICAL_MAX_BYTES (4u << 20)
-
-#define WB_ATICAL_ELEMENT_MAX 48
-#define WB_ATICAL_MESSAGE_MAX 224
-
-/*
- * What went wrong, filled in by the reading functions when they fail (and
- * left alone when they succeed). Plain data that the caller owns.
- */
-typedef struct wb_atical_error {
-	/* Positive errno, equal to errno after the failing call: EBADMSG
-	 * when the input is not a usable calibration file (bad input), ERANGE
-	 * when the calibration index is past the file's Calibration elements
-	 * (bad input too), else what the system said (ENOENT, EACCES, EISDIR,
-	 * EIO, ENOMEM, ...). */
-	int error;
-	/* 1-based line of the input (expat's XML_GetCurrentLineNumber at the
-	 * start tag concerned, or where the XML broke); 0 when the error is
-	 * not about a line (I/O, the index). */
-	unsigned long line;
-	/* The element: "Axis Fz", "UserAxis Ty", "Calibration",
-	 * "BasicTransform", "FTSensor"; "" when none (XML syntax, I/O). Names
-	 * from the file are cut and stripped of unprintable bytes. */
-	char element[WB_ATICAL_ELEMENT_MAX];
-	/* Why, without the place: "5 values, expected 6". */
-	char message[WB_ATICAL_MESSAGE_MAX];
-} wb_atical_error;
 
 /*
  * A frame transform, as above: displacement in mm, angles in degrees,
@@ -148,10 +124,13 @@ typedef struct wb_atical_info {
 
 /*
  * Parses len bytes of a calibration file in memory (buf is not kept; no
- * NUL needed) and takes its Calibration number index (0-based: 0 is the
- * first, ATI's index 1). Returns a new wb_atical with no tool transform,
- * or NULL with errno set; then *ret_err, when not NULL, says what and
- * where. Errors, each with the line and element concerned:
+ * NUL needed), named name in errors (NULL: no name), and takes its
+ * Calibration number index (0-based: 0 is the first, ATI's index 1).
+ * Returns a new wb_atical with no tool transform, or NULL with errno set;
+ * then *ret_err, when not NULL, says what and where: the line and, as the
+ * field, the element concerned ("Axis Fz", "UserAxis Ty", "Calibration",
+ * "BasicTransform", "FTSensor"; names from the file are cut and stripped
+ * of unprintable bytes), EBADMSG for a bad file. Errors:
  *   not XML, truncated, wrong root element, DTD entity declarations,
  *   a missing element or attribute, NumGages other than 6, a row of other
  *   than six numbers or a value that is not a finite number, an axis name
@@ -163,26 +142,15 @@ typedef struct wb_atical_info {
  *   wrong unit, sign or row, is far larger), index out of range (ERANGE),
  *   input larger than WB_ATICAL_MAX_BYTES.
  */
-wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index,
-                           wb_atical_error *ret_err);
+wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index, const char *name,
+                           wb_error *ret_err);
 
-/* The same from the file at path, read whole. */
-wb_atical *wb_atical_read_file(const char *path, unsigned index,
-                               wb_atical_error *ret_err);
+/* The same from the regular file at path, read whole; one larger than
+ * WB_ATICAL_MAX_BYTES is refused from its size (EFBIG). */
+wb_atical *wb_atical_read_file(const char *path, unsigned index, wb_error *ret_err);
 
 /* Frees cal (NULL is fine); returns NULL. */
 wb_atical *wb_atical_free(wb_atical *cal);
-
-/*
- * Writes "file:line: element: message" into buf (size bytes, truncated,
- * NUL-terminated when size > 0), leaving out the line or the element when
- * err has none: "FT90017.cal:7: Axis Fz: 5 values, expected 6",
- * "FT90017.cal: No such file or directory". file is how the input is
- * named to the user. Returns what snprintf returns. A command prints it
- * after "wingbench: ".
- */
-int wb_atical_error_format(const wb_atical_error *err, const char *file,
-                           char *buf, size_t size);
 
 /* Name of row axis ("Fx" .. "Tz"), or NULL when axis >= 6. */
 const char *wb_atical_axis_name(unsigned axis);

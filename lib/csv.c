@@ -1,5 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "csv.h"
+#include "number-scan.h"
+#include "number.h"
 #include "readfile.h"
 
 #include <errno.h>
@@ -26,366 +28,32 @@ struct wb_csv {
 	double *data;   /* ncols * capacity doubles */
 };
 
-/* Clinger's fast path is exact only when every double operation rounds
- * once, to double: not so with x87 extended precision. */
-#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
-#define FAST_PATH 1
-#else
-#define FAST_PATH 0
-#endif
-
-/* Powers of ten that are exact doubles (5^22 < 2^53). */
-static const double pow10_exact[] = {
-	1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
-	1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-};
-
-#define TWO_53 (UINT64_C(1) << 53)
-
-static bool is_digit(char c)
-{
-	return (unsigned char)(c - '0') < 10;
-}
-
-/*
- * The slow path: the number's digits again, written without a decimal
- * point ("-123456e-9") so that strtod()'s locale cannot matter, then
- * strtod(). Correctly rounded, as the fast path is, so the result is the
- * one strtod() gives for the original text.
- */
-static int slow_number(const char *s, const char *end, bool neg,
-                       int64_t exp_given, double *ret_value)
-{
-	char small[128];
-	char *buf = small;
-	size_t ndig = 0, nfrac = 0;
-	bool frac = false;
-	int r = 0;
-
-	for (const char *p = s; p < end && (is_digit(*p) || *p == '.'); p++)
-		ndig++;
-	/* sign, digits, 'e', sign, 20 exponent digits, NUL */
-	size_t need = ndig + 24;
-	if (need > sizeof(small)) {
-		buf = malloc(need);
-		if (!buf)
-			return -ENOMEM;
-	}
-
-	char *q = buf;
-	if (neg)
-		*q++ = '-';
-	char *digits = q;
-	for (const char *p = s; p < end && (is_digit(*p) || *p == '.'); p++) {
-		if (*p == '.') {
-			frac = true;
-			continue;
-		}
-		if (frac)
-			nfrac++;
-		if (q == digits && *p == '0')
-			continue; /* leading zero */
-		*q++ = *p;
-	}
-	if (q == digits)
-		*q++ = '0';
-	/* Both terms are far from overflow: exp_given is clamped to ±1e9 and
-	 * nfrac is at most the length of the input. */
-	int64_t e = exp_given - (int64_t)nfrac;
-	if (e < -2000000000)
-		e = -2000000000;
-	snprintf(q, need - (size_t)(q - buf), "e%" PRId64, e);
-
-	char *stop;
-	double v = strtod(buf, &stop);
-	if (*stop != '\0')
-		r = -EINVAL; /* cannot happen: the text was checked */
-	else if (isinf(v))
-		r = -ERANGE;
-	else
-		*ret_value = v;
-	if (buf != small)
-		free(buf);
-	return r;
-}
-
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
-#define SWAR_DIGITS 1
-#else
-#define SWAR_DIGITS 0
-#endif
-
-static const uint64_t pow10_u64[] = {
-	1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000,
-};
-
-/* The value of eight digits, '0' already taken from each byte, the first
- * in the lowest byte (the well-known multiply-and-shift of fast_float). */
-static inline uint64_t eight_digits(uint64_t v)
-{
-	const uint64_t mask = UINT64_C(0x000000FF000000FF);
-	const uint64_t mul1 = UINT64_C(0x000F424000000064); /* 100 + (10^6 << 32) */
-	const uint64_t mul2 = UINT64_C(0x0000271000000001); /* 1 + (10^4 << 32) */
-	v = v * 10 + (v >> 8);
-	return (((v & mask) * mul1) + (((v >> 16) & mask) * mul2)) >> 32;
-}
-
-/*
- * Adds the digits at p to *m (m = m * 10 + d each; it wraps past 19 digits,
- * which the caller sees from the count) and returns where they end. Eight
- * bytes at a time where eight are there: the number of digits comes from
- * a mask, not from a branch per digit, so varying lengths cost no
- * mispredicted branches.
- */
-static inline const char *scan_digits(const char *p, const char *end,
-                                      uint64_t *m)
-{
-	uint64_t acc = *m;
-
-#if SWAR_DIGITS
-	while (end - p >= 8) {
-		uint64_t v;
-		memcpy(&v, p, sizeof(v));
-		/* High bit of each byte that is not '0'..'9'. Bytes after the
-		 * first such one may be wrong (carries), never those before. */
-		uint64_t nondigit = ((v + UINT64_C(0x4646464646464646)) |
-		                     (v - UINT64_C(0x3030303030303030))) &
-		                    UINT64_C(0x8080808080808080);
-		unsigned k = nondigit ? (unsigned)__builtin_ctzll(nondigit) >> 3 : 8;
-		v -= UINT64_C(0x3030303030303030);
-		/* Keep the k digits, moved up: the bytes below read as leading
-		 * zeros. */
-		v = k ? v << (8 * (8 - k)) : 0;
-		acc = acc * pow10_u64[k] + eight_digits(v);
-		p += k;
-		if (k < 8) {
-			*m = acc;
-			return p;
-		}
-	}
-#endif
-	while (p < end && is_digit(*p))
-		acc = acc * 10 + (unsigned)(*p++ - '0');
-	*m = acc;
-	return p;
-}
-
-/*
- * The significant digits of the mantissa text [s, end) ("0012.50"): at most
- * the first 19 of them in *ret_m, with *ret_e10 the decimal exponent that
- * goes with them. Returns how many there are, 20 meaning more than 19.
- */
-static int significant_digits(const char *s, const char *end, uint64_t *ret_m,
-                              int64_t *ret_e10)
-{
-	uint64_t m = 0;
-	int64_t e10 = 0;
-	int nsig = 0;
-	bool frac = false;
-
-	for (const char *p = s; p < end; p++) {
-		if (*p == '.') {
-			frac = true;
-			continue;
-		}
-		unsigned d = (unsigned)(*p - '0');
-		if (nsig == 0 && d == 0) {
-			e10 -= frac;
-			continue;
-		}
-		if (nsig < 19) {
-			m = m * 10 + d;
-			nsig++;
-			e10 -= frac;
-		} else {
-			nsig = 20;
-			break;
-		}
-	}
-	*ret_m = m;
-	*ret_e10 = e10;
-	return nsig;
-}
-
-/*
- * The rest of scan_number() for what is not plain "-0.1164201": an
- * exponent, more than 19 digits, large or tiny values. p is after the
- * mantissa digits_start.. and m holds them when there are at most 19.
- */
-static __attribute__((noinline)) int
-scan_number_rest(const char **pp, const char *p, const char *end,
-                 const char *digits_start, uint64_t m, size_t ndig,
-                 size_t nfrac, bool neg, double *ret_value)
-{
-	const char *digits_end = p;
-	int64_t exp_given = 0;
-
-	if (p < end && (*p == 'e' || *p == 'E')) {
-		p++;
-		bool eneg = false;
-		if (p < end && (*p == '-' || *p == '+')) {
-			eneg = *p == '-';
-			p++;
-		}
-		if (p >= end || !is_digit(*p))
-			return -EINVAL;
-		for (; p < end && is_digit(*p); p++)
-			if (exp_given < 1000000000)
-				exp_given = exp_given * 10 + (*p - '0');
-		if (eneg)
-			exp_given = -exp_given;
-	}
-	*pp = p;
-
-	int nsig = 0;
-	int64_t e10 = -(int64_t)nfrac;
-	if (ndig > 19)
-		/* Leading zeros do not count: "0.000000000000000000012". */
-		nsig = significant_digits(digits_start, digits_end, &m, &e10);
-	if (m == 0) {
-		/* Only zeros: m is 0 only then (the digit window starts at
-		 * the first digit that is not). */
-		*ret_value = neg ? -0.0 : 0.0;
-		return 0;
-	}
-	if (FAST_PATH && nsig <= 19 && m <= TWO_53) {
-		int64_t e = e10 + exp_given;
-		double v = (double)m;
-		bool ok = true;
-		if (e < 0 && e >= -22) {
-			v /= pow10_exact[-e];
-		} else if (e >= 0 && e <= 22) {
-			v *= pow10_exact[e];
-		} else if (e > 22 && e <= 22 + 15) {
-			/* "1e30": m * 10^(e-22) may still be an integer below
-			 * 2^53, then one rounding remains. */
-			uint64_t mm = m;
-			for (int64_t k = 22; k < e && ok; k++) {
-				if (mm > TWO_53 / 10)
-					ok = false;
-				else
-					mm *= 10;
-			}
-			v = (double)mm * pow10_exact[22];
-		} else {
-			ok = false;
-		}
-		if (ok) {
-			*ret_value = neg ? -v : v;
-			return 0;
-		}
-	}
-	return slow_number(digits_start, digits_end, neg, exp_given, ret_value);
-}
-
-/*
- * Reads one number starting at *pp (not beyond end) and leaves *pp after
- * it; the caller checks what follows. Returns 0, -EINVAL when there is no
- * number there, -ERANGE when it is too large, -ENOMEM.
- */
-static inline __attribute__((always_inline)) int
-scan_number(const char **pp, const char *end, double *ret_value)
-{
-	const char *p = *pp;
-	bool neg = false;
-
-	if (p < end && (*p == '-' || *p == '+')) {
-		neg = *p == '-';
-		p++;
-	}
-	/* The digits, whatever they are, into m (it wraps past 19 digits;
-	 * then scan_number_rest() counts again). */
-	const char *digits_start = p;
-	uint64_t m = 0;
-	p = scan_digits(p, end, &m);
-	size_t ndig = (size_t)(p - digits_start);
-	size_t nfrac = 0;
-	if (p < end && *p == '.') {
-		const char *f = ++p;
-		p = scan_digits(p, end, &m);
-		nfrac = (size_t)(p - f);
-		ndig += nfrac;
-	}
-	if (ndig == 0)
-		return -EINVAL;
-	/* The common case, in one test: no exponent, m / 10^nfrac exact
-	 * operands (10^0 = 1 too), one correctly rounded division. */
-	if (FAST_PATH && ndig <= 19 && m <= TWO_53 && nfrac <= 22 &&
-	    (p == end || (*p != 'e' && *p != 'E'))) {
-		double v = (double)m / pow10_exact[nfrac];
-		*ret_value = neg ? -v : v;
-		*pp = p;
-		return 0;
-	}
-	return scan_number_rest(pp, p, end, digits_start, m, ndig, nfrac, neg,
-	                        ret_value);
-}
-
-int wb_csv_parse_number(const char *s, size_t len, double *ret_value)
-{
-	const char *p = s, *end = s + len;
-	double v;
-	int r;
-
-	r = scan_number(&p, end, &v);
-	if (r == -EINVAL || ((r == 0 || r == -ERANGE) && p != end)) {
-		/* NaN and infinity, which strtod() takes, get their own code. */
-		const char *q = s;
-		if (q < end && (*q == '+' || *q == '-'))
-			q++;
-		size_t n = (size_t)(end - q);
-		if ((n == 3 && strncasecmp(q, "inf", 3) == 0) ||
-		    (n == 8 && strncasecmp(q, "infinity", 8) == 0) ||
-		    (n == 3 && strncasecmp(q, "nan", 3) == 0) ||
-		    (n >= 5 && strncasecmp(q, "nan(", 4) == 0 && q[n - 1] == ')'))
-			return -EDOM;
-		return -EINVAL;
-	}
-	if (r < 0)
-		return r;
-	*ret_value = v;
-	return 0;
-}
-
 /* ---- errors -------------------------------------------------------- */
 
-static void set_error(wb_csv_error *err, int error, size_t line,
-                      size_t column, const char *column_name,
-                      const char *fmt, ...)
-	__attribute__((format(printf, 6, 7)));
+/* Bad input at line (1-based, 0 none), column (1-based, 0 none) named
+ * column_name (NULL when the header itself is wrong). The file is named
+ * once, by the function the caller called. */
+static int set_error(wb_error *err, size_t line, size_t column, const char *column_name,
+                     const char *fmt, ...) __attribute__((format(printf, 5, 6)));
 
-static void set_error(wb_csv_error *err, int error, size_t line,
-                      size_t column, const char *column_name,
-                      const char *fmt, ...)
+static int set_error(wb_error *err, size_t line, size_t column, const char *column_name,
+                     const char *fmt, ...)
 {
-	if (!err)
-		return;
-	err->error = error;
-	err->line = line;
-	err->column = column;
-	err->column_name[0] = '\0';
-	if (column_name) {
-		size_t n = strlen(column_name);
-		if (n < sizeof(err->column_name)) {
-			memcpy(err->column_name, column_name, n + 1);
-		} else {
-			size_t keep = sizeof(err->column_name) - 4;
-			memcpy(err->column_name, column_name, keep);
-			memcpy(err->column_name + keep, "...", 4);
-		}
-	}
+	char field[WB_ERROR_FIELD_MAX] = "";
 	va_list ap;
-	va_start(ap, fmt);
-	vsnprintf(err->message, sizeof(err->message), fmt, ap);
-	va_end(ap);
-}
 
-static void set_errno_error(wb_csv_error *err, int error)
-{
-	char buf[128];
-	/* GNU strerror_r (the project builds with _GNU_SOURCE). */
-	const char *s = strerror_r(error, buf, sizeof(buf));
-	set_error(err, error, 0, 0, NULL, "%s", s);
+	if (column > 0 && column_name) {
+		/* A long name is cut, the column number never. */
+		int n = snprintf(field, sizeof(field), "column %zu (%s)", column, column_name);
+		if (n >= (int)sizeof(field))
+			memcpy(field + sizeof(field) - 5, "...)", 5);
+	} else if (column > 0) {
+		snprintf(field, sizeof(field), "column %zu", column);
+	}
+	va_start(ap, fmt);
+	wb_error_setv(err, EBADMSG, NULL, line, field, fmt, ap);
+	va_end(ap);
+	return -EBADMSG;
 }
 
 /* The field as the user should see it in a message: quoted, bytes that
@@ -413,21 +81,6 @@ static void quote_field(const char *f, size_t n, char *out, size_t size)
 	}
 	out[o++] = '"';
 	out[o] = '\0';
-}
-
-int wb_csv_error_format(const wb_csv_error *err, const char *file, char *buf,
-                        size_t size)
-{
-	if (err->line == 0)
-		return snprintf(buf, size, "%s: %s", file, err->message);
-	if (err->column == 0)
-		return snprintf(buf, size, "%s:%zu: %s", file, err->line,
-		                err->message);
-	if (err->column_name[0] == '\0')
-		return snprintf(buf, size, "%s:%zu: column %zu: %s", file,
-		                err->line, err->column, err->message);
-	return snprintf(buf, size, "%s:%zu: column %zu (%s): %s", file,
-	                err->line, err->column, err->column_name, err->message);
 }
 
 /* ---- the table ----------------------------------------------------- */
@@ -534,7 +187,7 @@ static int cmp_name_ref(const void *a, const void *b)
  * *pp at the start of the next line. 0 or -EBADMSG / -ENOMEM.
  */
 static int parse_header(wb_csv *csv, const char **pp, const char *end,
-                        wb_csv_error *err)
+                        wb_error *err)
 {
 	const char *p = *pp;
 	const char *line_end = p;
@@ -548,7 +201,7 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end,
 		line_end++;
 	}
 	if (line_end == p) {
-		set_error(err, EBADMSG, 1, 0, NULL, "empty header line");
+		set_error(err, 1, 0, NULL, "empty header line");
 		return -EBADMSG;
 	}
 
@@ -558,7 +211,7 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end,
 		size_t col = 1;
 		for (const char *q = p; q < nul; q++)
 			col += *q == ',';
-		set_error(err, EBADMSG, 1, col, NULL,
+		set_error(err, 1, col, NULL,
 		          "column name contains a NUL byte");
 		return -EBADMSG;
 	}
@@ -582,7 +235,7 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end,
 			*comma = '\0';
 		size_t len = strlen(s);
 		if (len == 0) {
-			set_error(err, EBADMSG, 1, i + 1, NULL, "empty column name");
+			set_error(err, 1, i + 1, NULL, "empty column name");
 			goto fail;
 		}
 		csv->names[i] = s;
@@ -608,7 +261,7 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end,
 		}
 	}
 	if (dup != SIZE_MAX) {
-		set_error(err, EBADMSG, 1, dup + 1, csv->names[dup],
+		set_error(err, 1, dup + 1, csv->names[dup],
 		          "duplicate column name (also column %zu)", first + 1);
 		goto fail;
 	}
@@ -619,7 +272,7 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end,
 
 fail_nomem:
 	free(refs);
-	set_errno_error(err, ENOMEM);
+	wb_error_errno(err, ENOMEM, NULL);
 	return -ENOMEM;
 fail:
 	free(refs);
@@ -628,32 +281,32 @@ fail:
 
 /* The message for a field that is not a number. */
 static void field_error(const wb_csv *csv, const char *f, const char *end,
-                        size_t line, size_t col, int r, wb_csv_error *err)
+                        size_t line, size_t col, int r, wb_error *err)
 {
 	const char *fe = field_end(f, end);
 	size_t n = (size_t)(fe - f);
-	char quoted[WB_CSV_ERROR_MESSAGE_MAX / 2];
+	char quoted[WB_ERROR_MESSAGE_MAX / 2];
 	double v;
 
 	if (r == -ENOMEM) {
-		set_errno_error(err, ENOMEM);
+		wb_error_errno(err, ENOMEM, NULL);
 		return;
 	}
 	if (n == 0) {
-		set_error(err, EBADMSG, line, col + 1, csv->names[col],
+		set_error(err, line, col + 1, csv->names[col],
 		          "empty field");
 		return;
 	}
 	quote_field(f, n, quoted, sizeof(quoted));
-	r = wb_csv_parse_number(f, n, &v);
+	r = wb_number_parse(f, n, &v);
 	if (r == -EDOM)
-		set_error(err, EBADMSG, line, col + 1, csv->names[col],
+		set_error(err, line, col + 1, csv->names[col],
 		          "expected a finite number, got %s", quoted);
 	else if (r == -ERANGE)
-		set_error(err, EBADMSG, line, col + 1, csv->names[col],
+		set_error(err, line, col + 1, csv->names[col],
 		          "number out of range, got %s", quoted);
 	else
-		set_error(err, EBADMSG, line, col + 1, csv->names[col],
+		set_error(err, line, col + 1, csv->names[col],
 		          "expected a number, got %s", quoted);
 }
 
@@ -663,7 +316,7 @@ static const char *plural_fields(size_t n)
 }
 
 static int parse_rows(wb_csv *csv, const char *p, const char *end,
-                      size_t capacity, wb_csv_error *err)
+                      size_t capacity, wb_error *err)
 {
 	const size_t ncols = csv->ncols;
 	double **cols = csv->cols;
@@ -673,19 +326,19 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 		const size_t line = row + 2;
 
 		if (is_line_end(p, end)) {
-			set_error(err, EBADMSG, line, 0, NULL, "empty line");
+			set_error(err, line, 0, NULL, "empty line");
 			return -EBADMSG;
 		}
 		/* Cannot happen (capacity counts the lines), but a wrong
 		 * count must not write past the arrays. */
 		if (row >= capacity) {
-			set_errno_error(err, EIO);
+			wb_error_errno(err, EIO, NULL);
 			return -EIO;
 		}
 		for (size_t c = 0; c < ncols; c++) {
 			const char *f = p;
 			double v;
-			int r = scan_number(&p, end, &v);
+			int r = wb_number_scan(&p, end, &v);
 			if (r < 0 || (p < end && *p != ',' && !is_line_end(p, end))) {
 				field_error(csv, f, end, line, c, r, err);
 				return r == -ENOMEM ? r : -EBADMSG;
@@ -697,7 +350,7 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 				p++;
 				continue;
 			}
-			set_error(err, EBADMSG, line, c + 2, csv->names[c + 1],
+			set_error(err, line, c + 2, csv->names[c + 1],
 			          "missing field: row has %zu %s, header has %zu",
 			          c + 1, plural_fields(c + 1), ncols);
 			return -EBADMSG;
@@ -707,7 +360,7 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 			for (; p < end && !is_line_end(p, end); p++)
 				if (*p == ',')
 					n++;
-			set_error(err, EBADMSG, line, 0, NULL,
+			set_error(err, line, 0, NULL,
 			          "row has %zu fields, header has %zu", n, ncols);
 			return -EBADMSG;
 		}
@@ -715,7 +368,7 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 		row++;
 	}
 	if (row == 0) {
-		set_error(err, EBADMSG, 0, 0, NULL,
+		set_error(err, 0, 0, NULL,
 		          "no data rows (header only)");
 		return -EBADMSG;
 	}
@@ -723,7 +376,7 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 	return 0;
 }
 
-wb_csv *wb_csv_parse(const void *buf, size_t len, wb_csv_error *ret_err)
+wb_csv *wb_csv_parse(const void *buf, size_t len, const char *name, wb_error *ret_err)
 {
 	const char *p = buf, *end = p + len;
 	wb_csv *csv = NULL;
@@ -732,15 +385,13 @@ wb_csv *wb_csv_parse(const void *buf, size_t len, wb_csv_error *ret_err)
 	if (len >= 3 && memcmp(p, "\xef\xbb\xbf", 3) == 0)
 		p += 3;
 	if (p == end) {
-		set_error(ret_err, EBADMSG, 0, 0, NULL, "empty file");
-		r = -EBADMSG;
+		r = set_error(ret_err, 0, 0, NULL, "empty file");
 		goto fail;
 	}
 
 	csv = calloc(1, sizeof(*csv));
 	if (!csv) {
-		set_errno_error(ret_err, ENOMEM);
-		r = -ENOMEM;
+		r = wb_error_errno(ret_err, ENOMEM, NULL);
 		goto fail;
 	}
 	r = parse_header(csv, &p, end, ret_err);
@@ -755,21 +406,17 @@ wb_csv *wb_csv_parse(const void *buf, size_t len, wb_csv_error *ret_err)
 		q = nl ? nl + 1 : end;
 	}
 	if (capacity == 0) {
-		set_error(ret_err, EBADMSG, 0, 0, NULL,
-		          "no data rows (header only)");
-		r = -EBADMSG;
+		r = set_error(ret_err, 0, 0, NULL, "no data rows (header only)");
 		goto fail;
 	}
 	if (capacity > SIZE_MAX / sizeof(double) / csv->ncols) {
-		set_errno_error(ret_err, ENOMEM);
-		r = -ENOMEM;
+		r = wb_error_errno(ret_err, ENOMEM, NULL);
 		goto fail;
 	}
 	csv->data = wb_big_alloc(capacity * csv->ncols * sizeof(double));
 	csv->cols = malloc(csv->ncols * sizeof(*csv->cols));
 	if (!csv->data || !csv->cols) {
-		set_errno_error(ret_err, ENOMEM);
-		r = -ENOMEM;
+		r = wb_error_errno(ret_err, ENOMEM, NULL);
 		goto fail;
 	}
 	for (size_t c = 0; c < csv->ncols; c++)
@@ -782,108 +429,45 @@ wb_csv *wb_csv_parse(const void *buf, size_t len, wb_csv_error *ret_err)
 
 fail:
 	wb_csv_free(csv);
+	wb_error_set_file(ret_err, name);
 	errno = -r;
 	return NULL;
 }
 
 /* ---- reading ------------------------------------------------------- */
 
-wb_csv *wb_csv_read_fd(int fd, wb_csv_error *ret_err)
+wb_csv *wb_csv_read_fd(int fd, const char *name, wb_error *ret_err)
 {
 	char *buf = NULL;
 	size_t len = 0;
 	wb_csv *csv;
 	int r;
 
-	r = wb_read_fd(fd, SIZE_MAX / 2, &buf, &len);
+	r = wb_read_fd(fd, name, SIZE_MAX / 2, &buf, &len, ret_err);
 	if (r < 0) {
-		set_errno_error(ret_err, -r);
 		errno = -r;
 		return NULL;
 	}
-	csv = wb_csv_parse(buf, len, ret_err);
+	csv = wb_csv_parse(buf, len, name, ret_err);
 	r = errno;
 	free(buf);
 	errno = r;
 	return csv;
 }
 
-wb_csv *wb_csv_read_file(const char *path, wb_csv_error *ret_err)
+wb_csv *wb_csv_read_file(const char *path, wb_error *ret_err)
 {
 	wb_csv *csv;
 	int fd, e;
 
-	fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY);
+	fd = wb_open_regular(path, ret_err);
 	if (fd < 0) {
-		e = errno;
-		set_errno_error(ret_err, e);
-		errno = e;
+		errno = -fd;
 		return NULL;
 	}
-	csv = wb_csv_read_fd(fd, ret_err);
+	csv = wb_csv_read_fd(fd, path, ret_err);
 	e = errno;
 	close(fd);
 	errno = e;
 	return csv;
-}
-
-/* ---- writing ------------------------------------------------------- */
-
-/*
- * printf's %g writes the locale's decimal point; the format wants '.'.
- * Whatever is not a digit, a sign or the 'e' is that point: one run of
- * bytes, replaced by '.'.
- */
-static int c_locale_point(char *s, int n)
-{
-	int i = 0;
-	while (i < n && (is_digit(s[i]) || s[i] == '-' || s[i] == '+' ||
-	                 s[i] == 'e'))
-		i++;
-	if (i == n || (s[i] == '.' ))
-		return n;
-	int j = i;
-	while (j < n && !(is_digit(s[j]) || s[j] == '-' || s[j] == '+' ||
-	                  s[j] == 'e'))
-		j++;
-	s[i] = '.';
-	memmove(s + i + 1, s + j, (size_t)(n - j) + 1);
-	return n - (j - i - 1);
-}
-
-static bool same_double(double a, double b)
-{
-	return memcmp(&a, &b, sizeof(a)) == 0;
-}
-
-int wb_csv_format_double(double x, char *buf, size_t size)
-{
-	char tmp[WB_CSV_DOUBLE_MAX + 16];
-	int n = 0;
-
-	if (!isfinite(x))
-		return -EDOM;
-	/*
-	 * Any decimal of 15 significant digits or fewer survives the trip
-	 * through a double (DBL_DIG), so where the shortest form that reads
-	 * back has at most 15 digits, %.15g is it. Subnormal numbers carry
-	 * fewer bits, and fewer digits may do.
-	 */
-	int prec = (x != 0 && fabs(x) < DBL_MIN) ? 1 : 15;
-	for (;; prec++) {
-		double back;
-		n = snprintf(tmp, sizeof(tmp), "%.*g", prec, x);
-		if (n < 0 || (size_t)n >= sizeof(tmp))
-			return -EIO;
-		n = c_locale_point(tmp, n);
-		if (prec >= 17)
-			break;
-		if (wb_csv_parse_number(tmp, (size_t)n, &back) == 0 &&
-		    same_double(back, x))
-			break;
-	}
-	if ((size_t)n >= size)
-		return -ENOBUFS;
-	memcpy(buf, tmp, (size_t)n + 1);
-	return n;
 }

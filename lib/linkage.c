@@ -29,19 +29,20 @@
 /* How closely a design must analyse back to what was asked. */
 #define DESIGN_TOL 1e-7
 
-static int set_error(wb_linkage_error *err, int error, const char *fmt, ...)
+/* The messages name the quantity themselves ("coupler_mm: ..."), the
+ * way a command shows them after "linkage: ". */
+static int set_error(wb_error *err, int error, const char *fmt, ...)
 	__attribute__((format(printf, 3, 4)));
 
-static int set_error(wb_linkage_error *err, int error, const char *fmt, ...)
+static int set_error(wb_error *err, int error, const char *fmt, ...)
 {
-	if (err) {
-		va_list ap;
-		err->error = error;
-		va_start(ap, fmt);
-		vsnprintf(err->message, sizeof(err->message), fmt, ap);
-		va_end(ap);
-	}
-	return -error;
+	va_list ap;
+	int r;
+
+	va_start(ap, fmt);
+	r = wb_error_setv(err, error, NULL, 0, NULL, fmt, ap);
+	va_end(ap);
+	return r;
 }
 
 double wb_linkage_theta_deg(double k)
@@ -66,7 +67,7 @@ double wb_linkage_k(double theta_deg)
  * dead centre").
  */
 static int triangle_angle(double x, double y, double z, const char *what,
-                          double *ret_rad, wb_linkage_error *err)
+                          double *ret_rad, wb_error *err)
 {
 	double p = x > y ? x : y, q = x > y ? y : x; /* p >= q */
 	double tol = FLAT_TOL * (x + y + z);
@@ -103,7 +104,7 @@ static int triangle_angle(double x, double y, double z, const char *what,
 
 static const char *const link_names[4] = { "crank", "coupler", "rocker", "frame" };
 
-int wb_linkage_check(const struct wb_linkage *l, wb_linkage_error *ret_err)
+int wb_linkage_check(const struct wb_linkage *l, wb_error *ret_err)
 {
 	if (!l)
 		return set_error(ret_err, EINVAL, "no linkage given");
@@ -140,7 +141,7 @@ int wb_linkage_check(const struct wb_linkage *l, wb_linkage_error *ret_err)
 
 int wb_linkage_analyse(const struct wb_linkage *l,
                        struct wb_linkage_kinematics *ret_kin,
-                       wb_linkage_error *ret_err)
+                       wb_error *ret_err)
 {
 	struct wb_linkage_kinematics kin;
 	double be, bf, ae, af, g, gp;
@@ -212,11 +213,11 @@ static bool close_to(double x, double want)
 int wb_linkage_design(double crank_mm, double rocker_mm, double k,
                       double swing_deg, enum wb_linkage_branch branch,
                       struct wb_linkage *ret_linkage,
-                      wb_linkage_error *ret_err)
+                      wb_error *ret_err)
 {
 	const double a = crank_mm, c = rocker_mm;
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error sub;
+	wb_error sub;
 	int r;
 
 	if (!isfinite(a) || a <= 0)
@@ -322,7 +323,7 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
 }
 
 int wb_linkage_pose(const struct wb_linkage *l, double crank_deg,
-                    struct wb_linkage_pose *ret_pose, wb_linkage_error *ret_err)
+                    struct wb_linkage_pose *ret_pose, wb_error *ret_err)
 {
 	int r = wb_linkage_check(l, ret_err);
 	if (r < 0)

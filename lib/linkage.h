@@ -32,6 +32,8 @@
 
 #include <stddef.h>
 
+#include "error.h"
+
 /* Rod lengths, mm. */
 struct wb_linkage {
 	double crank_mm;   /* a, O1A */
@@ -94,22 +96,14 @@ struct wb_linkage_pose {
 	double transmission_deg;
 };
 
-#define WB_LINKAGE_ERROR_MAX 256
-
 /*
- * Why a linkage function failed: filled in when one fails, left alone when
- * it succeeds. The message names the quantity and what is wrong, without a
- * prefix: "coupler_mm: expected a finite length above 0 mm, got -1",
- * "not a crank-rocker: ...". A command prints it after
- * "wingbench: linkage: ".
+ * Why a linkage function failed (lib/basic/error.h): filled in when one
+ * fails, left alone when it succeeds. The message names the quantity and
+ * what is wrong: "coupler_mm: expected a finite length above 0 mm, got
+ * -1", "not a crank-rocker: ...", EINVAL for a parameter out of its range,
+ * EDOM for values that are each fine but make no crank-rocker; no file,
+ * line or field. A command prints it after "wingbench: linkage: ".
  */
-typedef struct wb_linkage_error {
-	/* Positive errno, as the function returned: EINVAL for a parameter
-	 * out of its range, EDOM for values that are each fine but make no
-	 * crank-rocker. */
-	int error;
-	char message[WB_LINKAGE_ERROR_MAX];
-} wb_linkage_error;
 
 /* theta = 180 (k - 1) / (k + 1), degrees (eq. 21), for finite k > 0;
  * NaN otherwise. */
@@ -128,7 +122,7 @@ double wb_linkage_k(double theta_deg);
  * Returns 0, -EINVAL (a length not finite or not above 0) or -EDOM (not a
  * crank-rocker), with *ret_err (may be NULL) saying which and why.
  */
-int wb_linkage_check(const struct wb_linkage *l, wb_linkage_error *ret_err);
+int wb_linkage_check(const struct wb_linkage *l, wb_error *ret_err);
 
 /*
  * The closed forms: dead centres, swing, theta, k, transmission angles and
@@ -141,7 +135,7 @@ int wb_linkage_check(const struct wb_linkage *l, wb_linkage_error *ret_err);
  */
 int wb_linkage_analyse(const struct wb_linkage *l,
                        struct wb_linkage_kinematics *ret_kin,
-                       wb_linkage_error *ret_err);
+                       wb_error *ret_err);
 
 /*
  * The design direction (paper section 3.3): the coupler b and frame d of
@@ -173,7 +167,7 @@ int wb_linkage_analyse(const struct wb_linkage *l,
 int wb_linkage_design(double crank_mm, double rocker_mm, double k,
                       double swing_deg, enum wb_linkage_branch branch,
                       struct wb_linkage *ret_linkage,
-                      wb_linkage_error *ret_err);
+                      wb_error *ret_err);
 
 /*
  * Position analysis (eqs. 8-11): the mechanism l (a crank-rocker, checked)
@@ -184,4 +178,4 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
  */
 int wb_linkage_pose(const struct wb_linkage *l, double crank_deg,
                     struct wb_linkage_pose *ret_pose,
-                    wb_linkage_error *ret_err);
+                    wb_error *ret_err);

@@ -1,15 +1,26 @@
 # The domain: files, calibration, rig, analysis, store.
+subdir('basic')
+
 lib_src = files(
   'analysis.c',
   'atical.c',
   'csv.c',
-  'repfile.c',
+  'import.c',
+  'json.c',
   'linkage.c',
-  'readfile.c',
+  'params.c',
+  'paths.c',
+  'pipeline.c',
+  'repfile.c',
+  'results-json.c',
   'rig.c',
-  'runstore.c',
-  'sha256.c',
+  'storedrun.c',
   'store.c',
+  'store-analyses.c',
+  'store-catalog.c',
+  'store-compare.c',
+  'store-runs.c',
+  'store-sql.c',
   'trace.c',
 )
 
@@ -32,10 +43,13 @@ configure_file(output : 'store-migrations.h',
 
 libwingbench = static_library('wingbench', lib_src,
   include_directories : config_inc,
-  dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep],
+  dependencies : [basic_dep, filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep],
   gnu_symbol_visibility : 'hidden')
 
 lib_dep = declare_dependency(
   link_with : libwingbench,
   include_directories : include_directories('.'),
-  dependencies : [filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep])
+  dependencies : [basic_dep, filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep])
+
+# The Comedi acquisition source (lib/, the daemon issue) links it.
+comedi_dep = dependency('comedilib')

@@ -9,43 +9,36 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "number.h"
+#include "readfile.h"
 #include "repfile.h"
 #include "resample.h"
+#include "rig.h"
 
 const char *const wb_repfile_header[WB_REPFILE_CHANNELS + 1] = {
 	"t_s", "sg0", "sg1", "sg2", "sg3", "sg4", "sg5", "v_motor", "v_shunt", "trigger",
 };
 
-static int bad(wb_csv_error *err, size_t line, size_t column, const char *name,
-               const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+/* Bad input in file name, at line (0: none) and column (1-based, 0:
+ * none) of the CSV header's column named column_name. */
+static int bad(wb_error *err, const char *name, size_t line, size_t column,
+               const char *column_name, const char *fmt, ...)
+	__attribute__((format(printf, 6, 7)));
 
-static int bad(wb_csv_error *err, size_t line, size_t column, const char *name,
-               const char *fmt, ...)
+static int bad(wb_error *err, const char *name, size_t line, size_t column,
+               const char *column_name, const char *fmt, ...)
 {
+	char field[WB_ERROR_FIELD_MAX] = "";
 	va_list ap;
+	int r;
 
-	if (err) {
-		memset(err, 0, sizeof(*err));
-		err->error = EBADMSG;
-		err->line = line;
-		err->column = column;
-		snprintf(err->column_name, sizeof(err->column_name), "%s", name ? name : "");
-		va_start(ap, fmt);
-		vsnprintf(err->message, sizeof(err->message), fmt, ap);
-		va_end(ap);
-	}
-	errno = EBADMSG;
-	return -EBADMSG;
-}
-
-static void set_system_error(wb_csv_error *err, int e, const char *why)
-{
-	if (err) {
-		memset(err, 0, sizeof(*err));
-		err->error = e;
-		snprintf(err->message, sizeof(err->message), "%s", why ? why : strerror(e));
-	}
-	errno = e;
+	if (column > 0)
+		snprintf(field, sizeof(field), "column %zu (%s)", column,
+		         column_name ? column_name : "?");
+	va_start(ap, fmt);
+	r = wb_error_setv(err, EBADMSG, name, line, field, fmt, ap);
+	va_end(ap);
+	return r;
 }
 
 /*
@@ -53,21 +46,23 @@ static void set_system_error(wb_csv_error *err, int e, const char *why)
  * uniformly. One percent of a step is far above the rounding of a printed
  * time and far below a missing row.
  */
-static int file_rate(const double *t, size_t n, double *ret_rate, wb_csv_error *err)
+static int file_rate(const double *t, size_t n, const char *name, double *ret_rate,
+                     wb_error *err)
 {
 	double dt;
 
 	if (n < 2)
-		return bad(err, 2, 1, "t_s", "one sample: a repetition needs more to have a rate");
+		return bad(err, name, 2, 1, "t_s",
+		           "one sample: a repetition needs more to have a rate");
 	dt = (t[n - 1] - t[0]) / (double)(n - 1);
 	if (fabs(t[0]) > 0.01 * fabs(dt))
-		return bad(err, 2, 1, "t_s", "the first sample must be at 0 s, got %g", t[0]);
+		return bad(err, name, 2, 1, "t_s", "the first sample must be at 0 s, got %g", t[0]);
 	if (!(dt > 0))
-		return bad(err, 3, 1, "t_s", "time must increase");
+		return bad(err, name, 3, 1, "t_s", "time must increase");
 	for (size_t i = 1; i < n; i++) {
 		double step = t[i] - t[i - 1];
 		if (fabs(step - dt) > 0.01 * dt)
-			return bad(err, i + 2, 1, "t_s",
+			return bad(err, name, i + 2, 1, "t_s",
 			           "time step %g s where the file's rate gives %g s (a missing or "
 			           "repeated row?)", step, dt);
 	}
@@ -91,7 +86,8 @@ void wb_repfile_clear(struct wb_repfile *t)
  * into t->own when the file's rate differs.
  */
 static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFILE_CHANNELS],
-                         size_t n, double frate, double rate_hz, wb_csv_error *ret_err)
+                         size_t n, double frate, double rate_hz, const char *name,
+                         wb_error *ret_err)
 {
 	int r;
 
@@ -106,32 +102,24 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 	}
 	r = wb_resample_len(frate, rate_hz, n, &t->n);
 	if (r < 0)
-		return bad(ret_err, 0, 0, NULL, "a rate of %g Hz cannot be converted to %g Hz",
+		return bad(ret_err, name, 0, 0, NULL, "a rate of %g Hz cannot be converted to %g Hz",
 		           frate, rate_hz);
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
 		size_t got;
 		t->ch[c] = t->own[c] = malloc((t->n ? t->n : 1) * sizeof(double));
-		if (!t->own[c]) {
-			set_system_error(ret_err, ENOMEM, NULL);
-			return -ENOMEM;
-		}
+		if (!t->own[c])
+			return wb_error_errno(ret_err, ENOMEM, name);
 		r = wb_resample_trace(frate, rate_hz, WB_RESAMPLE_VHQ, src[c], n, t->own[c], t->n,
 		                      &got);
-		if (r < 0 || got != t->n) {
-			char why[96];
-			snprintf(why, sizeof(why), "resampling from %g Hz to %g Hz failed", frate,
-			         rate_hz);
-			set_system_error(ret_err, EIO, why);
-			return r < 0 ? r : -EIO;
-		}
+		if (r < 0 || got != t->n)
+			return wb_error_set(ret_err, r < 0 ? -r : EIO, name, 0, NULL,
+			                    "resampling from %g Hz to %g Hz failed", frate, rate_hz);
 	}
 	return 0;
 }
 
-/* A parsed CSV repetition, converted to rate_hz, or kept at its own rate
- * with WB_REPFILE_OWN_RATE. */
-static int from_csv(wb_csv *csv, double rate_hz, unsigned flags, struct wb_repfile *ret,
-                    wb_csv_error *ret_err)
+int wb_repfile_from_csv(wb_csv *csv, double rate_hz, unsigned flags, const char *name,
+                        struct wb_repfile *ret, wb_error *ret_err)
 {
 	struct wb_repfile t;
 	const double *src[WB_REPFILE_CHANNELS];
@@ -140,23 +128,24 @@ static int from_csv(wb_csv *csv, double rate_hz, unsigned flags, struct wb_repfi
 	int r;
 
 	if (!(flags & WB_REPFILE_OWN_RATE) && (!(rate_hz > 0) || !isfinite(rate_hz)))
-		return -EINVAL;
+		return wb_error_errno(ret_err, EINVAL, name);
 	if (wb_csv_columns(csv) != WB_REPFILE_CHANNELS + 1)
-		return bad(ret_err, 1, 0, NULL, "%zu columns, expected the %d of t_s,sg0,...,trigger",
+		return bad(ret_err, name, 1, 0, NULL,
+		           "%zu columns, expected the %d of t_s,sg0,...,trigger",
 		           wb_csv_columns(csv), WB_REPFILE_CHANNELS + 1);
 	for (size_t c = 0; c <= WB_REPFILE_CHANNELS; c++)
 		if (strcmp(wb_csv_column_name(csv, c), wb_repfile_header[c]) != 0)
-			return bad(ret_err, 1, c + 1, wb_csv_column_name(csv, c),
+			return bad(ret_err, name, 1, c + 1, wb_csv_column_name(csv, c),
 			           "expected column \"%s\" here (header t_s,sg0,sg1,sg2,sg3,sg4,sg5,"
 			           "v_motor,v_shunt,trigger)", wb_repfile_header[c]);
-	r = file_rate(wb_csv_column(csv, 0), n, &frate, ret_err);
+	r = file_rate(wb_csv_column(csv, 0), n, name, &frate, ret_err);
 	if (r < 0)
 		return r;
 
 	memset(&t, 0, sizeof(t));
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
 		src[c] = wb_csv_column(csv, c + 1);
-	r = take_channels(&t, src, n, frate, flags & WB_REPFILE_OWN_RATE ? frate : rate_hz,
+	r = take_channels(&t, src, n, frate, flags & WB_REPFILE_OWN_RATE ? frate : rate_hz, name,
 	                  ret_err);
 	if (r < 0) {
 		wb_repfile_clear(&t);
@@ -167,60 +156,36 @@ static int from_csv(wb_csv *csv, double rate_hz, unsigned flags, struct wb_repfi
 	return 0;
 }
 
-int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
-                        wb_csv_error *ret_err)
-{
-	return from_csv(csv, rate_hz, 0, ret, ret_err);
-}
-
-/* A trace file: its channels by name, refused when damaged, and when cut
- * short unless the caller takes what there is. */
-static int from_trace(const char *path, double rate_hz, unsigned flags,
-                      struct wb_repfile *ret, wb_csv_error *ret_err)
+int wb_repfile_from_trace(wb_trace *tr, double rate_hz, unsigned flags, const char *name,
+                          struct wb_repfile *ret, wb_error *ret_err)
 {
 	struct wb_repfile t;
 	const double *src[WB_REPFILE_CHANNELS];
-	wb_trace_error terr;
-	wb_trace *tr;
+	size_t frames = wb_trace_frames(tr);
+	double frate = wb_trace_get_info(tr)->sample_rate_hz;
 	int r;
 
-	tr = wb_trace_open(path, 0, &terr);
-	if (!tr) {
-		char msg[WB_CSV_ERROR_MESSAGE_MAX];
-		wb_trace_error_format(&terr, NULL, msg, sizeof(msg));
-		if (terr.error == EBADMSG || terr.error == EPROTONOSUPPORT)
-			return bad(ret_err, 0, 0, NULL, "%s", msg);
-		set_system_error(ret_err, terr.error, msg);
-		return -terr.error;
-	}
 	if (wb_trace_truncated(tr) && !(flags & WB_REPFILE_ALLOW_TRUNCATED)) {
-		char tail[WB_CSV_ERROR_MESSAGE_MAX];
+		char tail[WB_ERROR_MESSAGE_MAX / 2];
 		wb_trace_format_tail(tr, tail, sizeof(tail));
-		wb_trace_free(tr);
-		return bad(ret_err, 0, 0, NULL, "%s (cut short while recording; its whole blocks "
-		                                "can be used on purpose, see --allow-truncated)", tail);
+		return bad(ret_err, name, 0, 0, NULL,
+		           "%s (cut short while recording; its whole blocks can be used on purpose, "
+		           "see --allow-truncated)", tail);
 	}
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
 		long i = wb_trace_find_channel(tr, wb_repfile_header[c + 1]);
-		if (i < 0) {
-			wb_trace_free(tr);
-			return bad(ret_err, 0, 0, NULL, "the trace has no channel \"%s\"",
+		if (i < 0)
+			return bad(ret_err, name, 0, 0, NULL, "the trace has no channel \"%s\"",
 			           wb_repfile_header[c + 1]);
-		}
 		src[c] = wb_trace_channel(tr, (size_t)i);
 	}
-	if (wb_trace_frames(tr) < 2) {
-		wb_trace_free(tr);
-		return bad(ret_err, 0, 0, NULL, "%zu frames: a repetition needs more",
-		           wb_trace_frames(tr));
-	}
+	if (frames < 2)
+		return bad(ret_err, name, 0, 0, NULL, "%zu frames: a repetition needs more", frames);
 	memset(&t, 0, sizeof(t));
-	double frate = wb_trace_get_info(tr)->sample_rate_hz;
-	r = take_channels(&t, src, wb_trace_frames(tr), frate,
-	                  flags & WB_REPFILE_OWN_RATE ? frate : rate_hz, ret_err);
+	r = take_channels(&t, src, frames, frate, flags & WB_REPFILE_OWN_RATE ? frate : rate_hz,
+	                  name, ret_err);
 	if (r < 0) {
 		wb_repfile_clear(&t);
-		wb_trace_free(tr);
 		return r;
 	}
 	t.trace = tr;
@@ -231,7 +196,7 @@ static int from_trace(const char *path, double rate_hz, unsigned flags,
 static bool is_trace(const char *path)
 {
 	char magic[8];
-	int fd = open(path, O_RDONLY | O_CLOEXEC);
+	int fd = wb_open_regular(path, NULL);
 	bool yes;
 
 	if (fd < 0)
@@ -243,17 +208,25 @@ static bool is_trace(const char *path)
 }
 
 int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_repfile *ret,
-                    wb_csv_error *ret_err)
+                    wb_error *ret_err)
 {
+	wb_trace *tr;
 	wb_csv *csv;
 	int r;
 
-	if (is_trace(path))
-		return from_trace(path, rate_hz, flags, ret, ret_err);
+	if (is_trace(path)) {
+		tr = wb_trace_open(path, 0, ret_err);
+		if (!tr)
+			return -errno;
+		r = wb_repfile_from_trace(tr, rate_hz, flags, path, ret, ret_err);
+		if (r < 0)
+			wb_trace_free(tr);
+		return r;
+	}
 	csv = wb_csv_read_file(path, ret_err);
 	if (!csv)
 		return -errno;
-	r = from_csv(csv, rate_hz, flags, ret, ret_err);
+	r = wb_repfile_from_csv(csv, rate_hz, flags, path, ret, ret_err);
 	if (r < 0)
 		wb_csv_free(csv);
 	return r;
@@ -262,16 +235,16 @@ int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_
 int wb_repfile_write(FILE *f, double rate_hz, const double *const ch[WB_REPFILE_CHANNELS],
                       size_t n)
 {
-	char buf[WB_CSV_DOUBLE_MAX];
+	char buf[WB_NUMBER_MAX];
 
 	for (size_t c = 0; c <= WB_REPFILE_CHANNELS; c++)
 		fprintf(f, "%s%c", wb_repfile_header[c], c == WB_REPFILE_CHANNELS ? '\n' : ',');
 	for (size_t i = 0; i < n; i++) {
-		if (wb_csv_format_double((double)i / rate_hz, buf, sizeof(buf)) < 0)
+		if (wb_number_format((double)i / rate_hz, buf, sizeof(buf)) < 0)
 			return -EDOM;
 		fputs(buf, f);
 		for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
-			if (wb_csv_format_double(ch[c][i], buf, sizeof(buf)) < 0)
+			if (wb_number_format(ch[c][i], buf, sizeof(buf)) < 0)
 				return -EDOM;
 			fputc(',', f);
 			fputs(buf, f);
@@ -285,16 +258,15 @@ struct slot {
 	bool done;
 	int r;
 	struct wb_repfile t;
-	wb_csv_error err;
+	wb_error err;
 };
 
 struct loader {
 	pthread_mutex_t lock;
 	pthread_cond_t cond;
-	const char *const *paths;
 	size_t n, next, current, ahead;
-	double rate_hz;
-	unsigned flags;
+	wb_repfile_load_fn load;
+	void *user;
 	bool stop;
 	struct slot *slots;
 };
@@ -313,7 +285,7 @@ static void *load_worker(void *p)
 		size_t i = l->next++;
 		pthread_mutex_unlock(&l->lock);
 		struct slot s = { .done = true };
-		s.r = wb_repfile_load(l->paths[i], l->rate_hz, l->flags, &s.t, &s.err);
+		s.r = l->load(i, &s.t, &s.err, l->user);
 		pthread_mutex_lock(&l->lock);
 		l->slots[i] = s;
 		pthread_cond_broadcast(&l->cond);
@@ -322,18 +294,15 @@ static void *load_worker(void *p)
 	return NULL;
 }
 
-int wb_repfile_load_all(const char *const *paths, size_t n, double rate_hz, unsigned flags,
-                        unsigned threads,
-                         int (*fn)(size_t i, struct wb_repfile *t, void *user), void *user,
-                         size_t *ret_failed, wb_csv_error *ret_err)
+int wb_repfile_load_all(size_t n, unsigned threads, wb_repfile_load_fn load,
+                        wb_repfile_take_fn take, void *user, wb_error *ret_err)
 {
 	struct loader l = {
 		.lock = PTHREAD_MUTEX_INITIALIZER,
 		.cond = PTHREAD_COND_INITIALIZER,
-		.paths = paths,
 		.n = n,
-		.rate_hz = rate_hz,
-		.flags = flags,
+		.load = load,
+		.user = user,
 	};
 	pthread_t tid[8];
 	unsigned started = 0;
@@ -346,13 +315,13 @@ int wb_repfile_load_all(const char *const *paths, size_t n, double rate_hz, unsi
 	l.ahead = 2 * threads;
 	l.slots = calloc(n ? n : 1, sizeof(*l.slots));
 	if (!l.slots)
-		return -ENOMEM;
+		return wb_error_errno(ret_err, ENOMEM, NULL);
 	for (; started < threads && started < n; started++)
 		if (pthread_create(&tid[started], NULL, load_worker, &l) != 0)
 			break;
 	if (started == 0 && n > 0) {
 		free(l.slots);
-		return -EAGAIN;
+		return wb_error_errno(ret_err, EAGAIN, NULL);
 	}
 	for (size_t i = 0; i < n; i++) {
 		pthread_mutex_lock(&l.lock);
@@ -366,13 +335,10 @@ int wb_repfile_load_all(const char *const *paths, size_t n, double rate_hz, unsi
 		} else {
 			struct wb_repfile t = l.slots[i].t;
 			memset(&l.slots[i].t, 0, sizeof(t));
-			r = fn(i, &t, user);
+			r = take(i, &t, ret_err, user);
 		}
-		if (r != 0) {
-			if (ret_failed)
-				*ret_failed = i;
+		if (r != 0)
 			break;
-		}
 		pthread_mutex_lock(&l.lock);
 		l.current = i + 1;
 		pthread_cond_broadcast(&l.cond);
@@ -401,4 +367,33 @@ struct wb_rep wb_repfile_rep(const struct wb_repfile *t)
 	rep.trigger = t->ch[8];
 	rep.n = t->n;
 	return rep;
+}
+
+void wb_repfile_trace_info(const struct wb_rig *rig, double rate_hz, uint32_t oversampling,
+                           const char *cal_serial, const uint8_t cal_sha256[WB_SHA256_DIGEST_SIZE],
+                           const char *params_json,
+                           struct wb_trace_channel ret_chans[WB_REPFILE_CHANNELS],
+                           struct wb_trace_info *ret_info)
+{
+	unsigned daq[WB_REPFILE_CHANNELS];
+
+	memcpy(daq, rig->channels.gauges, sizeof(rig->channels.gauges));
+	daq[6] = rig->channels.motor_voltage;
+	daq[7] = rig->channels.shunt;
+	daq[8] = rig->channels.trigger;
+	memset(ret_chans, 0, WB_REPFILE_CHANNELS * sizeof(*ret_chans));
+	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
+		snprintf(ret_chans[c].name, sizeof(ret_chans[c].name), "%s", wb_repfile_header[c + 1]);
+		snprintf(ret_chans[c].unit, sizeof(ret_chans[c].unit), "V");
+		ret_chans[c].daq_channel = daq[c];
+	}
+	memset(ret_info, 0, sizeof(*ret_info));
+	ret_info->n_channels = WB_REPFILE_CHANNELS;
+	ret_info->channels = ret_chans;
+	ret_info->sample_rate_hz = rate_hz;
+	ret_info->oversampling = oversampling;
+	memcpy(ret_info->calibration_sha256, cal_sha256, WB_SHA256_DIGEST_SIZE);
+	ret_info->calibration_serial = cal_serial;
+	ret_info->params_json = params_json;
+	ret_info->rig_text = rig->text;
 }

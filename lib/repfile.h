@@ -16,11 +16,15 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 
 #include "analysis.h"
 #include "csv.h"
+#include "error.h"
 #include "trace.h"
+
+struct wb_rig;
 
 #define WB_REPFILE_CHANNELS 9
 
@@ -50,19 +54,28 @@ enum {
 };
 
 /*
- * Reads path and brings it to rate_hz. Rates within 1e-6 (relative) of each
- * other count as equal, so the printed precision of t_s does not trigger a
- * conversion. Fills *ret (release it with wb_repfile_clear) and returns 0;
- * on failure returns a negative errno, *ret untouched, and fills *ret_err
- * (line, column, message: -EBADMSG for a bad file, as wb_csv_read_file).
+ * Reads path (a CSV file or a trace file, told by its magic bytes) and
+ * brings it to rate_hz. Rates within 1e-6 (relative) of each other count
+ * as equal, so the printed precision of t_s does not trigger a conversion.
+ * Fills *ret (release it with wb_repfile_clear) and returns 0; on failure
+ * returns a negative errno, *ret untouched, and fills *ret_err (the file,
+ * line, field "column 1 (t_s)" and why; EBADMSG for a bad file, as
+ * wb_csv_read_file and wb_trace_open).
  */
 int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_repfile *ret,
-                    wb_csv_error *ret_err);
+                    wb_error *ret_err);
 
-/* The same from a parsed table, which *ret takes over (freed by
- * wb_repfile_clear) on success; on failure it stays the caller's. */
-int wb_repfile_from_csv(wb_csv *csv, double rate_hz, struct wb_repfile *ret,
-                         wb_csv_error *ret_err);
+/* The same from a parsed table, named name in errors, which *ret takes
+ * over (freed by wb_repfile_clear) on success; on failure it stays the
+ * caller's. */
+int wb_repfile_from_csv(wb_csv *csv, double rate_hz, unsigned flags, const char *name,
+                        struct wb_repfile *ret, wb_error *ret_err);
+
+/* The same from a trace that was read (channels found by name), which *ret
+ * takes over on success; on failure it stays the caller's. A trace cut
+ * short is refused unless WB_REPFILE_ALLOW_TRUNCATED. */
+int wb_repfile_from_trace(wb_trace *tr, double rate_hz, unsigned flags, const char *name,
+                          struct wb_repfile *ret, wb_error *ret_err);
 
 void wb_repfile_clear(struct wb_repfile *t);
 
@@ -75,19 +88,42 @@ void wb_repfile_clear(struct wb_repfile *t);
 int wb_repfile_write(FILE *f, double rate_hz, const double *const ch[WB_REPFILE_CHANNELS],
                       size_t n);
 
+/* Loads repetition i into *ret: 0, or a negative errno with *ret_err
+ * filled. Called from the loader's threads, for different i at once. */
+typedef int (*wb_repfile_load_fn)(size_t i, struct wb_repfile *ret, wb_error *ret_err,
+                                  void *user);
+
+/* Takes repetition i (and owns it: clears it when done); 0 to go on, or a
+ * negative errno with *ret_err filled to stop. Called in order, 0 to
+ * n - 1, in the calling thread. */
+typedef int (*wb_repfile_take_fn)(size_t i, struct wb_repfile *t, wb_error *ret_err,
+                                  void *user);
+
 /*
- * Loads n files (as wb_repfile_load) with up to `threads` threads reading
- * and parsing ahead, and hands each to fn in order, 0 to n - 1, in the
- * calling thread; fn owns the trace it is given (clear it when done).
- * Stops at the first file, in order, that fails to load (*ret_failed is its
- * index, *ret_err says why) or for which fn returns non-zero; returns that
- * negative errno or fn's value, or 0 when every file went through.
+ * Loads n repetitions with load, up to `threads` threads (1..8) reading and
+ * parsing a few files ahead, and hands each to take in order. Stops at the
+ * first repetition, in order, that fails to load or that take refuses;
+ * returns that negative errno (*ret_err says why), or 0 when every one
+ * went through.
  */
-int wb_repfile_load_all(const char *const *paths, size_t n, double rate_hz, unsigned flags,
-                        unsigned threads,
-                         int (*fn)(size_t i, struct wb_repfile *t, void *user), void *user,
-                         size_t *ret_failed, wb_csv_error *ret_err);
+int wb_repfile_load_all(size_t n, unsigned threads, wb_repfile_load_fn load,
+                        wb_repfile_take_fn take, void *user, wb_error *ret_err);
 
 /* The repetition as the analysis takes it: t's channels, not copied (valid
  * while t is). */
 struct wb_rep wb_repfile_rep(const struct wb_repfile *t);
+
+/*
+ * The header of the trace file of a repetition recorded on rig: its nine
+ * channels as wb_repfile_header names them, in volts ("V"), with the rig's
+ * DAQ channel numbers, written into ret_chans; rate_hz the trace's rate,
+ * oversampling the rig's factor, the calibration's serial and the SHA-256
+ * of its file, and the run's parameters (JSON text, kept as it is). The
+ * texts are not copied: ret_info points at them and at ret_chans, so they
+ * must outlive it. What import and the daemon's recorder write.
+ */
+void wb_repfile_trace_info(const struct wb_rig *rig, double rate_hz, uint32_t oversampling,
+                           const char *cal_serial, const uint8_t cal_sha256[WB_SHA256_DIGEST_SIZE],
+                           const char *params_json,
+                           struct wb_trace_channel ret_chans[WB_REPFILE_CHANNELS],
+                           struct wb_trace_info *ret_info);

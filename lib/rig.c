@@ -34,7 +34,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "csv.h"
+#include "number.h"
 #include "readfile.h"
 #include "rig.h"
 
@@ -204,26 +204,24 @@ struct parser {
 	const char *p, *end;   /* what the reader has not yet given inih */
 	size_t line;           /* line number of the line inih is at */
 	size_t section_line[N_SECTIONS];
-	wb_rig_error *err;     /* the first error, when failed */
+	const char *name;      /* the file, as errors name it */
+	wb_error *err;         /* the first error, when failed */
 	bool failed;
 	bool across;           /* in check_all(): keep the earliest line */
 	int sys_error;         /* ENOMEM from the handler */
 };
 
-static void set_error(wb_rig_error *err, int error, size_t line, const char *key,
+static void set_error(wb_error *err, const char *name, size_t line, const char *key,
                       const char *fmt, va_list ap) __attribute__((format(printf, 5, 0)));
 
-static void set_error(wb_rig_error *err, int error, size_t line, const char *key,
+static void set_error(wb_error *err, const char *name, size_t line, const char *key,
                       const char *fmt, va_list ap)
 {
-	err->error = error;
-	err->line = line;
-	snprintf(err->key, sizeof(err->key), "%s", key ? key : "");
+	wb_error_setv(err, EBADMSG, name, line, key, fmt, ap);
 	/* a key is printed as it is: no control bytes in it */
-	for (char *c = err->key; *c; c++)
+	for (char *c = err->field; *c; c++)
 		if ((unsigned char)*c < 0x20 || *c == 0x7f)
 			*c = '?';
-	vsnprintf(err->message, sizeof(err->message), fmt, ap);
 }
 
 /* Records the first error only: lines come in order, so it is the
@@ -240,7 +238,7 @@ static void parse_error(struct parser *ps, size_t line, const char *key,
 		return;
 	ps->failed = true;
 	va_start(ap, fmt);
-	set_error(ps->err, EBADMSG, line, key, fmt, ap);
+	set_error(ps->err, ps->name, line, key, fmt, ap);
 	va_end(ap);
 }
 
@@ -249,8 +247,8 @@ static void key_error(struct parser *ps, size_t line, int k, const char *fmt, ..
 
 static void key_error(struct parser *ps, size_t line, int k, const char *fmt, ...)
 {
-	char key[WB_RIG_ERROR_KEY_MAX];
-	char msg[WB_RIG_ERROR_MESSAGE_MAX];
+	char key[WB_ERROR_FIELD_MAX];
+	char msg[WB_ERROR_MESSAGE_MAX];
 	va_list ap;
 
 	if (ps->failed && !(ps->across && line < ps->err->line))
@@ -299,7 +297,7 @@ static bool parse_double(struct parser *ps, int ki, const char *value, double *r
 	char range[96], q[QUOTE_BUF];
 	double v;
 
-	switch (wb_csv_parse_number(value, strlen(value), &v)) {
+	switch (wb_number_parse(value, strlen(value), &v)) {
 	case 0:
 		break;
 	case -EDOM:
@@ -486,7 +484,7 @@ static int handler(void *user, const char *section, const char *name,
                    const char *value)
 {
 	struct parser *ps = user;
-	char key[WB_RIG_ERROR_KEY_MAX], q[QUOTE_BUF];
+	char key[WB_ERROR_FIELD_MAX], q[QUOTE_BUF];
 
 	if (ps->failed || ps->sys_error)
 		return 1; /* the first error is kept; read on quietly */
@@ -509,7 +507,7 @@ static int handler(void *user, const char *section, const char *name,
 			parse_error(ps, ps->line, key, "unknown section [%s]", section);
 			return 0;
 		}
-		char list[WB_RIG_ERROR_MESSAGE_MAX] = "";
+		char list[WB_ERROR_MESSAGE_MAX] = "";
 		size_t o = 0;
 		for (size_t i = 0; i < N_KEYS && o < sizeof(list); i++)
 			if (strcmp(keys[i].section, section) == 0)
@@ -641,7 +639,7 @@ static void cross_error(struct parser *ps, int a, int b, const char *fmt, ...)
 {
 	const size_t *line = ps->rig->line;
 	int k = line[a] >= line[b] ? a : b;
-	char msg[WB_RIG_ERROR_MESSAGE_MAX];
+	char msg[WB_ERROR_MESSAGE_MAX];
 	va_list ap;
 
 	va_start(ap, fmt);
@@ -890,38 +888,22 @@ static int resolve(wb_rig *r)
 	return r->sensor.calibration_path ? 0 : -ENOMEM;
 }
 
-static void fill_error(wb_rig_error *err, const char *name, int error, size_t line,
-                       const char *key, const char *fmt, ...)
-	__attribute__((format(printf, 6, 7)));
-
-static void fill_error(wb_rig_error *err, const char *name, int error, size_t line,
-                       const char *key, const char *fmt, ...)
-{
-	va_list ap;
-	snprintf(err->file, sizeof(err->file), "%s", name);
-	va_start(ap, fmt);
-	set_error(err, error, line, key, fmt, ap);
-	va_end(ap);
-}
-
 /* The parse proper, into a rig named name resolving against dir. */
 static wb_rig *parse(const void *buf, size_t len, const char *name, const char *dir,
-                     wb_rig_error *ret_err)
+                     wb_error *ret_err)
 {
-	wb_rig_error e;
+	wb_error e = { 0 };
 	struct parser ps;
 	struct rig *rig = NULL;
 	char q[QUOTE_BUF];
 
-	memset(&e, 0, sizeof(e));
-	snprintf(e.file, sizeof(e.file), "%s", name);
 	if (!buf && len) {
-		fill_error(&e, name, EINVAL, 0, NULL, "%s", strerror(EINVAL));
+		wb_error_errno(&e, EINVAL, name);
 		goto fail;
 	}
 	rig = rig_alloc(buf, len, name, dir);
 	if (!rig) {
-		fill_error(&e, name, ENOMEM, 0, NULL, "%s", strerror(ENOMEM));
+		wb_error_errno(&e, ENOMEM, name);
 		goto fail;
 	}
 
@@ -929,10 +911,11 @@ static wb_rig *parse(const void *buf, size_t len, const char *name, const char *
 	ps.rig = rig;
 	ps.p = rig->pub.text;
 	ps.end = rig->pub.text + len;
+	ps.name = name;
 	ps.err = &e;
 	int r = ini_parse_stream(reader, &ps, handler, &ps);
 	if (ps.sys_error || r == -2) {
-		fill_error(&e, name, ENOMEM, 0, NULL, "%s", strerror(ENOMEM));
+		wb_error_errno(&e, ENOMEM, name);
 		goto fail;
 	}
 	if (r > 0 && (!ps.failed || (size_t)r < e.line)) {
@@ -941,7 +924,7 @@ static wb_rig *parse(const void *buf, size_t len, const char *name, const char *
 		            "expected \"key = value\", a [section] or a comment, got %s",
 		            quote_line(&rig->pub, (size_t)r, q));
 	} else if (r < 0 && !ps.failed) {
-		fill_error(&e, name, EIO, 0, NULL, "inih failed (%d)", r);
+		wb_error_set(&e, EIO, name, 0, NULL, "inih failed (%d)", r);
 		goto fail;
 	}
 	if (!ps.failed) {
@@ -951,7 +934,7 @@ static wb_rig *parse(const void *buf, size_t len, const char *name, const char *
 	if (ps.failed)
 		goto fail;
 	if (resolve(&rig->pub) < 0) {
-		fill_error(&e, name, ENOMEM, 0, NULL, "%s", strerror(ENOMEM));
+		wb_error_errno(&e, ENOMEM, name);
 		goto fail;
 	}
 	return &rig->pub;
@@ -961,7 +944,7 @@ fail:
 		wb_rig_free(&rig->pub);
 	if (ret_err)
 		*ret_err = e;
-	errno = e.error ? e.error : EBADMSG;
+	errno = e.code ? e.code : EBADMSG;
 	return NULL;
 }
 
@@ -980,17 +963,12 @@ static char *folder_of(const char *name)
 	return strndup(name, n);
 }
 
-wb_rig *wb_rig_parse(const void *buf, size_t len, const char *name,
-                     wb_rig_error *ret_err)
+wb_rig *wb_rig_parse(const void *buf, size_t len, const char *name, wb_error *ret_err)
 {
 	const char *shown = name ? name : "<memory>";
 	char *dir = name ? folder_of(name) : strdup(".");
 	if (!dir) {
-		if (ret_err) {
-			memset(ret_err, 0, sizeof(*ret_err));
-			fill_error(ret_err, shown, ENOMEM, 0, NULL, "%s", strerror(ENOMEM));
-		}
-		errno = ENOMEM;
+		wb_error_errno(ret_err, ENOMEM, shown);
 		return NULL;
 	}
 	wb_rig *r = parse(buf, len, shown, dir, ret_err);
@@ -1000,67 +978,42 @@ wb_rig *wb_rig_parse(const void *buf, size_t len, const char *name,
 	return r;
 }
 
-wb_rig *wb_rig_read_file(const char *path, wb_rig_error *ret_err)
+wb_rig *wb_rig_read_file(const char *path, wb_error *ret_err)
 {
-	wb_rig_error e;
 	char *buf = NULL, *folder = NULL, *dir = NULL;
+	wb_rig *rig = NULL;
 	size_t len = 0;
+	int r;
 
-	memset(&e, 0, sizeof(e));
 	if (!path) {
-		fill_error(&e, "", EINVAL, 0, NULL, "no file given");
-		goto fail;
+		wb_error_set(ret_err, EINVAL, "", 0, NULL, "no file given");
+		return NULL;
 	}
-	{
-		int r = wb_read_file(path, FILE_MAX, &buf, &len);
-		if (r == -EFBIG) {
-			fill_error(&e, path, EFBIG, 0, NULL, "larger than %zu bytes: not a rig file",
-			           FILE_MAX);
-			goto fail;
-		}
-		if (r < 0) {
-			errno = -r;
-			goto fail_errno;
-		}
-	}
-
+	r = wb_read_file(path, FILE_MAX, &buf, &len, ret_err);
+	if (r < 0)
+		goto out;
 	folder = folder_of(path);
-	if (!folder)
-		goto fail_errno;
-	dir = realpath(folder, NULL);
-	if (!dir)
-		goto fail_errno;
-
-	wb_rig *r = parse(buf, len, path, dir, ret_err);
-	int saved = errno;
+	dir = folder ? realpath(folder, NULL) : NULL;
+	if (!dir) {
+		r = wb_error_errno(ret_err, errno ? errno : ENOMEM, path);
+		goto out;
+	}
+	rig = parse(buf, len, path, dir, ret_err);
+	r = rig ? 0 : -errno;
+out:
 	free(buf);
 	free(folder);
 	free(dir);
-	errno = saved;
-	return r;
-
-fail_errno:
-	fill_error(&e, path, errno ? errno : EIO, 0, NULL, "%s", strerror(errno ? errno : EIO));
-fail:
-	free(buf);
-	free(folder);
-	free(dir);
-	if (ret_err)
-		*ret_err = e;
-	errno = e.error;
-	return NULL;
+	errno = -r;
+	return rig;
 }
 
-int wb_rig_require_source(const wb_rig *r, wb_rig_error *ret_err)
+int wb_rig_require_source(const wb_rig *r, wb_error *ret_err)
 {
 	if (r && r->daq.source != WB_RIG_SOURCE_NONE)
 		return 0;
-	if (ret_err) {
-		memset(ret_err, 0, sizeof(*ret_err));
-		fill_error(ret_err, r && r->path ? r->path : "", EBADMSG, 0, "daq.source",
-		           "required here, and has no default: comedi, sim or replay");
-	}
-	return -EBADMSG;
+	return wb_error_set(ret_err, EBADMSG, r && r->path ? r->path : "", 0, "daq.source",
+	                    "required here, and has no default: comedi, sim or replay");
 }
 
 long wb_rig_key_line(const wb_rig *r, const char *key)
@@ -1083,16 +1036,4 @@ const char *wb_rig_axis_name(enum wb_rig_axis axis)
 	if ((unsigned)axis > WB_RIG_AXIS_TZ)
 		return NULL;
 	return axis_names[axis];
-}
-
-int wb_rig_error_format(const wb_rig_error *err, char *buf, size_t size)
-{
-	char line[32] = "";
-
-	if (!err)
-		return snprintf(buf, size, "unknown error");
-	if (err->line)
-		snprintf(line, sizeof(line), ":%zu", err->line);
-	return snprintf(buf, size, "%s%s: %s%s%s", err->file, line, err->key,
-	                err->key[0] ? ": " : "", err->message);
 }

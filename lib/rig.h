@@ -27,7 +27,7 @@
  *    longer is an error, not a silent cut). No NUL bytes.
  *  - Every section and key below is known; an unknown section or key, a
  *    key outside any section, a key or a section given twice are errors.
- *  - Numbers: [+-] digits [. digits] [e [+-] digits] (as wb_csv_parse_number
+ *  - Numbers: [+-] digits [. digits] [e [+-] digits] (as wb_number_parse
  *    reads them), the whole value, finite. Whole numbers: digits only.
  *
  * Every key has a default that works with the simulated rig except
@@ -56,6 +56,8 @@
  */
 
 #include <stddef.h>
+
+#include "error.h"
 
 #define WB_RIG_GAUGES 6
 
@@ -221,33 +223,6 @@ typedef struct wb_rig {
 	} motor;
 } wb_rig;
 
-#define WB_RIG_ERROR_FILE_MAX 256
-#define WB_RIG_ERROR_KEY_MAX 64
-#define WB_RIG_ERROR_MESSAGE_MAX 256
-
-/*
- * What went wrong, filled in by a function when it fails and left alone
- * when it succeeds. Plain data that the caller owns (usually on its
- * stack).
- */
-typedef struct wb_rig_error {
-	/* Positive errno: EBADMSG when the contents are wrong (bad input),
-	 * else what the system said (ENOENT, EACCES, EISDIR, EFBIG, ENOMEM,
-	 * ...). Equals errno after a failed constructor. */
-	int error;
-	/* The file as it was named (path or parse name), truncated. */
-	char file[WB_RIG_ERROR_FILE_MAX];
-	/* 1-based line; 0 when the error is not about a line (I/O, a
-	 * required key that is missing). */
-	size_t line;
-	/* "section.key" the error is about, "" when none (a syntax error, an
-	 * unknown section). */
-	char key[WB_RIG_ERROR_KEY_MAX];
-	/* Why, without the place: "expected a number above 0 s, got \"-1\"".
-	 * Values quoted in it are cut at 40 bytes ("..."). */
-	char message[WB_RIG_ERROR_MESSAGE_MAX];
-} wb_rig_error;
-
 /*
  * A rig with every default and no file: path "", dir ".", text "".
  * NULL with errno ENOMEM.
@@ -255,13 +230,14 @@ typedef struct wb_rig_error {
 wb_rig *wb_rig_new(void);
 
 /*
- * Reads the rig file at path (at most 1 MiB, read whole) and checks it.
- * dir is the file's folder as an absolute path (realpath of the folder
- * named in path, so that a later chdir does not move the calibration).
- * NULL with errno set on failure; *ret_err (may be NULL) then says what
- * and where.
+ * Reads the rig file at path (a regular file of at most 1 MiB, read whole)
+ * and checks it. dir is the file's folder as an absolute path (realpath of
+ * the folder named in path, so that a later chdir does not move the
+ * calibration). NULL with errno set on failure; *ret_err (may be NULL)
+ * then says what and where: the file, the line, the key ("run.tare_s") as
+ * the field, and what is allowed; EBADMSG for bad contents.
  */
-wb_rig *wb_rig_read_file(const char *path, wb_rig_error *ret_err);
+wb_rig *wb_rig_read_file(const char *path, wb_error *ret_err);
 
 /*
  * The same from len bytes at buf (no NUL needed; a NUL byte is an error).
@@ -271,17 +247,17 @@ wb_rig *wb_rig_read_file(const char *path, wb_rig_error *ret_err);
  * buf is copied, not kept.
  */
 wb_rig *wb_rig_parse(const void *buf, size_t len, const char *name,
-                     wb_rig_error *ret_err);
+                     wb_error *ret_err);
 
 /* Frees rig and its strings; accepts NULL; returns NULL. */
 wb_rig *wb_rig_free(wb_rig *rig);
 
 /*
  * For who acquires: 0 when [daq] source is given, else -EBADMSG with
- * *ret_err (may be NULL): the file, line 0, key "daq.source" and what the
- * choices are.
+ * *ret_err (may be NULL): the file, no line, the field "daq.source" and
+ * what the choices are.
  */
-int wb_rig_require_source(const wb_rig *rig, wb_rig_error *ret_err);
+int wb_rig_require_source(const wb_rig *rig, wb_error *ret_err);
 
 /*
  * The line of rig's file that set key ("run.tare_s"), so that a later
@@ -296,11 +272,3 @@ const char *wb_rig_source_name(enum wb_rig_source source);
 
 /* "Fx" .. "Tz"; NULL for other values. */
 const char *wb_rig_axis_name(enum wb_rig_axis axis);
-
-/*
- * Writes "file:line: key: message" into buf (size bytes, always
- * NUL-terminated when size > 0), leaving out the line or the key when
- * err has none: "rig.ini: No such file or directory". Returns what
- * snprintf returns. A command prints it after "wingbench: ".
- */
-int wb_rig_error_format(const wb_rig_error *err, char *buf, size_t size);

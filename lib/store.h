@@ -25,9 +25,11 @@
  * that time passed.
  *
  * Conventions: 0 or a negative errno; results through ret_ parameters,
- * last, untouched on failure; wb_store_error() says why the last call
- * failed, with SQLite's text where SQLite failed. Ids are > 0. NaN stands
- * for unknown or undefined (stored as NULL) where a field says so.
+ * untouched on failure, then the error (lib/basic/error.h) last: *ret_err
+ * (which may be NULL) says why a call failed, with SQLite's text where
+ * SQLite failed; a row that does not exist is ENOENT, bad input. Ids are
+ * > 0. NaN stands for unknown or undefined (stored as NULL) where a field
+ * says so.
  * Frequencies, amplitudes and k given as filters match within
  * WB_STORE_REL_TOL (|x - X| <= 1e-6 X); lengths match exactly.
  *
@@ -39,7 +41,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "error.h"
 #include "linkage.h"
+#include "result.h"
 #include "sha256.h"
 
 typedef struct wb_store wb_store;
@@ -66,8 +70,7 @@ unsigned wb_store_schema_version(void);
  * transaction (another process opening it at the same time waits and
  * finds it done). Creates the trace folder unless WB_STORE_READONLY.
  *
- * Returns NULL with errno set, and a message in *ret_error (malloc'd, the
- * caller frees it; ret_error may be NULL) that names the file:
+ * Returns NULL with errno set and *ret_err filled, naming the file:
  *   ENOENT   missing (without WB_STORE_CREATE, or read-only)
  *   EBADMSG  not an SQLite database, corrupt, or another program's
  *   EPROTONOSUPPORT  newer than this build: "wingbench.db: database
@@ -76,15 +79,11 @@ unsigned wb_store_schema_version(void);
  *   EBUSY    another process held the lock longer than the busy timeout
  *   EINVAL, EACCES, ENOMEM, EIO ...
  */
-wb_store *wb_store_open(const char *path, unsigned flags, char **ret_error);
+wb_store *wb_store_open(const char *path, unsigned flags, wb_error *ret_err);
 
 /* Closes the connection. Accepts NULL; returns NULL. An open transaction
  * is rolled back. */
 wb_store *wb_store_close(wb_store *s);
-
-/* Why the last failing call on s failed ("" when none has): one line, no
- * trailing newline, no "wingbench:" prefix. Valid until the next call. */
-const char *wb_store_error(const wb_store *s);
 
 /* The database file's absolute path, and its trace folder's (no trailing
  * slash). Owned by s. */
@@ -99,7 +98,7 @@ const char *wb_store_trace_dir(const wb_store *s);
  * -EINVAL, -EROFS (read-only store), or mkdir's error.
  */
 int wb_store_rep_trace_path(wb_store *s, int64_t run_id, unsigned rep,
-                            char **ret_relative, char **ret_absolute);
+                            char **ret_relative, char **ret_absolute, wb_error *ret_err);
 
 /* ---- transactions --------------------------------------------------- */
 
@@ -108,15 +107,15 @@ int wb_store_rep_trace_path(wb_store *s, int64_t run_id, unsigned rep,
  * Transactions do not nest: -EALREADY inside one; -EROFS read-only;
  * -EBUSY when the lock was not had in time.
  */
-int wb_store_begin(wb_store *s);
+int wb_store_begin(wb_store *s, wb_error *ret_err);
 
 /* Commits the transaction wb_store_begin() opened: 0, -EINVAL without one,
  * or SQLite's error, the transaction then rolled back. */
-int wb_store_commit(wb_store *s);
+int wb_store_commit(wb_store *s, wb_error *ret_err);
 
 /* Rolls it back (also one that SQLite already rolled back after an
  * error): 0, or -EINVAL without one. */
-int wb_store_rollback(wb_store *s);
+int wb_store_rollback(wb_store *s, wb_error *ret_err);
 
 /* ---- wings ------------------------------------------------------------ */
 
@@ -140,7 +139,7 @@ int wb_store_layout_parse(const char *name, unsigned *ret_alpha_deg,
  * wing of its own: the same veins at 1.55 g and at NaN are two rows.
  */
 int wb_store_wing_get_or_add(wb_store *s, const char *layout, double inner_mm,
-                             double outer_mm, double mass_g, int64_t *ret_wing_id);
+                             double outer_mm, double mass_g, int64_t *ret_wing_id, wb_error *ret_err);
 
 /* ---- mechanisms, calibrations, rigs ----------------------------------- */
 
@@ -151,7 +150,7 @@ int wb_store_wing_get_or_add(wb_store *s, const char *layout, double inner_mm,
  * -EDOM as wb_linkage_analyse() (not a crank-rocker).
  */
 int wb_store_mechanism_get_or_add(wb_store *s, const struct wb_linkage *rods,
-                                  int64_t *ret_mechanism_id);
+                                  int64_t *ret_mechanism_id, wb_error *ret_err);
 
 /* A mechanism as stored. */
 struct wb_store_mechanism {
@@ -163,7 +162,7 @@ struct wb_store_mechanism {
 
 /* -ENOENT when there is no such mechanism. */
 int wb_store_mechanism_get(wb_store *s, int64_t mechanism_id,
-                           struct wb_store_mechanism *ret);
+                           struct wb_store_mechanism *ret, wb_error *ret_err);
 
 /* An ATI calibration file. The strings are NUL-terminated. */
 struct wb_store_calibration {
@@ -181,22 +180,22 @@ struct wb_store_calibration {
 /* The id of the calibration whose contents have this SHA-256, added when
  * new (serial and units non-empty). cal->sha256_hex is ignored. */
 int wb_store_calibration_get_or_add(wb_store *s, const struct wb_store_calibration *cal,
-                                    int64_t *ret_calibration_id);
+                                    int64_t *ret_calibration_id, wb_error *ret_err);
 
 /* The stored calibration; its strings are malloc'd, freed by
  * wb_store_calibration_clear(). -ENOENT when there is none. */
 int wb_store_calibration_get(wb_store *s, int64_t calibration_id,
-                             struct wb_store_calibration *ret);
+                             struct wb_store_calibration *ret, wb_error *ret_err);
 void wb_store_calibration_clear(struct wb_store_calibration *cal);
 
 /* The id of the rig configuration with these contents (the whole INI
  * file, NUL-terminated; its SHA-256 is the key), added when new. */
-int wb_store_rig_get_or_add(wb_store *s, const char *contents, int64_t *ret_rig_id);
+int wb_store_rig_get_or_add(wb_store *s, const char *contents, int64_t *ret_rig_id, wb_error *ret_err);
 
 /* The rig's contents (malloc'd, the caller frees them) and, when
  * ret_sha256_hex is not NULL, their SHA-256. -ENOENT when none. */
 int wb_store_rig_get(wb_store *s, int64_t rig_id, char **ret_contents,
-                     char ret_sha256_hex[WB_SHA256_HEX_SIZE]);
+                     char ret_sha256_hex[WB_SHA256_HEX_SIZE], wb_error *ret_err);
 
 /* ---- runs ------------------------------------------------------------- */
 
@@ -252,7 +251,7 @@ struct wb_store_run {
  * Adds a run and gives its id. The wing, mechanism, calibration and rig
  * must exist (-ENOENT, saying which); values out of range are -EINVAL.
  */
-int wb_store_run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_run_id);
+int wb_store_run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_run_id, wb_error *ret_err);
 
 /*
  * Moves run run_id to state, recording why (NULL allowed except for
@@ -262,11 +261,11 @@ int wb_store_run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_r
  * -EPERM (a finished run stays finished); -ENOENT without such a run.
  */
 int wb_store_run_set_state(wb_store *s, int64_t run_id, enum wb_store_run_state state,
-                           const char *why);
+                           const char *why, wb_error *ret_err);
 
 /* The run with its wing's description. Its strings are malloc'd, freed by
  * wb_store_run_clear(). -ENOENT when there is none. */
-int wb_store_run_get(wb_store *s, int64_t run_id, struct wb_store_run *ret);
+int wb_store_run_get(wb_store *s, int64_t run_id, struct wb_store_run *ret, wb_error *ret_err);
 void wb_store_run_clear(struct wb_store_run *run);
 
 /*
@@ -294,7 +293,7 @@ typedef int (*wb_store_run_fn)(const struct wb_store_run *run, void *userdata);
 
 /* Lists the runs that filter (NULL: all) lets through. */
 int wb_store_runs_list(wb_store *s, const struct wb_store_run_filter *filter,
-                       wb_store_run_fn fn, void *userdata);
+                       wb_store_run_fn fn, void *userdata, wb_error *ret_err);
 
 /* ---- repetitions ------------------------------------------------------ */
 
@@ -319,13 +318,13 @@ struct wb_store_rep {
  * foreign key), -EEXIST when that index or that trace path is already
  * recorded, -EINVAL for a bad field.
  */
-int wb_store_rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep);
+int wb_store_rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep, wb_error *ret_err);
 
 /* The repetitions of run run_id in index order: *ret_reps (malloc'd,
  * freed by wb_store_reps_free()) and their number (0 and NULL for a run
  * without any). -ENOENT without the run. */
 int wb_store_reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps,
-                      size_t *ret_n);
+                      size_t *ret_n, wb_error *ret_err);
 struct wb_store_rep *wb_store_reps_free(struct wb_store_rep *reps, size_t n);
 
 /* ---- analyses --------------------------------------------------------- */
@@ -336,71 +335,50 @@ struct wb_store_analysis {
 	 * use the newest such analysis. */
 	bool is_default;
 	const char *filter_kind;  /* "cheby2-zero-phase-cyclic" */
-	unsigned filter_order;    /* 1..64 */
-	double atten_db;          /* stop-band attenuation, > 0 */
-	/* Exactly one of these two is > 0, the other 0 (or NaN): the
-	 * stop-band edge as asked, a multiple of freq_hz or in Hz. */
-	double cutoff_mult;
-	double cutoff_hz;
-	double stopband_hz;       /* the edge as used, > 0 */
+	/* The filter as asked: order 1..64, attenuation > 0, and exactly one
+	 * of cutoff_mult (a multiple of freq_hz) and cutoff_hz above 0, the
+	 * other 0. The edge as used is the result's stopband_hz. */
+	struct wb_filter_settings filter;
 	const char *padding;      /* "cyclic" */
 	const char *software_version; /* NULL: this build's */
 	int64_t analysed_at_ns;   /* 0 = now */
 };
 
-/* What it gave: DESIGN.md's result fields. NaN (stored as NULL) for an
- * undefined one: ci95_n and rep_sd_n with one repetition, the power
- * figures without a power measurement. */
-struct wb_store_result {
-	double mean_lift_n;       /* finite */
-	double peak_lift_n;       /* finite */
-	double min_lift_n;        /* finite */
-	double rep_sd_n;
-	double ci95_n;
-	double mean_power_w;
-	double energy_per_cycle_j;
-	double lift_per_watt;
-	double power_loading_g_per_w;
-	unsigned cycles;          /* >= 1 */
-	unsigned samples_per_cycle; /* >= 1 */
-	/* 95 % half-widths of the other metrics, from their per-repetition
-	 * values (NaN with one repetition, or unknown). */
-	double peak_lift_ci95_n;
-	double lift_per_watt_ci95;
-	double power_loading_ci95_g_per_w;
-};
-
 /*
- * Adds an analysis of run run_id, never replacing one: its settings, its
- * results, and rep_mean_lift_n[i], the mean lift of the run's i-th
- * repetition in index order (nreps finite values, as many as the run has
- * repetitions recorded). Gives the new analysis's id. -ENOENT without the
- * run, -EINVAL for bad settings, results or repetition count.
+ * Adds an analysis of run run_id, never replacing one: its settings and
+ * its results (lib/result.h): the metrics, finite where they must be
+ * (mean, peak and minimum lift) and finite or NaN (stored as NULL)
+ * elsewhere, stopband_hz > 0, cycles and samples_per_cycle >= 1, and
+ * res->rep_mean_lift_n[i], the mean lift of the run's i-th repetition in
+ * index order (res->reps finite values, as many as the run has
+ * repetitions recorded). The arrays of the ensemble are not kept. Gives
+ * the new analysis's id. -ENOENT without the run, -EINVAL for bad
+ * settings, results or repetition count.
  */
 int wb_store_analysis_add(wb_store *s, int64_t run_id, const struct wb_store_analysis *a,
-                          const struct wb_store_result *res,
-                          const double *rep_mean_lift_n, size_t nreps,
-                          int64_t *ret_analysis_id);
+                          const struct wb_result *res, int64_t *ret_analysis_id,
+                          wb_error *ret_err);
 
 /* An analysis as stored. */
 struct wb_store_analysis_record {
 	int64_t id;
 	int64_t run_id;
 	struct wb_store_analysis settings; /* strings malloc'd */
-	struct wb_store_result result;
-	size_t nreps;
-	double *rep_mean_lift_n;  /* nreps, in repetition index order */
+	/* Its results; result.rep_mean_lift_n (result.reps values, in
+	 * repetition index order) is owned by the record, result.rep and the
+	 * ensemble arrays are NULL, result.freq_hz is the run's. */
+	struct wb_result result;
 };
 
 /* The analysis with this id. Free with wb_store_analysis_record_clear().
  * -ENOENT when there is none. */
 int wb_store_analysis_get(wb_store *s, int64_t analysis_id,
-                          struct wb_store_analysis_record *ret);
+                          struct wb_store_analysis_record *ret, wb_error *ret_err);
 
 /* The newest analysis of run run_id (the highest id), or with default_only
  * the newest made with the run's default settings. -ENOENT when none. */
 int wb_store_analysis_newest(wb_store *s, int64_t run_id, bool default_only,
-                             struct wb_store_analysis_record *ret);
+                             struct wb_store_analysis_record *ret, wb_error *ret_err);
 
 void wb_store_analysis_record_clear(struct wb_store_analysis_record *rec);
 
@@ -474,7 +452,7 @@ typedef int (*wb_store_compare_fn)(const struct wb_store_compare_row *row, void 
  */
 int wb_store_compare(wb_store *s, enum wb_store_group by, enum wb_store_metric metric,
                      const struct wb_store_run_filter *filter, const double *freqs_hz,
-                     size_t nfreqs, wb_store_compare_fn fn, void *userdata);
+                     size_t nfreqs, wb_store_compare_fn fn, void *userdata, wb_error *ret_err);
 
 /* ---- for the tests ---------------------------------------------------- */
 
@@ -494,4 +472,4 @@ const struct wb_store_migration *wb_store_builtin_migrations(size_t *ret_n);
  * versions and to migrate them. */
 wb_store *wb_store_open_with(const char *path, unsigned flags,
                              const struct wb_store_migration *migrations, size_t n,
-                             char **ret_error);
+                             wb_error *ret_err);

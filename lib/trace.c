@@ -3,6 +3,7 @@
  * Trace files: writer and reader of schemas/trace-format.md. The document
  * is the reference; the comments here say why the code does what it does.
  */
+#include "crc32.h"
 #include "readfile.h"
 #include "trace.h"
 
@@ -40,53 +41,6 @@ static const uint8_t end_magic[4] = { 'W', 'B', 'E', 'N' };
 static const char *const text_names[N_TEXTS] = {
 	"calibration_serial", "software_version", "params_json", "rig_text",
 };
-
-/* ---- CRC-32/ISO-HDLC ---------------------------------------------------
- * The CRC of zlib and PNG, from its definition: polynomial 0x04C11DB7,
- * bits taken least significant first (so the register shifts right and the
- * polynomial is reflected, 0xEDB88320), register preset to all ones, result
- * complemented. Eight bytes at a time ("slicing by 8"): table k gives the
- * effect of a byte followed by k zero bytes, so eight lookups replace
- * sixty-four steps; tables made once, from the bitwise algorithm. */
-
-#define CRC_POLY UINT32_C(0xEDB88320)
-
-static uint32_t crc_table[8][256];
-static pthread_once_t crc_once = PTHREAD_ONCE_INIT;
-
-static void crc_init(void)
-{
-	for (uint32_t i = 0; i < 256; i++) {
-		uint32_t c = i;
-		for (int k = 0; k < 8; k++)
-			c = (c >> 1) ^ ((c & 1u) ? CRC_POLY : 0u);
-		crc_table[0][i] = c;
-	}
-	for (int t = 1; t < 8; t++)
-		for (int i = 0; i < 256; i++)
-			crc_table[t][i] = (crc_table[t - 1][i] >> 8) ^
-			                  crc_table[0][crc_table[t - 1][i] & 0xff];
-}
-
-static uint32_t crc32_of(const uint8_t *p, size_t n)
-{
-	uint32_t c = UINT32_C(0xFFFFFFFF);
-
-	pthread_once(&crc_once, crc_init);
-	for (; n >= 8; n -= 8, p += 8) {
-		uint32_t lo = c ^ ((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
-		                   (uint32_t)p[3] << 24);
-		uint32_t hi = (uint32_t)p[4] | (uint32_t)p[5] << 8 | (uint32_t)p[6] << 16 |
-		              (uint32_t)p[7] << 24;
-		c = crc_table[7][lo & 0xff] ^ crc_table[6][(lo >> 8) & 0xff] ^
-		    crc_table[5][(lo >> 16) & 0xff] ^ crc_table[4][lo >> 24] ^
-		    crc_table[3][hi & 0xff] ^ crc_table[2][(hi >> 8) & 0xff] ^
-		    crc_table[1][(hi >> 16) & 0xff] ^ crc_table[0][hi >> 24];
-	}
-	while (n--)
-		c = (c >> 8) ^ crc_table[0][(c ^ *p++) & 0xff];
-	return ~c;
-}
 
 /* ---- little-endian fields ---------------------------------------------- */
 
@@ -261,7 +215,7 @@ static uint8_t *build_header(const struct wb_trace_info *info, uint32_t fpb,
 		memcpy(p + 4, texts[k], lens[k]);
 		p += 4 + lens[k];
 	}
-	put_u32(h + size - 4, crc32_of(h, size - 4));
+	put_u32(h + size - 4, wb_crc32(h, size - 4));
 	*ret_size = size;
 	return h;
 }
@@ -338,8 +292,8 @@ static int emit_block(wb_trace_writer *w)
 	put_u32(h + 4, w->pending);
 	put_u64(h + 8, w->seq);
 	put_u64(h + 16, w->st.frames_written);
-	put_u32(h + 24, crc32_of(h, 24));
-	put_u32(h + 28, crc32_of(h + BLOCK_HEADER, payload));
+	put_u32(h + 24, wb_crc32(h, 24));
+	put_u32(h + 28, wb_crc32(h + BLOCK_HEADER, payload));
 	r = write_bytes(w, h, BLOCK_HEADER + payload);
 	if (r < 0)
 		return r;
@@ -580,8 +534,8 @@ int wb_trace_close(wb_trace_writer *w, uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE]
 	put_u64(end + 16, w->st.frames_written);
 	put_u64(end + 32, i64_bits(real));
 	put_u64(end + 40, i64_bits(mono - w->created_ns));
-	put_u32(end + 24, crc32_of(end, 24));
-	put_u32(end + 28, crc32_of(end + BLOCK_HEADER, END_PAYLOAD));
+	put_u32(end + 24, wb_crc32(end, 24));
+	put_u32(end + 28, wb_crc32(end + BLOCK_HEADER, END_PAYLOAD));
 	r = write_bytes(w, end, sizeof(end));
 	if (r < 0)
 		goto fail;
@@ -650,46 +604,45 @@ struct wb_trace {
 	size_t frames;
 	double *data;       /* channel c at data + c * frames */
 	bool damaged;
-	wb_trace_error damage;
+	wb_error damage;
 };
 
-#if defined(__GNUC__)
+/* Where in the file an error is: the whole file, the header, or the
+ * block of sequence number seq that starts at byte offset. */
+enum place { PLACE_FILE, PLACE_HEADER, PLACE_BLOCK };
+
 __attribute__((format(printf, 6, 7)))
-#endif
-static int set_error(wb_trace_error *e, int error, enum wb_trace_place place,
-                     uint64_t block, uint64_t offset, const char *fmt, ...)
+static int set_error(wb_error *e, int error, enum place place, uint64_t seq, uint64_t offset,
+                     const char *fmt, ...)
 {
+	char field[WB_ERROR_FIELD_MAX] = "";
 	va_list ap;
 
-	e->error = error;
-	e->place = place;
-	e->block = block;
-	e->offset = offset;
+	if (place == PLACE_HEADER)
+		snprintf(field, sizeof(field), "header");
+	else if (place == PLACE_BLOCK)
+		snprintf(field, sizeof(field), "block %" PRIu64 " at byte %" PRIu64, seq, offset);
 	va_start(ap, fmt);
-	vsnprintf(e->message, sizeof(e->message), fmt, ap);
+	wb_error_setv(e, error, NULL, 0, field, fmt, ap);
 	va_end(ap);
 	return -error;
 }
 
-static int set_errno(wb_trace_error *e, int error)
+static int set_errno(wb_error *e, int error)
 {
-	char buf[128];
-	/* GNU strerror_r (the project builds with _GNU_SOURCE). */
-	const char *s = strerror_r(error, buf, sizeof(buf));
-
-	return set_error(e, error, WB_TRACE_PLACE_FILE, 0, 0, "%s", s);
+	return wb_error_errno(e, error, NULL);
 }
 
 #define HEADER_ERROR(e, off, ...) \
-	set_error((e), EBADMSG, WB_TRACE_PLACE_HEADER, 0, (off), __VA_ARGS__)
+	set_error((e), EBADMSG, PLACE_HEADER, 0, (off), __VA_ARGS__)
 #define BLOCK_ERROR(e, seq, off, ...) \
-	set_error((e), EBADMSG, WB_TRACE_PLACE_BLOCK, (seq), (off), __VA_ARGS__)
+	set_error((e), EBADMSG, PLACE_BLOCK, (seq), (off), __VA_ARGS__)
 
 static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
-                        wb_trace_error *e, size_t *ret_header_size)
+                        wb_error *e, size_t *ret_header_size)
 {
 	if (len == 0)
-		return set_error(e, EBADMSG, WB_TRACE_PLACE_FILE, 0, 0, "empty file");
+		return set_error(e, EBADMSG, PLACE_FILE, 0, 0, "empty file");
 	if (memcmp(b, file_magic, len < 8 ? len : 8) != 0)
 		return HEADER_ERROR(e, 0, "not a wingbench trace (bad magic)");
 	if (len < 16)
@@ -699,7 +652,7 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
 	if (major == 0)
 		return HEADER_ERROR(e, 8, "format version 0 is invalid");
 	if (major > WB_TRACE_VERSION_MAJOR)
-		return set_error(e, EPROTONOSUPPORT, WB_TRACE_PLACE_HEADER, 0, 8,
+		return set_error(e, EPROTONOSUPPORT, PLACE_HEADER, 0, 8,
 		                 "format version %" PRIu32 " is newer than this reader (%d)",
 		                 major, WB_TRACE_VERSION_MAJOR);
 	if (len < 20)
@@ -710,7 +663,7 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
 	if (len < hsize)
 		return HEADER_ERROR(e, len, "truncated within the header (%zu of %" PRIu32 " bytes)",
 		                    len, hsize);
-	if (crc32_of(b, hsize - 4) != get_u32(b + hsize - 4))
+	if (wb_crc32(b, hsize - 4) != get_u32(b + hsize - 4))
 		return HEADER_ERROR(e, hsize - 4, "checksum mismatch");
 
 	/* The checksum holds: what follows is what a writer wrote, so these
@@ -800,7 +753,7 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
  * describes the valid part before it).
  */
 static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize,
-                       wb_trace_error *e)
+                       wb_error *e)
 {
 	const size_t nch = t->info.n_channels;
 	const uint32_t fpb = t->info.frames_per_block;
@@ -821,7 +774,7 @@ static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize,
 			st->tail = all_zero(h, rest) ? WB_TRACE_TAIL_ZEROS : WB_TRACE_TAIL_PARTIAL;
 			break;
 		}
-		if (crc32_of(h, 24) != get_u32(h + 24)) {
+		if (wb_crc32(h, 24) != get_u32(h + 24)) {
 			/* A crash can leave zeros where data never arrived;
 			 * damage does not look like that. */
 			if (all_zero(h, rest)) {
@@ -866,7 +819,7 @@ static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize,
 			st->tail = WB_TRACE_TAIL_PARTIAL;
 			break;
 		}
-		if (crc32_of(h + BLOCK_HEADER, payload) != get_u32(h + 28)) {
+		if (wb_crc32(h + BLOCK_HEADER, payload) != get_u32(h + 28)) {
 			r = BLOCK_ERROR(e, seq, p, "checksum mismatch");
 			break;
 		}
@@ -929,16 +882,15 @@ wb_trace *wb_trace_free(wb_trace *t)
 	return NULL;
 }
 
-wb_trace *wb_trace_parse(const void *buf, size_t len, unsigned flags,
-                         wb_trace_error *ret_err)
+wb_trace *wb_trace_parse(const void *buf, size_t len, unsigned flags, const char *name,
+                         wb_error *ret_err)
 {
 	const uint8_t *b = buf;
-	wb_trace_error e;
+	wb_error e = { 0 };
 	wb_trace *t = NULL;
 	size_t hsize = 0;
 	int r;
 
-	memset(&e, 0, sizeof(e));
 	if (!buf && len > 0) {
 		r = set_errno(&e, EINVAL);
 		goto fail;
@@ -958,6 +910,7 @@ wb_trace *wb_trace_parse(const void *buf, size_t len, unsigned flags,
 		t->status.tail = WB_TRACE_TAIL_DAMAGED;
 		t->status.truncated = true;
 		t->damaged = true;
+		wb_error_set_file(&e, name);
 		t->damage = e;
 		memset(&e, 0, sizeof(e));
 	}
@@ -966,47 +919,41 @@ wb_trace *wb_trace_parse(const void *buf, size_t len, unsigned flags,
 		goto fail;
 	}
 	t->status.file_bytes = len;
-	wb_sha256_digest(b, len, t->status.sha256);
+	if (!(flags & WB_TRACE_NO_SHA256))
+		wb_sha256_digest(b, len, t->status.sha256);
 	return t;
 
 fail:
 	wb_trace_free(t);
+	wb_error_set_file(&e, name);
 	if (ret_err)
 		*ret_err = e;
 	errno = -r;
 	return NULL;
 }
 
-wb_trace *wb_trace_open(const char *path, unsigned flags, wb_trace_error *ret_err)
+wb_trace *wb_trace_open(const char *path, unsigned flags, wb_error *ret_err)
 {
-	wb_trace_error e;
 	uint8_t *buf = NULL;
 	size_t len = 0;
 	int r;
 
-	memset(&e, 0, sizeof(e));
 	if (!path) {
-		r = set_errno(&e, EINVAL);
-		goto fail;
+		wb_error_errno(ret_err, EINVAL, NULL);
+		return NULL;
 	}
 	/* To its end, which may have moved since it was opened: a trace
 	 * being written grows. */
-	r = wb_read_file(path, SIZE_MAX / 2, (char **)&buf, &len);
+	r = wb_read_file(path, SIZE_MAX / 2, (char **)&buf, &len, ret_err);
 	if (r < 0) {
-		r = set_errno(&e, -r);
-		goto fail;
+		errno = -r;
+		return NULL;
 	}
-	wb_trace *t = wb_trace_parse(buf, len, flags, ret_err);
+	wb_trace *t = wb_trace_parse(buf, len, flags, path, ret_err);
 	r = t ? 0 : -errno;
 	free(buf);
 	errno = -r;
 	return t;
-
-fail:
-	if (ret_err)
-		*ret_err = e;
-	errno = -r;
-	return NULL;
 }
 
 const struct wb_trace_info *wb_trace_get_info(const wb_trace *t)
@@ -1046,26 +993,9 @@ long wb_trace_find_channel(const wb_trace *t, const char *name)
 	return -ENOENT;
 }
 
-const wb_trace_error *wb_trace_damage(const wb_trace *t)
+const wb_error *wb_trace_damage(const wb_trace *t)
 {
 	return t->damaged ? &t->damage : NULL;
-}
-
-int wb_trace_error_format(const wb_trace_error *err, const char *file, char *buf,
-                          size_t size)
-{
-	if (!file)
-		file = "trace";
-	switch (err->place) {
-	case WB_TRACE_PLACE_HEADER:
-		return snprintf(buf, size, "%s: header: %s", file, err->message);
-	case WB_TRACE_PLACE_BLOCK:
-		return snprintf(buf, size, "%s: block %" PRIu64 " at byte %" PRIu64 ": %s",
-		                file, err->block, err->offset, err->message);
-	case WB_TRACE_PLACE_FILE:
-	default:
-		return snprintf(buf, size, "%s: %s", file, err->message);
-	}
 }
 
 int wb_trace_format_tail(const wb_trace *t, char *buf, size_t size)
@@ -1094,8 +1024,7 @@ int wb_trace_format_tail(const wb_trace *t, char *buf, size_t size)
 		                " zero bytes follow", last, st->file_bytes - st->valid_bytes);
 	case WB_TRACE_TAIL_DAMAGED:
 	default:
-		return snprintf(buf, size, "damaged after %s, salvaged %" PRIu64 " frames: "
-		                "block %" PRIu64 " at byte %" PRIu64 ": %s", last, st->frames,
-		                t->damage.block, t->damage.offset, t->damage.message);
+		return snprintf(buf, size, "damaged after %s, salvaged %" PRIu64 " frames: %s: %s",
+		                last, st->frames, t->damage.field, t->damage.message);
 	}
 }

@@ -32,6 +32,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "error.h"
 #include "sha256.h"
 
 /* The format this code writes; readers refuse a newer major version and
@@ -199,37 +200,6 @@ void wb_trace_writer_get_stats(const wb_trace_writer *w,
 
 typedef struct wb_trace wb_trace;
 
-/* Where a reading error is. */
-enum wb_trace_place {
-	WB_TRACE_PLACE_FILE,   /* the file as a whole: I/O, empty file */
-	WB_TRACE_PLACE_HEADER, /* the file header */
-	WB_TRACE_PLACE_BLOCK,  /* a block: see block and offset */
-};
-
-#define WB_TRACE_ERROR_MESSAGE_MAX 160
-
-/*
- * What went wrong, filled in by the reading functions when they fail (and
- * left alone when they succeed). Plain data the caller owns.
- */
-typedef struct wb_trace_error {
-	/* Positive errno, equal to errno after the failing call: EBADMSG for
-	 * a damaged or foreign file, EPROTONOSUPPORT for a newer major
-	 * version, else what the system said (ENOENT, EACCES, EISDIR, EIO,
-	 * ENOMEM, ...). */
-	int error;
-	enum wb_trace_place place;
-	/* The block's sequence number (0 for the first block after the
-	 * header) when place is WB_TRACE_PLACE_BLOCK, else 0. */
-	uint64_t block;
-	/* Byte offset in the file: the block's first byte, or the header
-	 * field's; 0 for WB_TRACE_PLACE_FILE. */
-	uint64_t offset;
-	/* Why, without the place: "checksum mismatch", "format version 3 is
-	 * newer than this reader (1)", "No such file or directory". */
-	char message[WB_TRACE_ERROR_MESSAGE_MAX];
-} wb_trace_error;
-
 /* How a trace ends. All but CLOSED mean it was cut short (truncated). */
 enum wb_trace_tail {
 	WB_TRACE_TAIL_CLOSED,  /* its end block: complete */
@@ -250,6 +220,10 @@ enum {
 	 * WB_TRACE_TAIL_DAMAGED. A last resort for a damaged measurement; a
 	 * damaged header is an error all the same. */
 	WB_TRACE_SALVAGE = 1u << 0,
+	/* The caller has hashed the bytes itself (to check them against a
+	 * recorded digest before parsing): the status's sha256 is then left
+	 * zero, and the bytes are not read a second time for it. */
+	WB_TRACE_NO_SHA256 = 1u << 1,
 };
 
 /* What a reader found, besides the header and the frames. */
@@ -268,19 +242,25 @@ struct wb_trace_status {
 };
 
 /*
- * Reads the whole file at path (read, not mapped: a file that another
- * process truncates would kill this one) and checks every checksum. A
- * trace cut short is no error: it reads up to its last whole valid block
- * and its status says how it ends. NULL with errno set on failure; then
- * *ret_err, when not NULL, says what and where. flags: 0 or
- * WB_TRACE_SALVAGE. A trace still being written may be read: it shows as
- * cut short after its last written block.
+ * Reads the whole regular file at path (read, not mapped: a file that
+ * another process truncates would kill this one) and checks every
+ * checksum. A trace cut short is no error: it reads up to its last whole
+ * valid block and its status says how it ends. NULL with errno set on
+ * failure; then *ret_err, when not NULL, says what and where: the file;
+ * as the field "header" or "block 12 at byte 49216" (the block's sequence
+ * number, 0 for the first after the header, and its first byte), none
+ * for the file as a whole; why ("checksum mismatch", "format version 3 is
+ * newer than this reader (1)"). EBADMSG for a damaged or foreign file,
+ * EPROTONOSUPPORT for a newer major version, else what the system said.
+ * flags: 0 or WB_TRACE_SALVAGE. A trace still being written may be read:
+ * it shows as cut short after its last written block.
  */
-wb_trace *wb_trace_open(const char *path, unsigned flags, wb_trace_error *ret_err);
+wb_trace *wb_trace_open(const char *path, unsigned flags, wb_error *ret_err);
 
-/* The same from len bytes in memory (not kept). */
-wb_trace *wb_trace_parse(const void *buf, size_t len, unsigned flags,
-                         wb_trace_error *ret_err);
+/* The same from len bytes in memory (not kept), named name in errors
+ * (NULL: no name). */
+wb_trace *wb_trace_parse(const void *buf, size_t len, unsigned flags, const char *name,
+                         wb_error *ret_err);
 
 wb_trace *wb_trace_free(wb_trace *t);
 
@@ -306,22 +286,13 @@ long wb_trace_find_channel(const wb_trace *t, const char *name);
 
 /* With WB_TRACE_SALVAGE, the damage that stopped the reading when the
  * tail is WB_TRACE_TAIL_DAMAGED; else NULL. Owned by t. */
-const wb_trace_error *wb_trace_damage(const wb_trace *t);
-
-/*
- * "file: block 12 at byte 49216: checksum mismatch", "file: header: format
- * version 3 is newer than this reader (1)", "file: No such file or
- * directory" into buf (size bytes, truncated, NUL-terminated when
- * size > 0). file is how the input is named to the user. Returns what
- * snprintf returns.
- */
-int wb_trace_error_format(const wb_trace_error *err, const char *file, char *buf,
-                          size_t size);
+const wb_error *wb_trace_damage(const wb_trace *t);
 
 /*
  * How the trace ends, in words: "closed after block 40, 41000 frames",
  * "truncated after block 40 of an unclosed trace", "truncated after block
  * 40 of an unclosed trace: the file ends 1234 bytes into block 41", ...
- * Same buffer rules and return as wb_trace_error_format().
+ * Writes into buf (size bytes, cut, NUL-terminated when size > 0);
+ * returns what snprintf returns.
  */
 int wb_trace_format_tail(const wb_trace *t, char *buf, size_t size);

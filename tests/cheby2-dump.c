@@ -21,9 +21,8 @@ int main(int argc, char **argv)
 		fprintf(stderr, "usage: cheby2-dump ORDER ATTEN_DB STOPBAND_HZ RATE_HZ\n");
 		return 2;
 	}
-	why = wb_cheby2_invalid((unsigned)atoi(argv[1]), atof(argv[2]), atof(argv[3]),
-	                        atof(argv[4]));
-	if (why) {
+	if (wb_cheby2_check((unsigned)atoi(argv[1]), atof(argv[2]), atof(argv[3]), atof(argv[4]),
+	                    NULL, &why) < 0) {
 		fprintf(stderr, "cheby2-dump: %s\n", why);
 		return 2;
 	}

@@ -52,8 +52,8 @@ refused 2 'rig is required' analyse --freq 20 rep01.csv
 refused 2 'freq is required' analyse --rig rig.ini rep01.csv
 refused 2 '\-\-freq: expected a number' analyse --rig rig.ini --freq 20Hz rep01.csv
 refused 2 'no repetition' analyse --rig rig.ini --freq 20
-refused 2 'exclude each other' analyse --rig rig.ini --freq 20 --cutoff-mult 8 --cutoff-hz 100 rep01.csv
-refused 2 'order must be 1\.\.16' analyse --rig rig.ini --freq 20 --order 17 rep01.csv
+refused 2 '\-\-cutoff-hz: give the cut-off as a multiple of the flapping frequency or in Hz, not both' analyse --rig rig.ini --freq 20 --cutoff-mult 8 --cutoff-hz 100 rep01.csv
+refused 2 '\-\-order: expected a filter order from 1 to 16, got 17' analyse --rig rig.ini --freq 20 --order 17 rep01.csv
 refused 2 'half the ensemble rate' analyse --rig rig.ini --freq 20 --cutoff-hz 1500 rep01.csv
 refused 2 'quarter of the sample rate' analyse --rig rig.ini --freq 900 rep01.csv
 refused 2 'unknown option' analyse --rig rig.ini --freq 20 --frob rep01.csv
@@ -68,10 +68,10 @@ refused 2 '^wingbench: bad-range\.ini:[0-9]+: run\.tare_s: ' analyse --rig bad-r
 printf '[run]\ntare_seconds = 1\n' >bad-key.ini
 refused 2 'bad-key\.ini:2: run\.tare_seconds' analyse --rig bad-key.ini --freq 20 rep01.csv
 sed 's/^calibration = .*/calibration = nowhere.cal/' rig.ini >no-cal.ini
-refused 1 'nowhere\.cal' analyse --rig no-cal.ini --freq 20 rep01.csv
+refused 2 '^wingbench: no-cal\.ini:[0-9]+: sensor\.calibration: .*nowhere\.cal: No such file' analyse --rig no-cal.ini --freq 20 rep01.csv
 grep -v '^calibration' rig.ini >none.ini
 refused 2 'names no calibration' analyse --rig none.ini --freq 20 rep01.csv
-refused 1 'missing\.ini' analyse --rig missing.ini --freq 20 rep01.csv
+refused 2 'missing\.ini: No such file' analyse --rig missing.ini --freq 20 rep01.csv
 
 # --- the calibration file --------------------------------------------------------
 badcal() { # NAME: a rig file pointing at NAME
@@ -113,7 +113,7 @@ head -1 rep01.csv >header-only.csv
 refused 2 'header-only\.csv: no data rows' analyse --rig rig.ini --freq 20 header-only.csv
 head -300 rep01.csv >short.csv
 refused 2 'short\.csv: .*shorter than its tare window' analyse --rig rig.ini --freq 20 short.csv
-refused 1 'gone\.csv: No such file' analyse --rig rig.ini --freq 20 rep01.csv gone.csv
+refused 2 'gone\.csv: No such file' analyse --rig rig.ini --freq 20 rep01.csv gone.csv
 
 # --- trace files ---------------------------------------------------------------------
 # The daemon's own trace files give the same numbers as the CSVs they hold;

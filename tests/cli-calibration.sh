@@ -54,7 +54,7 @@ json_matrix() {
 	awk -v key="\"$2\":" -v row="$3" -v col="$4" '
 		$1 == key { on = 1; n = -1; next }
 		on && /^[ \t]*-?[0-9]/ { n++; gsub(/[ ,]/, ""); if (n == row * 6 + col) { print; exit } }
-		on && /^  []}]/ { exit }
+		on && /^ []}]/ { exit }
 	' "$1"
 }
 
@@ -263,8 +263,8 @@ expect 2 'csv.cal:1: invalid XML: syntax error at column 1' calibration show csv
 expect 2 'empty.cal: empty file' calibration show empty.cal
 expect 2 'FT90017.cal: calibration index 1 out of range: the file holds 1 (index 0..0)' \
 	calibration show FT90017.cal --index 1
-expect 1 'missing.cal: No such file or directory' calibration show missing.cal
-expect 1 'dir.cal: Is a directory' calibration show dir.cal
+expect 2 'missing.cal: No such file or directory' calibration show missing.cal
+expect 2 'dir.cal: not a regular file: a folder' calibration show dir.cal
 if [ "$(id -u)" -ne 0 ]; then
 	cp FT90017.cal locked.cal
 	chmod 000 locked.cal

@@ -234,8 +234,8 @@ expect 2 '--bogus: unknown option' --bogus filter
 expect 2 '--db: missing value' --db
 
 # Failures that are not the input's fault: exit 1.
-expect 1 'no-such-file.csv: No such file or directory' $F no-such-file.csv
-expect 1 '.: Is a directory' $F .
+expect 2 'no-such-file.csv: No such file or directory' $F no-such-file.csv
+expect 2 '.: not a regular file: a folder' $F .
 }
 
 # ---- help and version ------------------------------------------------------

@@ -80,13 +80,13 @@ refused 2 'no repetition' --db "$DB" import $IMPORT
 
 # --- a changed or missing trace is refused ---------------------------------------------
 refused 2 'run 99: no such run' --db "$DB" replay 99
-refused 2 'RUN: expected a number' --db "$DB" replay x1
+refused 2 'RUN: expected a run id' --db "$DB" replay x1
 refused 2 'RUN: expected a run id' --db "$DB" replay 1.5
 t=lab.traces/run-000001/rep-03.wbt
 chmod u+w "$t"
 printf '\125' | dd of="$t" bs=1 seek=5000 conv=notrunc 2>/dev/null
 # A flipped byte: the trace's own checksums see it first.
-refused 2 'rep-03\.wbt: .*checksum mismatch' --db "$DB" replay 1
+refused 2 'rep-03\.wbt: SHA-256 [0-9a-f]+, recorded [0-9a-f]+: the trace was changed' --db "$DB" replay 1
 # A whole, valid trace put in its place: only the recorded SHA-256 sees it.
 if [ -n "${CSV2TRACE:-}" ]; then
 	chmod u+w "$t"
@@ -97,6 +97,6 @@ if [ -n "${CSV2TRACE:-}" ]; then
 fi
 rm -f lab.traces/run-000002/rep-02.wbt
 refused 2 'rep-02\.wbt: No such file' --db "$DB" replay 2
-refused 1 'nothere\.db' --db "$tmp/nothere.db" replay 1
+refused 2 'nothere\.db: No such file' --db "$tmp/nothere.db" replay 1
 
 finish

@@ -186,9 +186,9 @@ refused 2 '\-\-cycles: expected 1 or more' plot run "$id1" --cycles 0 -o out/new
 refused 2 '\-\-cycles: expected a whole number' plot run "$id1" --cycles two -o out/new.png
 refused 2 "\-\-cycles 100000: run $id1 has [0-9]+ whole cycles" plot run "$id1" --cycles 100000 \
 	-o out/keep.png
-refused 2 'exclude each other' plot run "$id1" --cutoff-mult 8 --cutoff-hz 100 -o out/new.png
-refused 2 'must be above 0' plot run "$id1" --atten -3 -o out/new.png
-refused 2 'order must be 1\.\.16' plot run "$id1" --order 17 -o out/keep.png
+refused 2 '\-\-cutoff-hz: give the cut-off as a multiple .* not both' plot run "$id1" --cutoff-mult 8 --cutoff-hz 100 -o out/new.png
+refused 2 '\-\-atten: expected an attenuation above 0 dB, got -3' plot run "$id1" --atten -3 -o out/new.png
+refused 2 '\-\-order: expected a filter order from 1 to 16, got 17' plot run "$id1" --order 17 -o out/keep.png
 refused 2 'half the ensemble rate' plot run "$id1" --cutoff-hz 1500 -o out/new.png
 refused 2 '\-\-size: expected WIDTHxHEIGHT' plot run "$id1" --size 100 -o out/new.png
 refused 2 '\-\-frob: unknown option' plot run "$id1" --frob -o out/new.png
@@ -198,14 +198,14 @@ refused 2 'draw: expected run or compare' plot draw
 refused 2 '\-\-by layout or \-\-by veins is required' plot compare -o out/new.png
 refused 2 '\-\-by: expected layout or veins' plot compare --by wing -o out/new.png
 refused 2 '\-\-metric: expected mean_lift_n' plot compare --by layout --metric lift -o out/new.png
-refused 2 '\-\-freq: expected HZ' plot compare --by layout --freq 20,,25 -o out/new.png
-refused 2 '\-\-freq: a frequency must be above 0' plot compare --by layout --freq -5 -o out/new.png
+refused 2 '\-\-freq: expected frequencies above 0 Hz, got "20,,25"' plot compare --by layout --freq 20,,25 -o out/new.png
+refused 2 '\-\-freq: expected frequencies above 0 Hz, got "-5"' plot compare --by layout --freq -5 -o out/new.png
 refused 2 '\-\-wing: expected a layout name' plot compare --by veins --wing wing8235 -o out/new.png
 refused 2 '\-\-veins: expected two diameters' plot compare --by layout --veins 0.5 -o out/new.png
 refused 2 'nothing to draw' plot compare --by layout --freq 7 -o out/keep.png
 refused 2 'unexpected argument' plot compare --by layout extra -o out/new.png
-refused 1 'nowhere\.db' --db "$tmp/nowhere.db" plot compare --by layout -o out/new.png
-refused 1 'nofolder/new\.png: cannot create' plot run "$id1" -o out/nofolder/new.png
+refused 2 'nowhere\.db: No such file' --db "$tmp/nowhere.db" plot compare --by layout -o out/new.png
+refused 2 'out/nofolder: No such file or directory' plot run "$id1" -o out/nofolder/new.png
 
 # --- gnuplot missing or failing: exit 1, nothing left --------------------------------
 # gone GNUPLOT_PATH PATTERN ARGS...: as refused 1, wingbench run with PATH

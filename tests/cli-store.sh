@@ -48,9 +48,9 @@ import() {
 }
 
 # --- a missing database -----------------------------------------------------------
-refused 1 "^wingbench: $tmp/missing\\.db: " --db "$tmp/missing.db" runs
-refused 1 "^wingbench: $tmp/missing\\.db: " --db "$tmp/missing.db" compare --by layout
-refused 1 "^wingbench: $tmp/missing\\.db: " --db "$tmp/missing.db" export 1 --csv x
+refused 2 "^wingbench: $tmp/missing\\.db: No such file" --db "$tmp/missing.db" runs
+refused 2 "^wingbench: $tmp/missing\\.db: No such file" --db "$tmp/missing.db" compare --by layout
+refused 2 "^wingbench: $tmp/missing\\.db: No such file" --db "$tmp/missing.db" export 1 --csv x
 check "a read-only command created the missing database" [ ! -e missing.db ]
 check "a failed export made its folder" [ ! -e x ]
 
@@ -138,24 +138,24 @@ cells() {
 wb --db "$DB" compare --by layout --format json >cmp.json 2>err || fail "compare --by layout: $(cat err)"
 cells layout mean_lift_n <cmp.json >cmp.txt
 check "compare by layout JSON: four cells" [ "$(wc -l <cmp.txt)" -eq 4 ]
-check "compare by layout: Wing6535 at 15 Hz is E, one repetition" grep -qx "Wing6535 15.0 $mE null $E 1" cmp.txt
-check "compare by layout: Wing6535 at 20 Hz is B" grep -qx "Wing6535 20.0 $mB $cB $B 1" cmp.txt
-check "compare by layout: Wing8235 at 15 Hz is D" grep -qx "Wing8235 15.0 $mD $cD $D 1" cmp.txt
-check "compare by layout: Wing8235 at 20 Hz is F, the newest of three" grep -qx "Wing8235 20.0 $mF $cF $F 3" cmp.txt
+check "compare by layout: Wing6535 at 15 Hz is E, one repetition" grep -qx "Wing6535 15 $mE null $E 1" cmp.txt
+check "compare by layout: Wing6535 at 20 Hz is B" grep -qx "Wing6535 20 $mB $cB $B 1" cmp.txt
+check "compare by layout: Wing8235 at 15 Hz is D" grep -qx "Wing8235 15 $mD $cD $D 1" cmp.txt
+check "compare by layout: Wing8235 at 20 Hz is F, the newest of three" grep -qx "Wing8235 20 $mF $cF $F 3" cmp.txt
 check "compare by layout JSON: the cell names its veins" grep -q '^  "veins_mm": \[$' cmp.json
 
 wb --db "$DB" compare --by veins --format json >cmp.json 2>err || fail "compare --by veins: $(cat err)"
 cells veins mean_lift_n <cmp.json >cmp.txt
-check "compare by veins: 0.5/0.8 at 15 Hz is D" grep -qx "0.5/0.8 15.0 $mD $cD $D 1" cmp.txt
-check "compare by veins: 0.5/0.8 at 20 Hz is F, the newest of three" grep -qx "0.5/0.8 20.0 $mF $cF $F 3" cmp.txt
-check "compare by veins: 0.8/1 at 15 Hz is E" grep -qx "0.8/1 15.0 $mE null $E 1" cmp.txt
-check "compare by veins: 0.8/1 at 20 Hz is C" grep -qx "0.8/1 20.0 $mC $cC $C 1" cmp.txt
+check "compare by veins: 0.5/0.8 at 15 Hz is D" grep -qx "0.5/0.8 15 $mD $cD $D 1" cmp.txt
+check "compare by veins: 0.5/0.8 at 20 Hz is F, the newest of three" grep -qx "0.5/0.8 20 $mF $cF $F 3" cmp.txt
+check "compare by veins: 0.8/1 at 15 Hz is E" grep -qx "0.8/1 15 $mE null $E 1" cmp.txt
+check "compare by veins: 0.8/1 at 20 Hz is C" grep -qx "0.8/1 20 $mC $cC $C 1" cmp.txt
 check "compare by veins JSON: the cell names its wing" grep -q '^  "wing": "Wing8235",$' cmp.json
 
 wb --db "$DB" compare --by layout --metric lift_per_watt --freq 20 --format json >cmp.json 2>err ||
 	fail "compare --metric lift_per_watt: $(cat err)"
 cells layout lift_per_watt <cmp.json >cmp.txt
-check "compare lift_per_watt: F's, with its ci95" grep -qx "Wing8235 20.0 $pF $pcF $F 3" cmp.txt
+check "compare lift_per_watt: F's, with its ci95" grep -qx "Wing8235 20 $pF $pcF $F 3" cmp.txt
 check "compare lift_per_watt: one column" [ "$(wc -l <cmp.txt)" -eq 2 ]
 
 # CSV: long, every (row, frequency), an empty cell empty.
@@ -235,7 +235,7 @@ chmod u+w "$trace"
 byte=$(od -An -tu1 -j 300000 -N 1 "$trace" | tr -d ' ')
 # shellcheck disable=SC2059
 printf "\\$(printf %03o $(((byte + 1) % 256)))" | dd of="$trace" bs=1 seek=300000 conv=notrunc 2>/dev/null
-refused 2 "^wingbench: run $B, repetition 2: .*rep-02\\.wbt: the trace was changed since it was recorded" \
+refused 2 "^wingbench: .*/run-00000$B/rep-02\\.wbt: SHA-256 [0-9a-f]+, recorded [0-9a-f]+: the trace was changed after it was recorded" \
 	--db "$DB" export "$B" --csv changed
 check "a refused export left its folder" [ ! -e changed ]
 mkdir changed2
@@ -244,12 +244,12 @@ check "a refused export left files" [ -z "$(ls -A changed2)" ]
 wb --db "$DB" export "$E" --csv other >/dev/null 2>err || fail "export of another run: $(cat err)"
 
 refused 2 'which run' --db "$DB" export --csv y
-refused 2 '^wingbench: RUN: expected a whole number' --db "$DB" export x --csv y
+refused 2 '^wingbench: RUN: expected a run id' --db "$DB" export x --csv y
 refused 2 '^wingbench: RUN: ' --db "$DB" export 0 --csv y
 refused 2 '\-\-csv DIR is required' --db "$DB" export "$A"
 refused 2 'one run at a time' --db "$DB" export "$A" "$B" --csv y
 refused 2 'unknown option' --db "$DB" export "$A" --csv y --json
-refused 1 "no run 999" --db "$DB" export 999 --csv y
+refused 2 "run 999: no such run" --db "$DB" export 999 --csv y
 refused 1 '^wingbench: nowhere/y: ' --db "$DB" export "$A" --csv nowhere/y
 check "refused exports made a folder" [ ! -e y ]
 

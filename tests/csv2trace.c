@@ -19,7 +19,7 @@ int main(int argc, char **argv)
 	struct wb_trace_channel chans[WB_REPFILE_CHANNELS];
 	struct wb_trace_info info;
 	struct wb_repfile rep;
-	wb_csv_error err;
+	wb_error err;
 	wb_trace_writer *w;
 	double *frames;
 
@@ -35,7 +35,7 @@ int main(int argc, char **argv)
 	}
 	const double *t = wb_csv_column(csv, 0);
 	double rate = (wb_csv_rows(csv) - 1) / (t[wb_csv_rows(csv) - 1] - t[0]);
-	if (wb_repfile_from_csv(csv, rate, &rep, &err) < 0) {
+	if (wb_repfile_from_csv(csv, rate, 0, argv[1], &rep, &err) < 0) {
 		fprintf(stderr, "csv2trace: %s: %s\n", argv[1], err.message);
 		return 2;
 	}

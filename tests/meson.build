@@ -6,6 +6,10 @@ test_env.set('WB_SOURCE', meson.project_source_root())
 test_env.set('WINGBENCH', wingbench_exe.full_path())
 
 unit_tests = [
+  'error',
+  'number',
+  'atomicfile',
+  'json',
   'cheby2',
   'sosfilt',
   'live',
@@ -23,6 +27,7 @@ unit_tests = [
   'analysis',
   'repfile',
   'store',
+  'pipeline',
 ]
 
 foreach t : unit_tests
@@ -106,10 +111,17 @@ add_test_setup('valgrind',
   exclude_suites : ['cli', 'scipy'])
 
 # Each public header compiles alone (includes what it needs).
-foreach h : ['filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
-             'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
-             'lib/csv.h', 'lib/readfile.h', 'lib/repfile.h', 'lib/atical.h', 'lib/rig.h', 'lib/linkage.h', 'lib/store.h', 'lib/runstore.h',
-             'lib/sha256.h', 'lib/trace.h', 'lib/analysis.h']
+public_headers = [
+  'filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
+  'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
+  'lib/basic/atomicfile.h', 'lib/basic/crc32.h', 'lib/basic/error.h', 'lib/basic/number.h',
+  'lib/basic/number-scan.h', 'lib/basic/readfile.h', 'lib/basic/sha256.h',
+  'lib/analysis.h', 'lib/atical.h', 'lib/csv.h', 'lib/import.h', 'lib/json.h',
+  'lib/linkage.h', 'lib/params.h', 'lib/paths.h', 'lib/pipeline.h', 'lib/repfile.h',
+  'lib/result.h', 'lib/results-json.h', 'lib/rig.h', 'lib/source.h', 'lib/store.h',
+  'lib/storedrun.h', 'lib/trace.h',
+]
+foreach h : public_headers
   name = h.underscorify()
   src = configure_file(output : 'header-' + name + '.c',
     configuration : {'HEADER' : meson.project_source_root() / h},

@@ -188,7 +188,7 @@ static void test_known_runs(void **state)
 		double offs[10], rep_mean_sd, ci;
 		make_truth(&t);
 		setup_from(&t, &s);
-		wb_analysis *a = wb_analysis_new(&s);
+		wb_analysis *a = wb_analysis_new(&s, NULL);
 		assert_non_null(a);
 
 		double mean_off = 0;
@@ -198,14 +198,15 @@ static void test_known_runs(void **state)
 			mean_off += offs[r] / R;
 			make_rep(&t, 0.5, tu_uniform(2.5, 4), offs[r], &g);
 			struct wb_rep rp = rep_of(&g);
-			assert_int_equal(wb_analysis_add(a, &rp), 0);
+			assert_int_equal(wb_analysis_add(a, &rp, NULL), 0);
 			free_rep(&g);
 		}
 		assert_int_equal(wb_analysis_reps(a), R);
 		struct wb_filter_settings fs = { tu_int(2, 8), tu_uniform(30, 60), tu_uniform(4, 12), 0 };
-		int rr = wb_analysis_run(a, &fs, &res);
+		wb_error err;
+		int rr = wb_analysis_run(a, &fs, &res, &err);
 		if (rr < 0)
-			fail_msg("%s", wb_analysis_error(a));
+			fail_msg("%s", err.message);
 
 		size_t M = (size_t)llround(t.rate_hz / t.freq_hz);
 		assert_int_equal(res.samples_per_cycle, M);
@@ -278,7 +279,7 @@ static void test_known_runs(void **state)
 		/* Another filter on the same repetitions: the mean cannot change. */
 		struct wb_filter_settings fs2 = { 2, 20, 0, 3 * t.freq_hz };
 		double mean1 = res.mean_lift_n;
-		assert_int_equal(wb_analysis_run(a, &fs2, &res), 0);
+		assert_int_equal(wb_analysis_run(a, &fs2, &res, NULL), 0);
 		assert_true(res.mean_lift_n == mean1);
 		assert_true(fabs(res.stopband_hz - 3 * t.freq_hz) < 1e-12);
 		wb_analysis_free(a);
@@ -296,71 +297,91 @@ static void test_bad_input(void **state)
 	make_truth(&t);
 	setup_from(&t, &s);
 
-	/* Bad setups. */
-	struct wb_analysis_setup b = s;
-	b.rate_hz = 0;
-	assert_null(wb_analysis_new(&b));
-	b = s, b.freq_hz = s.rate_hz;
-	assert_null(wb_analysis_new(&b));
-	b = s, b.tare_s = -1;
-	assert_null(wb_analysis_new(&b));
-	b = s, b.lift_axis = 6;
-	assert_null(wb_analysis_new(&b));
-	b = s, b.lift_sign = 0.5;
-	assert_null(wb_analysis_new(&b));
-	b = s, b.shunt_ohm = 0;
-	assert_null(wb_analysis_new(&b));
-	b = s, b.cal[2][3] = NAN;
-	assert_null(wb_analysis_new(&b));
-	assert_non_null(wb_analysis_setup_invalid(&b));
+	/* Bad setups, each named. */
+	static const struct {
+		const char *field;
+	} fields[] = { { "rate_hz" }, { "freq_hz" }, { "tare_s" }, { "lift_axis" },
+	               { "lift_sign" }, { "shunt_ohm" }, { "cal" } };
+	struct wb_analysis_setup b[7];
+	wb_error e;
+	for (int i = 0; i < 7; i++)
+		b[i] = s;
+	b[0].rate_hz = 0;
+	b[1].freq_hz = s.rate_hz;
+	b[2].tare_s = -1;
+	b[3].lift_axis = 6;
+	b[4].lift_sign = 0.5;
+	b[5].shunt_ohm = 0;
+	b[6].cal[2][3] = NAN;
+	for (int i = 0; i < 7; i++) {
+		memset(&e, 0, sizeof(e));
+		errno = 0;
+		assert_null(wb_analysis_new(&b[i], &e));
+		assert_int_equal(errno, EINVAL);
+		assert_int_equal(wb_analysis_setup_check(&b[i], NULL), -EINVAL);
+		assert_string_equal(e.field, fields[i].field);
+		assert_int_equal(e.kind, WB_ERROR_INPUT);
+	}
+	assert_int_equal(wb_analysis_setup_check(&s, NULL), 0);
 	assert_null(wb_analysis_free(NULL));
 
-	wb_analysis *a = wb_analysis_new(&s);
+	wb_analysis *a = wb_analysis_new(&s, NULL);
 	struct wb_filter_settings fs = { 4, 40, 8, 0 };
-	assert_int_equal(wb_analysis_run(a, &fs, &res), -EINVAL);
-	assert_non_null(strstr(wb_analysis_error(a), "no repetition"));
+	assert_int_equal(wb_analysis_run(a, &fs, &res, &e), -EINVAL);
+	assert_non_null(strstr(e.message, "no repetition"));
 
 	/* Shorter than the tare window. */
 	make_rep(&t, 0.5, 0.2, 0, &g);
 	rp = rep_of(&g);
-	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
-	assert_non_null(strstr(wb_analysis_error(a), "tare"));
+	assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+	assert_non_null(strstr(e.message, "tare"));
+	assert_int_equal(strncmp(e.message, "repetition 1: ", 14), 0);
 	free_rep(&g);
 
 	/* No edges: trigger never rises. */
 	make_rep(&t, 0.5, 3, 0, &g);
 	memset(g.ch[8], 0, g.n * sizeof(double));
 	rp = rep_of(&g);
-	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
-	assert_non_null(strstr(wb_analysis_error(a), "no whole cycle"));
+	assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+	assert_non_null(strstr(e.message, "no whole cycle"));
 	free_rep(&g);
 
 	/* A NaN sample. */
 	make_rep(&t, 0.5, 3, 0, &g);
 	g.ch[3][100] = NAN;
 	rp = rep_of(&g);
-	assert_int_equal(wb_analysis_add(a, &rp), -EINVAL);
-	assert_non_null(strstr(wb_analysis_error(a), "channel 3"));
+	assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+	assert_non_null(strstr(e.message, "channel 3"));
 	g.ch[3][100] = 0;
-	assert_int_equal(wb_analysis_add(a, &rp), 0);
+	/* A success leaves the error alone. */
+	wb_error keep = e;
+	assert_int_equal(wb_analysis_add(a, &rp, &e), 0);
+	assert_memory_equal(&e, &keep, sizeof(e));
 	free_rep(&g);
 
 	/* One repetition: no spread. */
-	assert_int_equal(wb_analysis_run(a, &fs, &res), 0);
+	assert_int_equal(wb_analysis_run(a, &fs, &res, &e), 0);
 	assert_true(isnan(res.rep_sd_n) && isnan(res.ci95_n));
 	assert_true(isnan(res.lift_sd_n[0]));
 	assert_true(isnan(res.lift_per_watt_ci95) && isnan(res.peak_lift_ci95_n) &&
 	            isnan(res.power_loading_ci95_g_per_w));
 	assert_true(isfinite(res.mean_lift_n));
 
-	/* Filter edge at or above half the ensemble rate, bad order. */
+	/* Filter edge at or above half the ensemble rate, bad order, no cut-off:
+	 * each names the setting. */
 	struct wb_filter_settings bad = { 4, 40, 0, 1e6 };
-	assert_int_equal(wb_analysis_run(a, &bad, &res), -EINVAL);
-	assert_non_null(strstr(wb_analysis_error(a), "half the ensemble rate"));
+	assert_int_equal(wb_analysis_run(a, &bad, &res, &e), -EINVAL);
+	assert_non_null(strstr(e.message, "half the ensemble rate"));
+	assert_string_equal(e.field, "cutoff_hz");
 	bad = (struct wb_filter_settings){ 17, 40, 8, 0 };
-	assert_int_equal(wb_analysis_run(a, &bad, &res), -EINVAL);
+	assert_int_equal(wb_analysis_run(a, &bad, &res, &e), -EINVAL);
+	assert_string_equal(e.field, "order");
+	bad = (struct wb_filter_settings){ 4, -1, 8, 0 };
+	assert_int_equal(wb_analysis_run(a, &bad, &res, &e), -EINVAL);
+	assert_string_equal(e.field, "atten_db");
 	bad = (struct wb_filter_settings){ 4, 40, 0, 0 };
-	assert_int_equal(wb_analysis_run(a, &bad, &res), -EINVAL);
+	assert_int_equal(wb_analysis_run(a, &bad, &res, &e), -EINVAL);
+	assert_string_equal(e.field, "cutoff_mult");
 	wb_analysis_free(a);
 }
 

@@ -106,9 +106,9 @@ static char *line_of(const char *text, unsigned n)
 	return r;
 }
 
-static wb_atical *parse_text(const char *text, unsigned index, wb_atical_error *err)
+static wb_atical *parse_text(const char *text, unsigned index, wb_error *err)
 {
-	return wb_atical_parse(text, strlen(text), index, err);
+	return wb_atical_parse(text, strlen(text), index, NULL, err);
 }
 
 static void write_file(const char *path, const char *text, size_t len)
@@ -239,12 +239,12 @@ static char *golden_path(void)
 static wb_atical *golden(void)
 {
 	const char *path = golden_path();
-	wb_atical_error err;
+	wb_error err;
 	if (!path)
 		return NULL;
 	wb_atical *cal = wb_atical_read_file(path, 0, &err);
 	if (!cal)
-		fail_msg("golden: %s:%lu: %s: %s", path, err.line, err.element, err.message);
+		fail_msg("golden: %s:%lu: %s: %s", path, (unsigned long)err.line, err.field, err.message);
 	return cal;
 }
 
@@ -316,8 +316,8 @@ static void test_golden(void **state)
 	char buf[8192];
 	size_t n = fread(buf, 1, sizeof(buf), f);
 	fclose(f);
-	wb_atical_error err;
-	wb_atical *cal2 = wb_atical_parse(buf, n, 0, &err);
+	wb_error err;
+	wb_atical *cal2 = wb_atical_parse(buf, n, 0, NULL, &err);
 	assert_non_null(cal2);
 	double c2[6][6];
 	wb_atical_matrix(cal2, c2);
@@ -479,11 +479,11 @@ static void test_generated(void **state)
 		char what[64];
 		gen_random(&gc, 0);
 		const char *path = gen_file(&gc, 1, v11, iter);
-		wb_atical_error err;
+		wb_error err;
 		wb_atical *cal = wb_atical_read_file(path, 0, &err);
 		if (!cal)
 			fail_msg("generated %u (%s %s %s): %s:%lu: %s: %s", iter, gc.u->force,
-			         gc.u->torque, gc.u->dist, path, err.line, err.element, err.message);
+			         gc.u->torque, gc.u->dist, path, (unsigned long)err.line, err.field, err.message);
 		snprintf(what, sizeof(what), "generated %u (%s, %s, %s)", iter, gc.u->force,
 		         gc.u->torque, gc.u->dist);
 		check_generated(cal, &gc, 0, 1, v11, what);
@@ -503,11 +503,11 @@ static void test_every_unit(void **state)
 			gc.u = &gen_units[i];
 			random_transform(&gc.basic, true, true);
 			const char *path = gen_file(&gc, 1, v11, 1000 + i);
-			wb_atical_error err;
+			wb_error err;
 			wb_atical *cal = wb_atical_read_file(path, 0, &err);
 			if (!cal)
 				fail_msg("%s %s %s: %s:%lu: %s: %s", gc.u->force, gc.u->torque,
-				         gc.u->dist, path, err.line, err.element, err.message);
+				         gc.u->dist, path, (unsigned long)err.line, err.field, err.message);
 			snprintf(what, sizeof(what), "%s, %s, %s", gc.u->force, gc.u->torque,
 			         gc.u->dist);
 			check_generated(cal, &gc, 0, 1, v11, what);
@@ -526,23 +526,23 @@ static void test_several_calibrations(void **state)
 			gen_random(&gc[k], k);
 		const char *path = gen_file(gc, n, v11, 2000 + iter);
 		for (unsigned k = 0; k < n; k++) {
-			wb_atical_error err;
+			wb_error err;
 			char what[64];
 			wb_atical *cal = wb_atical_read_file(path, k, &err);
 			if (!cal)
-				fail_msg("index %u: %s:%lu: %s: %s", k, path, err.line, err.element,
+				fail_msg("index %u: %s:%lu: %s: %s", k, path, (unsigned long)err.line, err.field,
 				         err.message);
 			snprintf(what, sizeof(what), "file %u index %u", iter, k);
 			check_generated(cal, &gc[k], k, n, v11, what);
 			wb_atical_free(cal);
 		}
-		wb_atical_error err;
+		wb_error err;
 		errno = 0;
 		assert_null(wb_atical_read_file(path, n, &err));
 		assert_int_equal(errno, ERANGE);
-		assert_int_equal(err.error, ERANGE);
+		assert_int_equal(err.code, ERANGE);
 		assert_int_equal(err.line, 0);
-		assert_string_equal(err.element, "");
+		assert_string_equal(err.field, "");
 		char want[128];
 		snprintf(want, sizeof(want),
 		         "calibration index %u out of range: the file holds %u (index 0..%u)", n, n,
@@ -904,10 +904,10 @@ static wb_atical *diagonal_cal(void)
 	}
 	memset(&gc.basic, 0, sizeof(gc.basic));
 	const char *path = gen_file(&gc, 1, true, 3000);
-	wb_atical_error err;
+	wb_error err;
 	wb_atical *cal = wb_atical_read_file(path, 0, &err);
 	if (!cal)
-		fail_msg("%s:%lu: %s: %s", path, err.line, err.element, err.message);
+		fail_msg("%s:%lu: %s: %s", path, (unsigned long)err.line, err.field, err.message);
 	return cal;
 }
 
@@ -1159,12 +1159,12 @@ static void check_message(const char *what, const char *got, const char *want)
 static void test_template_is_good(void **state)
 {
 	(void)state;
-	wb_atical_error err;
+	wb_error err;
 	memset(&err, 0x5a, sizeof(err));
-	wb_atical_error keep = err;
+	wb_error keep = err;
 	wb_atical *cal = parse_text(template, 0, &err);
 	if (!cal)
-		fail_msg("template: %lu: %s: %s", err.line, err.element, err.message);
+		fail_msg("template: %lu: %s: %s", (unsigned long)err.line, err.field, err.message);
 	/* untouched on success */
 	assert_memory_equal(&err, &keep, sizeof(err));
 	wb_atical *g = golden();
@@ -1217,7 +1217,7 @@ static void test_template_is_good(void **state)
 	t2 = replace(t, "    0.35668   -9.86183", "\t0.35668\t-9.86183");
 	cal = parse_text(t2, 0, &err);
 	if (!cal)
-		fail_msg("extras: %lu: %s: %s", err.line, err.element, err.message);
+		fail_msg("extras: %lu: %s: %s", (unsigned long)err.line, err.field, err.message);
 	wb_atical_free(cal);
 	free(t);
 	free(t2);
@@ -1228,7 +1228,7 @@ static void test_template_is_good(void **state)
 			crlf[n++] = '\r';
 		crlf[n++] = *s;
 	}
-	cal = wb_atical_parse(crlf, n, 0, &err);
+	cal = wb_atical_parse(crlf, n, 0, NULL, &err);
 	assert_non_null(cal);
 	wb_atical_free(cal);
 	char *line4 = line_of(template, 4), *line9 = line_of(template, 9);
@@ -1257,19 +1257,19 @@ static void test_bad_files(void **state)
 	for (size_t i = 0; i < sizeof(bad_cases) / sizeof(bad_cases[0]); i++) {
 		const struct bad_case *c = &bad_cases[i];
 		char *text = bad_text(c);
-		wb_atical_error err;
+		wb_error err;
 		memset(&err, 0, sizeof(err));
 		errno = 0;
 		wb_atical *cal = parse_text(text, 0, &err);
 		if (cal)
 			fail_msg("%s: accepted", c->what);
-		if (errno != c->error || err.error != c->error)
-			fail_msg("%s: errno %d, err.error %d, want %d (%s)", c->what, errno, err.error,
+		if (errno != c->error || err.code != c->error)
+			fail_msg("%s: errno %d, err.code %d, want %d (%s)", c->what, errno, err.code,
 			         c->error, err.message);
 		if (c->line && err.line != c->line)
 			fail_msg("%s: line %lu, want %lu (%s)", c->what, err.line, c->line, err.message);
-		if (strcmp(err.element, c->element) != 0)
-			fail_msg("%s: element \"%s\", want \"%s\"", c->what, err.element, c->element);
+		if (strcmp(err.field, c->element) != 0)
+			fail_msg("%s: element \"%s\", want \"%s\"", c->what, err.field, c->element);
 		check_message(c->what, err.message, c->message);
 		free(text);
 	}
@@ -1277,10 +1277,10 @@ static void test_bad_files(void **state)
 	/* wrong root, consistently */
 	char *t1 = replace(template, "<FTSensor ", "<Sensor ");
 	char *t2 = replace(t1, "</FTSensor>", "</Sensor>");
-	wb_atical_error err;
+	wb_error err;
 	assert_null(parse_text(t2, 0, &err));
 	assert_int_equal(err.line, 2);
-	assert_string_equal(err.element, "Sensor");
+	assert_string_equal(err.field, "Sensor");
 	assert_string_equal(err.message,
 	                    "root element is <Sensor>, expected <FTSensor>: not an ATI calibration file");
 	free(t1);
@@ -1290,7 +1290,7 @@ static void test_bad_files(void **state)
 	errno = 0;
 	assert_null(parse_text(template, 1, &err));
 	assert_int_equal(errno, ERANGE);
-	assert_int_equal(err.error, ERANGE);
+	assert_int_equal(err.code, ERANGE);
 	assert_int_equal(err.line, 0);
 	assert_string_equal(err.message,
 	                    "calibration index 1 out of range: the file holds 1 (index 0..0)");
@@ -1310,7 +1310,7 @@ static void test_bad_files(void **state)
 	wb_atical_free(cal);
 	assert_null(parse_text(joined, 1, &err));
 	assert_int_equal(err.line, 21);
-	assert_string_equal(err.element, "Axis Fz");
+	assert_string_equal(err.field, "Axis Fz");
 	assert_string_equal(err.message, "5 values, expected 6");
 	free(joined);
 	free(broken);
@@ -1318,14 +1318,14 @@ static void test_bad_files(void **state)
 
 	/* cut short inside a tag: where that tag starts */
 	size_t at = (size_t)(strstr(template, "-0.00608") - template) + 5;
-	assert_null(wb_atical_parse(template, at, 0, &err));
+	assert_null(wb_atical_parse(template, at, 0, NULL, &err));
 	assert_int_equal(err.line, 7);
-	assert_string_equal(err.element, "");
+	assert_string_equal(err.field, "");
 	assert_string_equal(err.message,
 	                    "invalid XML: unclosed token at column 5 (the file is cut short?)");
 	/* cut short between tags */
 	at = (size_t)(strstr(template, "    <UserAxis Name=\"Fx\"") - template);
-	assert_null(wb_atical_parse(template, at, 0, &err));
+	assert_null(wb_atical_parse(template, at, 0, NULL, &err));
 	check_message("cut between tags", err.message, "invalid XML: *");
 	assert_non_null(strstr(err.message, "(the file is cut short?)"));
 
@@ -1333,11 +1333,11 @@ static void test_bad_files(void **state)
 	size_t len = strlen(template);
 	for (size_t cut = 0; cut + 1 < len; cut += 1 + cut % 7) {
 		errno = 0;
-		cal = wb_atical_parse(template, cut, 0, &err);
+		cal = wb_atical_parse(template, cut, 0, NULL, &err);
 		if (cal)
 			fail_msg("cut at %zu: accepted", cut);
 		assert_int_equal(errno, EBADMSG);
-		assert_int_equal(err.error, EBADMSG);
+		assert_int_equal(err.code, EBADMSG);
 		if (cut > 0 && strncmp(err.message, "invalid XML: ", 13) != 0)
 			fail_msg("cut at %zu: %s", cut, err.message);
 		unsigned long lines = 1;
@@ -1352,41 +1352,41 @@ static void test_bad_files(void **state)
 	char *huge = malloc(big);
 	assert_non_null(huge);
 	memset(huge, ' ', big);
-	assert_null(wb_atical_parse(huge, big, 0, &err));
-	assert_int_equal(err.error, EBADMSG);
+	assert_null(wb_atical_parse(huge, big, 0, NULL, &err));
+	assert_int_equal(err.code, EBADMSG);
 	check_message("huge", err.message, "4194305 bytes: too large*");
 	free(huge);
 
 	/* a NUL inside */
 	char nul[] = "<?xml version=\"1.0\"?>\n<FTSensor\0 Serial=\"x\"/>";
-	assert_null(wb_atical_parse(nul, sizeof(nul) - 1, 0, &err));
-	assert_int_equal(err.error, EBADMSG);
+	assert_null(wb_atical_parse(nul, sizeof(nul) - 1, 0, NULL, &err));
+	assert_int_equal(err.code, EBADMSG);
 	assert_int_equal(err.line, 2);
 }
 
 static void test_read_errors(void **state)
 {
 	(void)state;
-	wb_atical_error err;
+	wb_error err;
 	char path[512];
 
 	snprintf(path, sizeof(path), "%s/missing.cal", tmpdir);
 	errno = 0;
 	assert_null(wb_atical_read_file(path, 0, &err));
 	assert_int_equal(errno, ENOENT);
-	assert_int_equal(err.error, ENOENT);
+	assert_int_equal(err.code, ENOENT);
 	assert_int_equal(err.line, 0);
-	assert_string_equal(err.element, "");
+	assert_string_equal(err.field, "");
 	assert_string_equal(err.message, strerror(ENOENT));
 
 	errno = 0;
 	assert_null(wb_atical_read_file(tmpdir, 0, &err));
 	assert_int_equal(errno, EISDIR);
-	assert_int_equal(err.error, EISDIR);
+	assert_int_equal(err.code, EISDIR);
 
 	/* NULL err is fine */
 	assert_null(wb_atical_read_file(path, 0, NULL));
-	assert_null(wb_atical_parse("", 0, 0, NULL));
+	assert_null(wb_atical_parse("", 0, 0, NULL, NULL));
 	assert_int_equal(errno, EBADMSG);
 
 	/* a file with a bad row, from disk */
@@ -1405,37 +1405,47 @@ static void test_read_errors(void **state)
 		fputs("                                                               \n", f);
 	fclose(f);
 	assert_null(wb_atical_read_file(path, 0, &err));
-	assert_int_equal(err.error, EBADMSG);
-	check_message("big file", err.message, "4194305 bytes: too large*");
+	assert_int_equal(err.code, EFBIG);
+	assert_int_equal(err.kind, WB_ERROR_INPUT);
+	check_message("big file", err.message, "larger than 4 MiB*");
+}
+
+/* The text the file's name goes with: a parse of memory names it as told. */
+static wb_atical *parse_named(const char *text, unsigned index, const char *name, wb_error *err)
+{
+	return wb_atical_parse(text, strlen(text), index, name, err);
 }
 
 static void test_error_format(void **state)
 {
 	(void)state;
-	wb_atical_error err;
+	wb_error err;
 	char *t = replace(template, "60.29935    0.34828 ", "60.29935 ");
 	char buf[512];
-	assert_null(parse_text(t, 0, &err));
+	assert_null(parse_named(t, 0, "FT90017.cal", &err));
 	free(t);
-	wb_atical_error_format(&err, "FT90017.cal", buf, sizeof(buf));
+	wb_error_format(&err, buf, sizeof(buf));
 	assert_string_equal(buf, "FT90017.cal:6: Axis Fz: 5 values, expected 6");
+	assert_int_equal(err.kind, WB_ERROR_INPUT);
 
 	assert_null(wb_atical_read_file("/nonexistent/x.cal", 0, &err));
-	wb_atical_error_format(&err, "x.cal", buf, sizeof(buf));
-	assert_string_equal(buf, "x.cal: No such file or directory");
+	wb_error_format(&err, buf, sizeof(buf));
+	assert_string_equal(buf, "/nonexistent/x.cal: No such file or directory");
 
-	assert_null(parse_text("<a", 0, &err));
-	wb_atical_error_format(&err, "a.cal", buf, sizeof(buf));
+	assert_null(parse_named("<a", 0, "a.cal", &err));
+	wb_error_format(&err, buf, sizeof(buf));
 	check_message("format", buf, "a.cal:1: invalid XML: *");
 
-	assert_null(parse_text(template, 3, &err));
-	wb_atical_error_format(&err, "a.cal", buf, sizeof(buf));
+	assert_null(parse_named(template, 3, "a.cal", &err));
+	wb_error_format(&err, buf, sizeof(buf));
 	assert_string_equal(buf,
 	                    "a.cal: calibration index 3 out of range: the file holds 1 (index 0..0)");
+	assert_int_equal(err.code, ERANGE);
+	assert_int_equal(err.kind, WB_ERROR_INPUT);
 
 	/* truncated output stays terminated */
 	char small[8];
-	int n = wb_atical_error_format(&err, "a.cal", small, sizeof(small));
+	int n = wb_error_format(&err, small, sizeof(small));
 	assert_true(n > 8);
 	assert_string_equal(small, "a.cal: ");
 }

@@ -26,21 +26,34 @@ static void test_invalid(void **state)
 	struct {
 		unsigned order;
 		double as, fc, fs;
+		enum wb_cheby2_param culprit;
 	} bad[] = {
-		{ 0, 40, 100, 2000 },  { 17, 40, 100, 2000 },     { 4, 0, 100, 2000 },
-		{ 4, -3, 100, 2000 },  { 4, NAN, 100, 2000 },     { 4, INFINITY, 100, 2000 },
-		{ 4, 40, 0, 2000 },    { 4, 40, -5, 2000 },       { 4, 40, 1000, 2000 },
-		{ 4, 40, 1500, 2000 }, { 4, 40, NAN, 2000 },      { 4, 40, 100, 0 },
-		{ 4, 40, 100, -2000 }, { 4, 40, 100, INFINITY },  { 4, 5000, 100, 2000 },
+		{ 0, 40, 100, 2000, WB_CHEBY2_ORDER },     { 17, 40, 100, 2000, WB_CHEBY2_ORDER },
+		{ 4, 0, 100, 2000, WB_CHEBY2_ATTEN },      { 4, -3, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, NAN, 100, 2000, WB_CHEBY2_ATTEN },    { 4, INFINITY, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, 40, 0, 2000, WB_CHEBY2_STOPBAND },    { 4, 40, -5, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, 1000, 2000, WB_CHEBY2_STOPBAND }, { 4, 40, 1500, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, NAN, 2000, WB_CHEBY2_STOPBAND },  { 4, 40, 100, 0, WB_CHEBY2_RATE },
+		{ 4, 40, 100, -2000, WB_CHEBY2_RATE },     { 4, 40, 100, INFINITY, WB_CHEBY2_RATE },
+		{ 4, 5000, 100, 2000, WB_CHEBY2_ATTEN },   { 0, 0, 0, 0, WB_CHEBY2_ORDER },
+		{ 4, 0, 100, NAN, WB_CHEBY2_ATTEN },       { 4, 40, NAN, NAN, WB_CHEBY2_RATE },
 	};
 	for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
-		assert_non_null(wb_cheby2_invalid(bad[i].order, bad[i].as, bad[i].fc, bad[i].fs));
+		enum wb_cheby2_param param = 0;
+		const char *why = NULL;
+		assert_int_equal(wb_cheby2_check(bad[i].order, bad[i].as, bad[i].fc, bad[i].fs,
+		                                 &param, &why), -EINVAL);
+		assert_int_equal(param, bad[i].culprit);
+		assert_non_null(why);
+		assert_non_null(wb_cheby2_param_name(param));
 		errno = 0;
 		assert_null(wb_cheby2_new(bad[i].order, bad[i].as, bad[i].fc, bad[i].fs));
 		assert_int_equal(errno, EINVAL);
 	}
-	assert_null(wb_cheby2_invalid(16, 40, 100, 2000));
-	assert_null(wb_cheby2_invalid(1, 0.5, 999.9, 2000));
+	assert_int_equal(wb_cheby2_check(16, 40, 100, 2000, NULL, NULL), 0);
+	assert_int_equal(wb_cheby2_check(1, 0.5, 999.9, 2000, NULL, NULL), 0);
+	assert_string_equal(wb_cheby2_param_name(WB_CHEBY2_STOPBAND), "stopband_hz");
+	assert_null(wb_cheby2_param_name(0));
 	assert_null(wb_cheby2_free(NULL));
 }
 

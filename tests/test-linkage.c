@@ -43,7 +43,7 @@ static void assert_near(double x, double want, double tol, const char *what)
 static void test_table4_analyse(void **state)
 {
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error err;
+	wb_error err;
 
 	(void)state;
 	assert_int_equal(wb_linkage_analyse(&table4, &kin, &err), 0);
@@ -71,7 +71,7 @@ static void test_table4_design(void **state)
 {
 	struct wb_linkage l, far;
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error err;
+	wb_error err;
 
 	(void)state;
 	assert_int_equal(wb_linkage_design(3.48, 10, 1.282, 45, WB_LINKAGE_NEAR, &l,
@@ -151,7 +151,7 @@ static void test_round_trip(void **state)
 	for (unsigned i = 0; i < n; i++) {
 		struct wb_linkage l, back;
 		struct wb_linkage_kinematics kin;
-		wb_linkage_error err;
+		wb_error err;
 
 		random_linkage(&l);
 		assert_int_equal(wb_linkage_analyse(&l, &kin, &err), 0);
@@ -363,13 +363,13 @@ static void test_theta_k(void **state)
 static void expect_analyse_error(struct wb_linkage l, int want, const char *needle)
 {
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error err;
+	wb_error err;
 	memset(&kin, 0x5a, sizeof(kin));
 	struct wb_linkage_kinematics before = kin;
 
 	memset(&err, 0, sizeof(err));
 	int r = wb_linkage_analyse(&l, &kin, &err);
-	if (r != want || err.error != -want || !strstr(err.message, needle))
+	if (r != want || err.code != -want || !strstr(err.message, needle))
 		fail_msg("%g %g %g %g: returned %d (%s), expected %d with \"%s\"",
 		         l.crank_mm, l.coupler_mm, l.rocker_mm, l.frame_mm, r,
 		         err.message, want, needle);
@@ -406,7 +406,7 @@ static void test_analyse_errors(void **state)
 	                     "crank + rocker");
 
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error err;
+	wb_error err;
 	assert_int_equal(wb_linkage_analyse(NULL, &kin, &err), -EINVAL);
 	assert_int_equal(wb_linkage_analyse(&table4, NULL, &err), -EINVAL);
 }
@@ -422,7 +422,7 @@ static void test_change_point(void **state)
 	(void)state;
 	for (size_t i = 0; i < sizeof(l) / sizeof(l[0]); i++) {
 		struct wb_linkage_kinematics kin;
-		wb_linkage_error err;
+		wb_error err;
 		int r = wb_linkage_analyse(&l[i], &kin, &err);
 		if (r != 0)
 			fail_msg("change point %zu: %s", i, err.message);
@@ -441,13 +441,13 @@ static void expect_design_error(double a, double c, double k, double psi,
                                 const char *needle)
 {
 	struct wb_linkage l, before;
-	wb_linkage_error err;
+	wb_error err;
 
 	memset(&l, 0x5a, sizeof(l));
 	before = l;
 	memset(&err, 0, sizeof(err));
 	int r = wb_linkage_design(a, c, k, psi, br, &l, &err);
-	if (r != want || err.error != -want || !strstr(err.message, needle))
+	if (r != want || err.code != -want || !strstr(err.message, needle))
 		fail_msg("design %g %g %g %g: returned %d (%s), expected %d with \"%s\"",
 		         a, c, k, psi, r, err.message, want, needle);
 	assert_memory_equal(&l, &before, sizeof(l));
@@ -506,7 +506,7 @@ static void test_design_sweep(void **state)
 		enum wb_linkage_branch br = tu_int(0, 1);
 		struct wb_linkage l;
 		struct wb_linkage_kinematics kin;
-		wb_linkage_error err;
+		wb_error err;
 		memset(&err, 0, sizeof(err));
 		int r = wb_linkage_design(3.48, c, k, psi, br, &l, &err);
 		if (r < 0) {

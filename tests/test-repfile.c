@@ -63,7 +63,7 @@ static void test_csv_round_trip(void **state)
 		size_t n = tu_int(2, 5000);
 		double **ch = write_random("rt.csv", rates[k], n);
 		struct wb_repfile t;
-		wb_csv_error err;
+		wb_error err;
 		/* Loaded at its own rate: the very same doubles. */
 		assert_int_equal(wb_repfile_load(path_of("rt.csv"), rates[k], 0, &t, &err), 0);
 		assert_int_equal(t.n, n);
@@ -93,7 +93,7 @@ static void test_other_rates(void **state)
 		assert_int_equal(wb_repfile_write(f, fr, (const double *const *)ch, n), 0);
 		fclose(f);
 		struct wb_repfile t;
-		wb_csv_error err;
+		wb_error err;
 		assert_int_equal(wb_repfile_load(path_of("rate.csv"), target, 0, &t, &err), 0);
 		assert_true(t.resampled);
 		assert_int_equal(t.n, (size_t)llround(n * target / fr));
@@ -112,11 +112,11 @@ static void expect_bad(const char *text, size_t line, const char *what)
 {
 	FILE *f = fopen(path_of("bad.csv"), "w");
 	struct wb_repfile t;
-	wb_csv_error err;
+	wb_error err;
 	fputs(text, f);
 	fclose(f);
 	assert_int_equal(wb_repfile_load(path_of("bad.csv"), 2000, 0, &t, &err), -EBADMSG);
-	assert_int_equal(err.error, EBADMSG);
+	assert_int_equal(err.code, EBADMSG);
 	if (err.line != line || !strstr(err.message, what))
 		fail_msg("\"%s\": line %zu \"%s\", expected line %zu and \"%s\"", text, err.line,
 		         err.message, line, what);
@@ -160,7 +160,7 @@ static void test_trace_files(void **state)
 	double **ch = write_random("tr.csv", 2000, n);
 	double *frames = malloc(n * WB_REPFILE_CHANNELS * sizeof(double));
 	struct wb_repfile a, b;
-	wb_csv_error err;
+	wb_error err;
 
 	memset(chans, 0, sizeof(chans));
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
@@ -202,16 +202,26 @@ static void test_trace_files(void **state)
 }
 
 struct order {
+	const char *const *paths;
 	size_t seen[16], count;
 	size_t stop_at;
 };
 
-static int take(size_t i, struct wb_repfile *t, void *user)
+static int load(size_t i, struct wb_repfile *ret, wb_error *ret_err, void *user)
+{
+	const struct order *o = user;
+
+	return wb_repfile_load(o->paths[i], 2000, 0, ret, ret_err);
+}
+
+static int take(size_t i, struct wb_repfile *t, wb_error *ret_err, void *user)
 {
 	struct order *o = user;
 	o->seen[o->count++] = i;
 	wb_repfile_clear(t);
-	return i == o->stop_at ? -ECANCELED : 0;
+	if (i == o->stop_at)
+		return wb_error_set(ret_err, ECANCELED, NULL, 0, NULL, "stopped at %zu", i);
+	return 0;
 }
 
 static void test_load_all(void **state)
@@ -224,31 +234,30 @@ static void test_load_all(void **state)
 		paths[i] = strdup(path_of(names[i]));
 	}
 	for (unsigned threads = 1; threads <= 3; threads++) {
-		struct order o = { .stop_at = 99 };
-		size_t failed = 99;
-		wb_csv_error err;
-		assert_int_equal(wb_repfile_load_all(paths, 8, 2000, 0, threads, take, &o, &failed, &err), 0);
+		struct order o = { .paths = paths, .stop_at = 99 };
+		wb_error err;
+		assert_int_equal(wb_repfile_load_all(8, threads, load, take, &o, &err), 0);
 		assert_int_equal(o.count, 8);
 		for (size_t i = 0; i < 8; i++)
 			assert_int_equal(o.seen[i], i);
-		/* The consumer stops the run. */
-		o = (struct order){ .stop_at = 3 };
-		assert_int_equal(wb_repfile_load_all(paths, 8, 2000, 0, threads, take, &o, &failed, &err),
-		                 -ECANCELED);
-		assert_int_equal(failed, 3);
+		/* The consumer stops the run, and says why. */
+		o = (struct order){ .paths = paths, .stop_at = 3 };
+		assert_int_equal(wb_repfile_load_all(8, threads, load, take, &o, &err), -ECANCELED);
 		assert_int_equal(o.count, 4);
+		assert_string_equal(err.message, "stopped at 3");
 	}
-	/* A file that fails to load stops it there, in order. */
+	/* A file that fails to load stops it there, in order, named. */
 	const char *saved = paths[5];
-	paths[5] = path_of("missing.csv");
-	struct order o = { .stop_at = 99 };
-	size_t failed = 99;
-	wb_csv_error err;
-	assert_int_equal(wb_repfile_load_all(paths, 8, 2000, 0, 2, take, &o, &failed, &err), -ENOENT);
-	assert_int_equal(failed, 5);
+	char *missing = strdup(path_of("missing.csv"));
+	paths[5] = missing;
+	struct order o = { .paths = paths, .stop_at = 99 };
+	wb_error err;
+	assert_int_equal(wb_repfile_load_all(8, 2, load, take, &o, &err), -ENOENT);
 	assert_int_equal(o.count, 5);
-	assert_int_equal(err.error, ENOENT);
+	assert_int_equal(err.code, ENOENT);
+	assert_string_equal(err.file, missing);
 	paths[5] = saved;
+	free(missing);
 	for (int i = 0; i < 8; i++)
 		free((char *)paths[i]);
 }

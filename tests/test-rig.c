@@ -35,7 +35,7 @@
 
 /* ---- helpers ---------------------------------------------------------- */
 
-static wb_rig *parse(const char *text, wb_rig_error *err)
+static wb_rig *parse(const char *text, wb_error *err)
 {
 	return wb_rig_parse(text, strlen(text), "rig.ini", err);
 }
@@ -45,18 +45,18 @@ static wb_rig *parse(const char *text, wb_rig_error *err)
 static void expect_error_at(const char *text, size_t line, const char *key,
                             const char *needle, const char *file, int lineno)
 {
-	wb_rig_error err;
+	wb_error err;
 	memset(&err, 0, sizeof(err));
 	errno = 0;
 	wb_rig *r = parse(text, &err);
-	if (r || errno != EBADMSG || err.error != EBADMSG || err.line != line ||
-	    strcmp(err.key, key) != 0 || !strstr(err.message, needle) ||
+	if (r || errno != EBADMSG || err.code != EBADMSG || err.line != line ||
+	    strcmp(err.field, key) != 0 || !strstr(err.message, needle) ||
 	    strcmp(err.file, "rig.ini") != 0) {
 		char buf[600];
-		wb_rig_error_format(&err, buf, sizeof(buf));
+		wb_error_format(&err, buf, sizeof(buf));
 		print_error("%s:%d: input:\n%s\n-> %s (errno %d, line %zu, key \"%s\")\n"
 		            "expected line %zu, key \"%s\", message with \"%s\"\n", file,
-		            lineno, text, r ? "success" : buf, errno, err.line, err.key, line,
+		            lineno, text, r ? "success" : buf, errno, err.line, err.field, line,
 		            key, needle);
 		wb_rig_free(r);
 		fail();
@@ -68,13 +68,13 @@ static void expect_error_at(const char *text, size_t line, const char *key,
 
 static wb_rig *expect_ok_at(const char *text, const char *file, int lineno)
 {
-	wb_rig_error err;
+	wb_error err;
 	memset(&err, 0x5a, sizeof(err));
-	wb_rig_error before = err;
+	wb_error before = err;
 	wb_rig *r = parse(text, &err);
 	if (!r) {
 		char buf[600];
-		wb_rig_error_format(&err, buf, sizeof(buf));
+		wb_error_format(&err, buf, sizeof(buf));
 		print_error("%s:%d: input:\n%s\n-> %s\n", file, lineno, text, buf);
 		fail();
 	}
@@ -160,7 +160,7 @@ static void test_golden(void **state)
 {
 	const char *g = getenv("WB_GOLDEN");
 	char path[PATH_MAX + 16], dir[PATH_MAX], *real;
-	wb_rig_error err;
+	wb_error err;
 	size_t len;
 
 	(void)state;
@@ -171,7 +171,7 @@ static void test_golden(void **state)
 	wb_rig *r = wb_rig_read_file(path, &err);
 	if (!r) {
 		char buf[600];
-		wb_rig_error_format(&err, buf, sizeof(buf));
+		wb_error_format(&err, buf, sizeof(buf));
 		fail_msg("%s", buf);
 	}
 	/* What the file says, and defaults for the rest. */
@@ -219,8 +219,8 @@ static void test_golden(void **state)
 	/* The golden file names no source: only who acquires minds. */
 	memset(&err, 0, sizeof(err));
 	assert_int_equal(wb_rig_require_source(r, &err), -EBADMSG);
-	assert_int_equal(err.error, EBADMSG);
-	assert_string_equal(err.key, "daq.source");
+	assert_int_equal(err.code, EBADMSG);
+	assert_string_equal(err.field, "daq.source");
 	assert_int_equal(err.line, 0);
 	assert_string_equal(err.file, path);
 	assert_non_null(strstr(err.message, "comedi, sim or replay"));
@@ -256,7 +256,7 @@ static void test_defaults(void **state)
 		wb_rig_free(r);
 	}
 	/* NULL and zero bytes: an empty file */
-	wb_rig_error err;
+	wb_error err;
 	r = wb_rig_parse(NULL, 0, NULL, &err);
 	assert_non_null(r);
 	expect_defaults(r);
@@ -631,7 +631,7 @@ static void test_structure(void **state)
 	expect_error("[bogus]\n[run]\ngarbage\n", 1, "", "unknown section");
 	/* a NUL byte, a line too long */
 	static const char nul[] = "[run]\ntare_s = 1\0\n";
-	wb_rig_error err;
+	wb_error err;
 	assert_null(wb_rig_parse(nul, sizeof(nul) - 1, "rig.ini", &err));
 	assert_int_equal(err.line, 2);
 	assert_string_equal(err.message, "NUL byte in the line");
@@ -829,7 +829,7 @@ static void rm_rf(const char *path)
 static void test_paths(void **state)
 {
 	char path[PATH_MAX + 64], want[PATH_MAX * 2], cwd[PATH_MAX], *real;
-	wb_rig_error err;
+	wb_error err;
 	wb_rig *r;
 
 	(void)state;
@@ -904,7 +904,7 @@ static void test_paths(void **state)
 static void test_files(void **state)
 {
 	char path[PATH_MAX + 64], buf[600];
-	wb_rig_error err;
+	wb_error err;
 
 	(void)state;
 	assert_true(tmpdir[0] != '\0'); /* test_paths made it */
@@ -914,17 +914,17 @@ static void test_files(void **state)
 	errno = 0;
 	assert_null(wb_rig_read_file(path, &err));
 	assert_int_equal(errno, ENOENT);
-	assert_int_equal(err.error, ENOENT);
+	assert_int_equal(err.code, ENOENT);
 	assert_int_equal(err.line, 0);
-	assert_string_equal(err.key, "");
+	assert_string_equal(err.field, "");
 	assert_string_equal(err.file, path);
-	wb_rig_error_format(&err, buf, sizeof(buf));
+	wb_error_format(&err, buf, sizeof(buf));
 	char want[PATH_MAX + 128];
 	snprintf(want, sizeof(want), "%s: No such file or directory", path);
 	assert_string_equal(buf, want);
 
 	assert_null(wb_rig_read_file(tmpdir, &err));
-	assert_int_equal(err.error, EISDIR);
+	assert_int_equal(err.code, EISDIR);
 
 	snprintf(path, sizeof(path), "%s/big.ini", tmpdir);
 	size_t big = (1u << 20) + 1;
@@ -933,7 +933,7 @@ static void test_files(void **state)
 	memset(text, '\n', big);
 	write_file(path, text, big);
 	assert_null(wb_rig_read_file(path, &err));
-	assert_int_equal(err.error, EFBIG);
+	assert_int_equal(err.code, EFBIG);
 	/* exactly the limit is fine: empty lines */
 	write_file(path, text, big - 1);
 	wb_rig *r = wb_rig_read_file(path, &err);
@@ -943,7 +943,7 @@ static void test_files(void **state)
 	free(text);
 
 	assert_null(wb_rig_read_file(NULL, &err));
-	assert_int_equal(err.error, EINVAL);
+	assert_int_equal(err.code, EINVAL);
 
 	/* a bad file names itself in the error */
 	snprintf(path, sizeof(path), "%s/bad.ini", tmpdir);
@@ -951,19 +951,21 @@ static void test_files(void **state)
 	assert_null(wb_rig_read_file(path, NULL));
 	assert_int_equal(errno, EBADMSG);
 	assert_null(wb_rig_read_file(path, &err));
-	wb_rig_error_format(&err, buf, sizeof(buf));
+	wb_error_format(&err, buf, sizeof(buf));
 	snprintf(want, sizeof(want), "%s:4: run.tare_s: expected a number above 0 s, got \"-1\"",
 	         path);
 	assert_string_equal(buf, want);
 
 	/* the format without a key, and truncated */
 	memset(&err, 0, sizeof(err));
+	err.kind = WB_ERROR_INPUT;
+	err.code = EBADMSG;
 	snprintf(err.file, sizeof(err.file), "rig.ini");
 	err.line = 3;
 	snprintf(err.message, sizeof(err.message), "unknown section [x]");
-	wb_rig_error_format(&err, buf, sizeof(buf));
+	wb_error_format(&err, buf, sizeof(buf));
 	assert_string_equal(buf, "rig.ini:3: unknown section [x]");
-	assert_int_equal(wb_rig_error_format(&err, buf, 8), (int)strlen("rig.ini:3: unknown section [x]"));
+	assert_int_equal(wb_error_format(&err, buf, 8), (int)strlen("rig.ini:3: unknown section [x]"));
 	assert_string_equal(buf, "rig.ini");
 
 	/* long values are cut in messages */
@@ -1268,11 +1270,11 @@ static void test_round_trip(void **state)
 			len -= strlen(eol); /* no final line end */
 		assert_true(len < cap);
 
-		wb_rig_error err;
+		wb_error err;
 		wb_rig *got = wb_rig_parse(text, len, "rig.ini", &err);
 		if (!got) {
 			char buf[600];
-			wb_rig_error_format(&err, buf, sizeof(buf));
+			wb_error_format(&err, buf, sizeof(buf));
 			fail_msg("round %u: %s\n%.*s", round, buf, (int)len, text);
 		}
 		assert_int_equal(got->text_len, len);
@@ -1323,7 +1325,7 @@ static void test_round_trip(void **state)
 				text[at] = (char)tu_int(0, 255);
 			wb_rig *x = wb_rig_parse(text, len, "rig.ini", &err);
 			if (!x) {
-				assert_int_equal(err.error, EBADMSG);
+				assert_int_equal(err.code, EBADMSG);
 				assert_true(err.message[0] != '\0');
 				assert_true(err.line <= len + 1);
 			}

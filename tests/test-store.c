@@ -11,7 +11,8 @@
  * their states; repetitions; analyses never overwritten and the views;
  * transactions; compare on generated data against a model; two writer
  * processes and a reader at once; processes creating one database at
- * once; the trace folder's naming.
+ * once; the trace folder's naming; the errors (lib/basic/error.h): the
+ * file, code, kind and message of each, filled on failure only.
  *
  * Random data come from a seeded generator: WB_SEED=<n> repeats a run.
  * Files go to a mkdtemp() folder, removed at the end.
@@ -40,6 +41,7 @@
 #include <unistd.h>
 
 #include "config.h"
+#include "error.h"
 #include "sha256.h"
 #include "store.h"
 #include "testutil.h"
@@ -60,15 +62,97 @@ static const char *new_path(const char *what)
 	return b;
 }
 
+/* The error of the call just checked: tests pass &e where they look at it. */
+static wb_error e;
+
+/* Fills err with a pattern: a call that succeeds leaves it so. */
+static void poison(wb_error *err)
+{
+	memset(err, 0xa5, sizeof(*err));
+}
+
+static bool is_poisoned(const wb_error *err)
+{
+	wb_error p;
+
+	poison(&p);
+	return memcmp(err, &p, sizeof(p)) == 0;
+}
+
+/* The error as its one line, "file: message" (one of 4 static buffers). */
+static const char *line_of(const wb_error *err)
+{
+	static char bufs[4][1024];
+	static unsigned k;
+	char *b = bufs[k++ % 4];
+
+	wb_error_format(err, b, sizeof(bufs[0]));
+	return b;
+}
+
+/* The kind of a store error of this code: what wb_error_kind_of() says
+ * (a row that does not exist is bad input). */
+static enum wb_error_kind row_kind(int code)
+{
+	return wb_error_kind_of(code);
+}
+
+/*
+ * A call (its return r) failed with -code and said so in e: that code, its
+ * kind, no file (the errors about rows and values name none) and, when
+ * part is not NULL, part in the message. Then e is poisoned again, so the
+ * next check sees only what its own call filled.
+ */
+#define check_fail(r, code, part) check_fail_at((r), (code), (part), __FILE__, __LINE__)
+static void check_fail_at(int r, int code, const char *part, const char *file, int line)
+{
+	_assert_int_equal((LargestIntegralType)r, (LargestIntegralType)-code, file, line);
+	_assert_int_equal(e.code, code, file, line);
+	_assert_int_equal(e.kind, row_kind(code), file, line);
+	_assert_string_equal(e.file, "", file, line);
+	if (part && !strstr(e.message, part)) {
+		print_error("\"%s\" does not say \"%s\"\n", e.message, part);
+		_fail(file, line);
+	}
+	poison(&e);
+}
+
+/*
+ * An open failed: NULL, errno code, and e with that code, its kind (as
+ * wb_error_kind_of() says: a missing file is bad input), the
+ * file when path is not NULL, and part in the message. e poisoned again.
+ */
+#define check_open_fail(s, code, path, part) \
+	check_open_fail_at((s), (code), (path), (part), __FILE__, __LINE__)
+static void check_open_fail_at(wb_store *s, int code, const char *path, const char *part,
+                               const char *file, int line)
+{
+	int err = errno;
+
+	_assert_true(s == NULL, "s == NULL", file, line);
+	_assert_int_equal(err, code, file, line);
+	_assert_int_equal(e.code, code, file, line);
+	_assert_int_equal(e.kind, wb_error_kind_of(code), file, line);
+	if (path)
+		_assert_string_equal(e.file, path, file, line);
+	if (part && !strstr(e.message, part)) {
+		print_error("\"%s\" does not say \"%s\"\n", e.message, part);
+		_fail(file, line);
+	}
+	poison(&e);
+}
+
 static wb_store *open_new(const char *path)
 {
-	char *err = NULL;
-	wb_store *s = wb_store_open(path, WB_STORE_CREATE, &err);
+	wb_error err;
+	wb_store *s;
 
+	poison(&err);
+	s = wb_store_open(path, WB_STORE_CREATE, &err);
 	if (!s)
-		fprintf(stderr, "# open %s: %s\n", path, err ? err : "?");
+		fprintf(stderr, "# open %s: %s\n", path, line_of(&err));
 	assert_non_null(s);
-	assert_null(err);
+	assert_true(is_poisoned(&err));
 	return s;
 }
 
@@ -173,9 +257,9 @@ static struct basics add_basics(wb_store *s)
 
 	for (int i = 0; i < 6; i++)
 		cal.matrix[i][i] = 1.0 + i / 7.0;
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &b.wing), 0);
-	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &b.cal), 0);
-	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &b.rig), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &b.wing, NULL), 0);
+	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &b.cal, NULL), 0);
+	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &b.rig, NULL), 0);
 	return b;
 }
 
@@ -200,10 +284,11 @@ static struct wb_store_run run_template(int64_t wing, const struct basics *b, do
 static int64_t add_run(wb_store *s, const struct wb_store_run *run)
 {
 	int64_t id = 0;
-	int r = wb_store_run_add(s, run, &id);
+	wb_error err;
+	int r = wb_store_run_add(s, run, &id, &err);
 
 	if (r < 0)
-		fprintf(stderr, "# run_add: %s\n", wb_store_error(s));
+		fprintf(stderr, "# run_add: %s\n", line_of(&err));
 	assert_int_equal(r, 0);
 	assert_true(id > 0);
 	return id;
@@ -223,13 +308,14 @@ static void add_reps(wb_store *s, int64_t run, unsigned n)
 		char *rel = NULL;
 		char name[64];
 
-		assert_int_equal(wb_store_rep_trace_path(s, run, i, &rel, NULL), 0);
+		wb_error err;
+		assert_int_equal(wb_store_rep_trace_path(s, run, i, &rel, NULL, NULL), 0);
 		rep.trace_path = rel;
 		snprintf(name, sizeof(name), "run %" PRId64 " rep %u", run, i);
 		hex_of(name, rep.sha256_hex);
-		int r = wb_store_rep_add(s, run, &rep);
+		int r = wb_store_rep_add(s, run, &rep, &err);
 		if (r < 0)
-			fprintf(stderr, "# rep_add: %s\n", wb_store_error(s));
+			fprintf(stderr, "# rep_add: %s\n", line_of(&err));
 		assert_int_equal(r, 0);
 		free(rel);
 	}
@@ -238,16 +324,15 @@ static void add_reps(wb_store *s, int64_t run, unsigned n)
 static const struct wb_store_analysis default_settings = {
 	.is_default = true,
 	.filter_kind = "cheby2-zero-phase-cyclic",
-	.filter_order = 4,
-	.atten_db = 40,
-	.cutoff_mult = 8,
-	.stopband_hz = 160,
+	.filter = { .order = 4, .atten_db = 40, .cutoff_mult = 8 },
 	.padding = "cyclic",
 };
 
-static struct wb_store_result result_of(double mean_lift_n, double ci95_n)
+/* A result of the default settings at 20 Hz (its rep_mean_lift_n and
+ * reps still to be set). */
+static struct wb_result result_of(double mean_lift_n, double ci95_n)
 {
-	return (struct wb_store_result){
+	return (struct wb_result){
 		.mean_lift_n = mean_lift_n,
 		.peak_lift_n = 2 * mean_lift_n,
 		.min_lift_n = -mean_lift_n,
@@ -259,28 +344,35 @@ static struct wb_store_result result_of(double mean_lift_n, double ci95_n)
 		.power_loading_g_per_w = mean_lift_n * 1000 / 9.80665 / 1.5,
 		.cycles = 190,
 		.samples_per_cycle = 100,
+		.stopband_hz = 160,
 	};
 }
 
+/* Adds res with nreps mean lifts, res's mean + 0.001 i; not default:
+ * settings with a cut-off of 100 Hz. */
 static int64_t add_analysis(wb_store *s, int64_t run, bool is_default,
-                            const struct wb_store_result *res, unsigned nreps)
+                            const struct wb_result *res, unsigned nreps)
 {
 	struct wb_store_analysis a = default_settings;
+	struct wb_result in = *res;
 	double means[16];
 	int64_t id = 0;
+	wb_error err;
 	int r;
 
 	a.is_default = is_default;
 	if (!is_default) {
-		a.cutoff_mult = 0;
-		a.cutoff_hz = 100;
-		a.stopband_hz = 100;
+		a.filter.cutoff_mult = 0;
+		a.filter.cutoff_hz = 100;
+		in.stopband_hz = 100;
 	}
 	for (unsigned i = 0; i < nreps; i++)
 		means[i] = res->mean_lift_n + 0.001 * i;
-	r = wb_store_analysis_add(s, run, &a, res, means, nreps, &id);
+	in.rep_mean_lift_n = means;
+	in.reps = nreps;
+	r = wb_store_analysis_add(s, run, &a, &in, &id, &err);
 	if (r < 0)
-		fprintf(stderr, "# analysis_add: %s\n", wb_store_error(s));
+		fprintf(stderr, "# analysis_add: %s\n", line_of(&err));
 	assert_int_equal(r, 0);
 	assert_true(id > 0);
 	return id;
@@ -296,6 +388,7 @@ static int rm_entry(const char *path, const struct stat *st, int flag, struct FT
 static int group_setup(void **state)
 {
 	tu_seed();
+	poison(&e);
 	if (wb_store_schema_version() == 0) {
 		fprintf(stderr, "# this build has no migrations built in: lib/meson.build must "
 		        "generate store-migrations.h from schemas/*.sql (schemas/README.md)\n");
@@ -321,7 +414,6 @@ static void test_create_reopen(void **state)
 	char trace_dir[256];
 	struct basics b;
 	int64_t id;
-	char *err = NULL;
 	wb_store *s;
 
 	assert_true(wb_store_schema_version() >= 1);
@@ -330,7 +422,10 @@ static void test_create_reopen(void **state)
 	snprintf(trace_dir, sizeof(trace_dir), "%.*s.traces", (int)(strlen(path) - 3), path);
 	assert_string_equal(wb_store_trace_dir(s), trace_dir);
 	assert_true(is_dir(trace_dir));
-	assert_string_equal(wb_store_error(s), "");
+	/* Calls that succeed say nothing. */
+	assert_int_equal(wb_store_begin(s, &e), 0);
+	assert_int_equal(wb_store_rollback(s, &e), 0);
+	assert_true(is_poisoned(&e));
 	b = add_basics(s);
 	s = wb_store_close(s);
 	assert_null(s);
@@ -340,29 +435,31 @@ static void test_create_reopen(void **state)
 	assert_int_equal(raw_int(path, "PRAGMA application_id"), WB_STORE_APPLICATION_ID);
 
 	/* Again, without WB_STORE_CREATE: the same rows. */
-	s = wb_store_open(path, 0, &err);
+	s = wb_store_open(path, 0, &e);
 	assert_non_null(s);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &id), 0);
+	assert_true(is_poisoned(&e));
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &id, &e), 0);
 	assert_int_equal(id, b.wing);
 	wb_store_close(s);
 
 	/* Read-only: reads work, writes do not. */
-	s = wb_store_open(path, WB_STORE_READONLY, &err);
+	s = wb_store_open(path, WB_STORE_READONLY, &e);
 	assert_non_null(s);
 	struct wb_store_calibration cal;
-	assert_int_equal(wb_store_calibration_get(s, b.cal, &cal), 0);
+	assert_int_equal(wb_store_calibration_get(s, b.cal, &cal, &e), 0);
 	assert_string_equal(cal.serial, "FT90017");
 	wb_store_calibration_clear(&cal);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.9, 1.6, &id), -EROFS);
-	assert_non_null(strstr(wb_store_error(s), "read-only"));
-	assert_int_equal(wb_store_begin(s), -EROFS);
+	assert_true(is_poisoned(&e));
+	check_fail(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.9, 1.6, &id, &e), EROFS,
+	           "read-only");
+	check_fail(wb_store_begin(s, &e), EROFS, "read-only");
 	wb_store_close(s);
 
 	/* A relative path is made absolute. */
-	char cwd[4096], *rel_err = NULL;
+	char cwd[4096];
 	assert_non_null(getcwd(cwd, sizeof(cwd)));
 	assert_int_equal(chdir(tmpdir), 0);
-	s = wb_store_open("relative.db", WB_STORE_CREATE, &rel_err);
+	s = wb_store_open("relative.db", WB_STORE_CREATE, &e);
 	assert_int_equal(chdir(cwd), 0);
 	assert_non_null(s);
 	char expect[512];
@@ -388,8 +485,7 @@ static void test_pragmas(void **state)
 	 * repetition of a run that does not exist (no look-up before the
 	 * insert: the foreign key is what refuses it). */
 	hex_of("x", rep.sha256_hex);
-	assert_int_equal(wb_store_rep_add(s, 99, &rep), -ENOENT);
-	assert_non_null(strstr(wb_store_error(s), "no such run"));
+	check_fail(wb_store_rep_add(s, 99, &rep, &e), ENOENT, "no such run");
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM repetition"), 0);
 	wb_store_close(s);
 }
@@ -508,7 +604,6 @@ static void test_migrations(void **state)
 	const struct wb_store_migration *builtin;
 	struct wb_store_migration list[3];
 	const char *path = new_path("migrate.db");
-	char *err = NULL;
 	size_t n;
 	int64_t id, wing;
 	wb_store *s;
@@ -520,36 +615,32 @@ static void test_migrations(void **state)
 	list[2] = (struct wb_store_migration){ "003-test.sql", m3_lines };
 
 	/* A version-1 database with data. */
-	s = wb_store_open_with(path, WB_STORE_CREATE, list, 1, &err);
+	s = wb_store_open_with(path, WB_STORE_CREATE, list, 1, &e);
 	assert_non_null(s);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &wing), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &wing,
+	                                          &e), 0);
 	wb_store_close(s);
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), 1);
 
 	/* Read-only, an older database is refused: it cannot be migrated. */
-	s = wb_store_open_with(path, WB_STORE_READONLY, list, 3, &err);
-	assert_null(s);
-	assert_int_equal(errno, EROFS);
-	assert_non_null(strstr(err, "database version 1 is older than this wingbench (3)"));
-	free(err);
+	s = wb_store_open_with(path, WB_STORE_READONLY, list, 3, &e);
+	check_open_fail(s, EROFS, path, "database version 1 is older than this wingbench (3)");
 
 	/* A failing migration changes nothing: still version 1. */
 	struct wb_store_migration bad[2] = { list[0], { "002-bad.sql", bad_lines } };
-	s = wb_store_open_with(path, 0, bad, 2, &err);
-	assert_null(s);
-	assert_int_equal(errno, EINVAL);
-	assert_non_null(strstr(err, "002-bad.sql"));
-	free(err);
+	s = wb_store_open_with(path, 0, bad, 2, &e);
+	check_open_fail(s, EINVAL, path, "002-bad.sql");
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), 1);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM sqlite_master WHERE name = "
 	                         "'half_done'"), 0);
 
 	/* Opened by a build with versions 2 and 3: both applied, in order. */
-	s = wb_store_open_with(path, 0, list, 3, &err);
+	s = wb_store_open_with(path, 0, list, 3, &e);
 	if (!s)
-		fprintf(stderr, "# %s\n", err);
+		fprintf(stderr, "# %s\n", line_of(&e));
 	assert_non_null(s);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &id), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &id,
+	                                          NULL), 0);
 	assert_int_equal(id, wing);
 	wb_store_close(s);
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), 3);
@@ -559,41 +650,40 @@ static void test_migrations(void **state)
 	free(note);
 
 	/* Opened again: nothing applied twice. */
-	s = wb_store_open_with(path, 0, list, 3, &err);
+	s = wb_store_open_with(path, 0, list, 3, NULL);
 	assert_non_null(s);
 	wb_store_close(s);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM extra"), 1);
 
 	/* And the version-3 file is newer than a build with 1. */
-	s = wb_store_open_with(path, 0, list, 1, &err);
-	assert_null(s);
-	assert_int_equal(errno, EPROTONOSUPPORT);
-	free(err);
+	s = wb_store_open_with(path, 0, list, 1, &e);
+	check_open_fail(s, EPROTONOSUPPORT, path, "database version 3 is newer");
 }
 
 static void test_newer_refused(void **state)
 {
 	const char *path = new_path("newer.db");
-	char pragma[64], expect[160];
-	char *err = NULL;
+	char pragma[64], expect[400], message[160];
 	unsigned v = wb_store_schema_version();
+	wb_error got;
 	wb_store *s = open_new(path);
 
 	wb_store_close(s);
 	snprintf(pragma, sizeof(pragma), "PRAGMA user_version = %u", v + 1);
 	assert_int_equal(raw_exec(path, pragma), SQLITE_OK);
 
-	s = wb_store_open(path, 0, &err);
-	assert_null(s);
-	assert_int_equal(errno, EPROTONOSUPPORT);
-	snprintf(expect, sizeof(expect), "%s: database version %u is newer than this "
-	         "wingbench (%u): upgrade wingbench", path, v + 1, v);
-	assert_string_equal(err, expect);
-	free(err);
-	s = wb_store_open(path, WB_STORE_READONLY, &err);
-	assert_null(s);
-	assert_int_equal(errno, EPROTONOSUPPORT);
-	free(err);
+	s = wb_store_open(path, 0, &e);
+	got = e;
+	check_open_fail(s, EPROTONOSUPPORT, path, NULL);
+	snprintf(message, sizeof(message), "database version %u is newer than this "
+	         "wingbench (%u): upgrade wingbench", v + 1, v);
+	snprintf(expect, sizeof(expect), "%s: %s", path, message);
+	/* The path in the file, the rest in the message: the line as before. */
+	assert_string_equal(line_of(&got), expect);
+	assert_string_equal(got.message, message);
+	assert_true(wb_error_is_input(&got));
+	s = wb_store_open(path, WB_STORE_READONLY, &e);
+	check_open_fail(s, EPROTONOSUPPORT, path, message);
 	/* The file is left as it was. */
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), v + 1);
 }
@@ -603,23 +693,21 @@ static void test_missing_and_corrupt(void **state)
 	const char *missing = new_path("missing.db");
 	const char *junk = new_path("junk.db");
 	const char *foreign = new_path("foreign.db");
-	char *err = NULL, *before, *after;
+	char *before, *after, expect[256];
+	wb_error got;
 	size_t len_before, len_after;
 	uint8_t bytes[8192];
 	wb_store *s;
 	FILE *f;
 
 	/* A missing file, read-only or without WB_STORE_CREATE. */
-	s = wb_store_open(missing, WB_STORE_READONLY, &err);
-	assert_null(s);
-	assert_int_equal(errno, ENOENT);
-	assert_non_null(strstr(err, missing));
-	assert_non_null(strstr(err, "No such file"));
-	free(err);
-	s = wb_store_open(missing, WB_STORE_READONLY | WB_STORE_CREATE, &err);
-	assert_null(s);
-	assert_int_equal(errno, ENOENT);
-	free(err);
+	s = wb_store_open(missing, WB_STORE_READONLY, &e);
+	got = e;
+	check_open_fail(s, ENOENT, missing, "No such file");
+	snprintf(expect, sizeof(expect), "%s: No such file or directory", missing);
+	assert_string_equal(line_of(&got), expect);
+	s = wb_store_open(missing, WB_STORE_READONLY | WB_STORE_CREATE, &e);
+	check_open_fail(s, ENOENT, missing, NULL);
 	s = wb_store_open(missing, 0, NULL);
 	assert_null(s);
 	assert_int_equal(errno, ENOENT);
@@ -635,12 +723,12 @@ static void test_missing_and_corrupt(void **state)
 	before = slurp(junk, &len_before);
 	for (int pass = 0; pass < 3; pass++) {
 		unsigned flags = pass == 0 ? 0 : pass == 1 ? WB_STORE_CREATE : WB_STORE_READONLY;
-		s = wb_store_open(junk, flags, &err);
-		assert_null(s);
-		assert_int_equal(errno, EBADMSG);
-		assert_non_null(strstr(err, junk));
-		assert_non_null(strstr(err, "not a database"));
-		free(err);
+		s = wb_store_open(junk, flags, &e);
+		got = e;
+		check_open_fail(s, EBADMSG, junk, "not a database");
+		/* Bad input: the user named a file that is no database. */
+		assert_true(wb_error_is_input(&got));
+		assert_non_null(strstr(line_of(&got), junk));
 	}
 	after = slurp(junk, &len_after);
 	assert_int_equal(len_after, len_before);
@@ -654,32 +742,23 @@ static void test_missing_and_corrupt(void **state)
 	assert_non_null(f);
 	assert_int_equal(fwrite(bytes, 1, sizeof(bytes), f), sizeof(bytes));
 	fclose(f);
-	s = wb_store_open(junk, 0, &err);
-	assert_null(s);
-	assert_int_equal(errno, EBADMSG);
-	free(err);
+	s = wb_store_open(junk, 0, &e);
+	check_open_fail(s, EBADMSG, junk, NULL);
 
 	/* Another program's SQLite database. */
 	sqlite3 *db;
 	assert_int_equal(sqlite3_open(foreign, &db), SQLITE_OK);
 	assert_int_equal(sqlite3_exec(db, "CREATE TABLE photos (x)", NULL, NULL, NULL), SQLITE_OK);
 	sqlite3_close(db);
-	s = wb_store_open(foreign, 0, &err);
-	assert_null(s);
-	assert_int_equal(errno, EBADMSG);
-	assert_non_null(strstr(err, "not a wingbench database"));
-	free(err);
+	s = wb_store_open(foreign, 0, &e);
+	check_open_fail(s, EBADMSG, foreign, "not a wingbench database");
 
 	/* Paths that cannot be databases. */
-	s = wb_store_open(":memory:", WB_STORE_CREATE, &err);
-	assert_null(s);
-	assert_int_equal(errno, EINVAL);
-	free(err);
-	s = wb_store_open(new_path("x.traces"), WB_STORE_CREATE, &err);
-	assert_null(s);
-	assert_int_equal(errno, EINVAL);
-	assert_non_null(strstr(err, ".traces"));
-	free(err);
+	s = wb_store_open(":memory:", WB_STORE_CREATE, &e);
+	check_open_fail(s, EINVAL, NULL, "invalid database path");
+	const char *traces = new_path("x.traces");
+	s = wb_store_open(traces, WB_STORE_CREATE, &e);
+	check_open_fail(s, EINVAL, traces, ".traces");
 }
 
 static void test_trace_dir(void **state)
@@ -703,7 +782,8 @@ static void test_trace_dir(void **state)
 		assert_string_equal(wb_store_trace_dir(s), expect);
 		assert_true(is_dir(expect));
 		if (i == 0) {
-			assert_int_equal(wb_store_rep_trace_path(s, 42, 3, &rel, &abs), 0);
+			assert_int_equal(wb_store_rep_trace_path(s, 42, 3, &rel, &abs, &e), 0);
+			assert_true(is_poisoned(&e));
 			assert_string_equal(rel, "run-000042/rep-03.wbt");
 			snprintf(expect, sizeof(expect), "%s/a.traces/run-000042/rep-03.wbt", tmpdir);
 			assert_string_equal(abs, expect);
@@ -711,9 +791,11 @@ static void test_trace_dir(void **state)
 			assert_true(is_dir(expect));
 			free(rel);
 			free(abs);
-			assert_int_equal(wb_store_rep_trace_path(s, 42, 4, NULL, NULL), 0);
-			assert_int_equal(wb_store_rep_trace_path(s, 0, 1, &rel, NULL), -EINVAL);
-			assert_int_equal(wb_store_rep_trace_path(s, 1, 0, &rel, NULL), -EINVAL);
+			assert_int_equal(wb_store_rep_trace_path(s, 42, 4, NULL, NULL, NULL), 0);
+			check_fail(wb_store_rep_trace_path(s, 0, 1, &rel, NULL, &e), EINVAL,
+			           "trace path: run 0");
+			check_fail(wb_store_rep_trace_path(s, 1, 0, &rel, NULL, &e), EINVAL,
+			           "repetition 0");
 		}
 		wb_store_close(s);
 	}
@@ -768,43 +850,53 @@ static void test_parts(void **state)
 	char hex[WB_SHA256_HEX_SIZE], *text = NULL;
 
 	/* Wings: the same is found again; an unknown mass is its own. */
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &w1), 0);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &w2), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &w1, &e), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, 1.55, &w2, &e), 0);
 	assert_int_equal(w1, w2);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, (double)NAN, &w3), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, (double)NAN, &w3, &e),
+	                 0);
 	assert_int_not_equal(w3, w1);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, (double)NAN, &w4), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, (double)NAN, &w4, &e),
+	                 0);
 	assert_int_equal(w4, w3);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.8, 0.5, 1.55, &w4), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.8, 0.5, 1.55, &w4, &e), 0);
 	assert_int_not_equal(w4, w1);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing9935", 0.5, 0.8, 1.55, &keep), -EINVAL);
-	assert_non_null(strstr(wb_store_error(s), "Wing9935"));
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0, 0.8, 1.55, &keep), -EINVAL);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, (double)INFINITY, 1.55,
-	                                          &keep), -EINVAL);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, -1, &keep), -EINVAL);
+	assert_true(is_poisoned(&e));
+	check_fail(wb_store_wing_get_or_add(s, "Wing9935", 0.5, 0.8, 1.55, &keep, &e), EINVAL,
+	           "Wing9935");
+	check_fail(wb_store_wing_get_or_add(s, "Wing8235", 0, 0.8, 1.55, &keep, &e), EINVAL,
+	           "vein diameters");
+	check_fail(wb_store_wing_get_or_add(s, "Wing8235", 0.5, (double)INFINITY, 1.55, &keep, &e),
+	           EINVAL, "vein diameters");
+	check_fail(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, -1, &keep, &e), EINVAL,
+	           "wing mass");
 	assert_int_equal(keep, 12345);
 
 	/* Mechanisms: Table 4, derived figures from lib/linkage. */
-	assert_int_equal(wb_store_mechanism_get_or_add(s, &table4, &m1), 0);
-	assert_int_equal(wb_store_mechanism_get_or_add(s, &table4, &m2), 0);
+	assert_int_equal(wb_store_mechanism_get_or_add(s, &table4, &m1, &e), 0);
+	assert_int_equal(wb_store_mechanism_get_or_add(s, &table4, &m2, &e), 0);
 	assert_int_equal(m1, m2);
-	assert_int_equal(wb_store_mechanism_get(s, m1, &mech), 0);
+	assert_int_equal(wb_store_mechanism_get(s, m1, &mech, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_true(mech.rods.coupler_mm == 8.96 && mech.rods.frame_mm == 10.04);
 	assert_true(fabs(mech.k - 1.282) < 0.002);
 	assert_true(fabs(mech.swing_deg - 45) < 0.5);
 	assert_true(fabs(mech.gamma_min_deg - 40.0) < 0.5);
-	assert_int_not_equal(wb_store_mechanism_get_or_add(s, &bad, &keep), 0);
+	int r = wb_store_mechanism_get_or_add(s, &bad, &keep, &e);
+	assert_int_not_equal(r, 0);
+	/* Not a crank-rocker: the linkage's own error (EINVAL or EDOM), bad input. */
+	check_fail(r, -r, "mechanism: ");
 	assert_int_equal(keep, 12345);
-	assert_int_equal(wb_store_mechanism_get(s, 999, &mech), -ENOENT);
+	check_fail(wb_store_mechanism_get(s, 999, &mech, &e), ENOENT, "mechanism 999: no such mechanism");
 
 	/* Calibrations: keyed by the file's SHA-256; the matrix bit for bit. */
 	for (int i = 0; i < 36; i++)
 		cal.matrix[i / 6][i % 6] = tu_gauss() * pow(10, tu_uniform(-8, 8));
-	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &c1), 0);
-	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &c2), 0);
+	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &c1, &e), 0);
+	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &c2, &e), 0);
 	assert_int_equal(c1, c2);
-	assert_int_equal(wb_store_calibration_get(s, c1, &back), 0);
+	assert_int_equal(wb_store_calibration_get(s, c1, &back, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_memory_equal(back.matrix, cal.matrix, sizeof(cal.matrix));
 	hex_of(cal_text, hex);
 	assert_string_equal(back.sha256_hex, hex);
@@ -812,25 +904,28 @@ static void test_parts(void **state)
 	assert_string_equal(back.torque_units, "N-mm");
 	wb_store_calibration_clear(&back);
 	cal.matrix[2][3] = (double)NAN;
-	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &keep), -EINVAL);
+	check_fail(wb_store_calibration_get_or_add(s, &cal, &keep, &e), EINVAL,
+	           "matrix element [2][3]");
 	cal.matrix[2][3] = 0;
 	cal.serial = "";
-	assert_int_equal(wb_store_calibration_get_or_add(s, &cal, &keep), -EINVAL);
-	assert_int_equal(wb_store_calibration_get(s, 999, &back), -ENOENT);
+	check_fail(wb_store_calibration_get_or_add(s, &cal, &keep, &e), EINVAL, "must not be empty");
+	check_fail(wb_store_calibration_get(s, 999, &back, &e), ENOENT, "calibration 999: no such calibration");
 
 	/* Rigs: keyed by their contents' SHA-256. */
-	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &r1), 0);
-	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &r2), 0);
+	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &r1, &e), 0);
+	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &r2, &e), 0);
 	assert_int_equal(r1, r2);
-	assert_int_equal(wb_store_rig_get_or_add(s, "[daq]\nrate_hz = 4000\n", &r3), 0);
+	assert_int_equal(wb_store_rig_get_or_add(s, "[daq]\nrate_hz = 4000\n", &r3, &e), 0);
 	assert_int_not_equal(r3, r1);
-	assert_int_equal(wb_store_rig_get(s, r1, &text, hex), 0);
+	assert_int_equal(wb_store_rig_get(s, r1, &text, hex, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_string_equal(text, rig_text);
 	free(text);
 	char hex2[WB_SHA256_HEX_SIZE];
 	hex_of(rig_text, hex2);
 	assert_string_equal(hex, hex2);
-	assert_int_equal(wb_store_rig_get(s, 999, &text, NULL), -ENOENT);
+	check_fail(wb_store_rig_get(s, 999, &text, NULL, &e), ENOENT, "rig configuration 999: no such rig configuration");
+	check_fail(wb_store_rig_get_or_add(s, NULL, &keep, &e), EINVAL, "rig: no contents");
 	wb_store_close(s);
 }
 
@@ -871,35 +966,34 @@ static void test_runs(void **state)
 	/* Bad values, missing parents. */
 	struct wb_store_run bad = run;
 	bad.freq_hz = 0;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -EINVAL);
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), EINVAL, "frequency 0 Hz");
 	bad = run;
 	bad.amplitude_deg = 180;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -EINVAL);
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), EINVAL, "amplitude 180 deg");
 	bad = run;
 	bad.k = 0.9;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -EINVAL);
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), EINVAL, "k 0.9");
 	bad = run;
 	bad.reps_planned = 0;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -EINVAL);
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), EINVAL, "0 repetitions planned");
 	bad = run;
 	bad.state = WB_STORE_RUN_FAILED;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -EINVAL);
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), EINVAL, "needs a reason");
 	bad = run;
 	bad.wing_id = 999;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -ENOENT);
-	assert_non_null(strstr(wb_store_error(s), "no wing 999"));
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), ENOENT, "no wing 999");
 	bad = run;
 	bad.mechanism_id = 5;
-	assert_int_equal(wb_store_run_add(s, &bad, &keep), -ENOENT);
-	assert_non_null(strstr(wb_store_error(s), "no mechanism 5"));
+	check_fail(wb_store_run_add(s, &bad, &keep, &e), ENOENT, "no mechanism 5");
 	assert_int_equal(keep, 777);
 
 	/* A queued run as the daemon makes it, and its life. */
-	assert_int_equal(wb_store_mechanism_get_or_add(s, &table4, &run.mechanism_id), 0);
+	assert_int_equal(wb_store_mechanism_get_or_add(s, &table4, &run.mechanism_id, NULL), 0);
 	run.state = WB_STORE_RUN_QUEUED;
 	run.measure_s = (double)NAN;
 	id = add_run(s, &run);
-	assert_int_equal(wb_store_run_get(s, id, &back), 0);
+	assert_int_equal(wb_store_run_get(s, id, &back, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_int_equal(back.id, id);
 	assert_int_equal(back.state, WB_STORE_RUN_QUEUED);
 	assert_string_equal(back.layout, "Wing8235");
@@ -915,58 +1009,68 @@ static void test_runs(void **state)
 	assert_int_equal(back.started_at_ns, 0);
 	wb_store_run_clear(&back);
 
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_DONE, NULL), -EPERM);
-	assert_non_null(strstr(wb_store_error(s), "is queued"));
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_RUNNING, NULL), 0);
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_QUEUED, NULL), -EPERM);
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, NULL), -EINVAL);
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, "stop pressed"), 0);
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_RUNNING, NULL), -EPERM);
-	assert_int_equal(wb_store_run_set_state(s, 999, WB_STORE_RUN_RUNNING, NULL), -ENOENT);
-	assert_int_equal(wb_store_run_set_state(s, id, (enum wb_store_run_state)17, NULL), -EINVAL);
-	assert_int_equal(wb_store_run_get(s, id, &back), 0);
+	check_fail(wb_store_run_set_state(s, id, WB_STORE_RUN_DONE, NULL, &e), EPERM, "is queued");
+	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_RUNNING, NULL, &e), 0);
+	assert_true(is_poisoned(&e));
+	check_fail(wb_store_run_set_state(s, id, WB_STORE_RUN_QUEUED, NULL, &e), EPERM,
+	           "is running: it cannot become queued");
+	check_fail(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, NULL, &e), EINVAL,
+	           "needs a reason");
+	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, "stop pressed", &e), 0);
+	check_fail(wb_store_run_set_state(s, id, WB_STORE_RUN_RUNNING, NULL, &e), EPERM,
+	           "is aborted");
+	check_fail(wb_store_run_set_state(s, 999, WB_STORE_RUN_RUNNING, NULL, &e), ENOENT,
+	           "run 999: no such run");
+	check_fail(wb_store_run_set_state(s, id, (enum wb_store_run_state)17, NULL, &e), EINVAL,
+	           "unknown state 17");
+	assert_int_equal(wb_store_run_get(s, id, &back, NULL), 0);
 	assert_int_equal(back.state, WB_STORE_RUN_ABORTED);
 	assert_string_equal(back.state_reason, "stop pressed");
 	assert_true(back.started_at_ns > 0 && back.ended_at_ns >= back.started_at_ns);
 	wb_store_run_clear(&back);
-	assert_int_equal(wb_store_run_get(s, 999, &back), -ENOENT);
+	check_fail(wb_store_run_get(s, 999, &back, &e), ENOENT, "run 999: no such run");
 
 	/* Listing with filters. */
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 1.0, (double)NAN, &wing2), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 1.0, (double)NAN, &wing2,
+	                                          NULL), 0);
 	run = run_template(b.wing, &b, 20 * (1 + 5e-7));
 	id2 = add_run(s, &run);
 	run = run_template(wing2, &b, 12);
 	id3 = add_run(s, &run);
-	assert_int_equal(wb_store_runs_list(s, NULL, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, NULL, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 3);
 	assert_true(acc.ids[0] == id && acc.ids[1] == id2 && acc.ids[2] == id3);
 	acc.n = 0;
 	filter.layout = "Wing8235";
-	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 2);
 	acc.n = 0;
 	filter.states = 1u << WB_STORE_RUN_DONE;
-	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 1);
 	assert_int_equal(acc.ids[0], id2);
 	acc.n = 0;
 	filter = (struct wb_store_run_filter){ .freq_hz = 20 };
-	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 2);
 	acc.n = 0;
 	filter = (struct wb_store_run_filter){ .freq_hz = 20 * (1 + 3e-6) };
-	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 0);
 	filter = (struct wb_store_run_filter){ .inner_mm = 0.5, .outer_mm = 1.0 };
-	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 1);
 	assert_int_equal(acc.ids[0], id3);
 	acc.n = 0;
 	filter = (struct wb_store_run_filter){ .amplitude_deg = 45, .k = 1.282, .outer_mm = 0.8 };
-	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc), 0);
+	assert_int_equal(wb_store_runs_list(s, &filter, list_cb, &acc, &e), 0);
 	assert_int_equal(acc.n, 2);
-	assert_int_equal(wb_store_runs_list(s, NULL, list_stop, &calls), -ECANCELED);
+	assert_true(is_poisoned(&e));
+	/* The callback's stop, with its code. */
+	check_fail(wb_store_runs_list(s, NULL, list_stop, &calls, &e), ECANCELED,
+	           "stopped by the callback");
 	assert_int_equal(calls, 1);
+	check_fail(wb_store_runs_list(s, NULL, NULL, NULL, &e), EINVAL, "no callback");
 
 	/* State names. */
 	enum wb_store_run_state st;
@@ -994,7 +1098,8 @@ static void test_reps(void **state)
 	id = add_run(s, &run);
 	empty = add_run(s, &run);
 	add_reps(s, id, 3);
-	assert_int_equal(wb_store_reps_get(s, id, &reps, &n), 0);
+	assert_int_equal(wb_store_reps_get(s, id, &reps, &n, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_int_equal(n, 3);
 	for (unsigned i = 0; i < 3; i++) {
 		char name[64], hex[WB_SHA256_HEX_SIZE], want[64];
@@ -1013,13 +1118,13 @@ static void test_reps(void **state)
 	}
 	reps = wb_store_reps_free(reps, n);
 	assert_null(reps);
-	assert_int_equal(wb_store_reps_get(s, empty, &reps, &n), 0);
+	assert_int_equal(wb_store_reps_get(s, empty, &reps, &n, NULL), 0);
 	assert_int_equal(n, 0);
 	wb_store_reps_free(reps, n);
-	assert_int_equal(wb_store_reps_get(s, 999, &reps, &n), -ENOENT);
+	check_fail(wb_store_reps_get(s, 999, &reps, &n, &e), ENOENT, "run 999: no such run");
 
 	struct wb_store_run back;
-	assert_int_equal(wb_store_run_get(s, id, &back), 0);
+	assert_int_equal(wb_store_run_get(s, id, &back, NULL), 0);
 	assert_int_equal(back.reps_recorded, 3);
 	wb_store_run_clear(&back);
 
@@ -1028,15 +1133,14 @@ static void test_reps(void **state)
 	hex_of("again", rep.sha256_hex);
 	rep.trace_path = "run-x/rep-01.wbt";
 	rep.source_name = "rep01.csv";
-	assert_int_equal(wb_store_rep_add(s, id, &rep), -EEXIST);
+	check_fail(wb_store_rep_add(s, id, &rep, &e), EEXIST, "repetition 1: ");
 	rep.rep = 4;
-	assert_int_equal(wb_store_rep_add(s, id, &rep), -EINVAL);
-	assert_non_null(strstr(wb_store_error(s), "3 planned"));
+	check_fail(wb_store_rep_add(s, id, &rep, &e), EINVAL, "3 planned");
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM repetition"), 3);
 	rep.rep = 1;
-	assert_int_equal(wb_store_rep_trace_path(s, id, 1, &rel, NULL), 0);
+	assert_int_equal(wb_store_rep_trace_path(s, id, 1, &rel, NULL, NULL), 0);
 	rep.trace_path = rel;
-	assert_int_equal(wb_store_rep_add(s, empty, &rep), -EEXIST);
+	check_fail(wb_store_rep_add(s, empty, &rep, &e), EEXIST, "UNIQUE");
 	free(rel);
 	static const char *const bad_paths[] = {
 		"", "/abs/rep.wbt", "../rep.wbt", "run/../rep.wbt", "./rep.wbt", "run//rep.wbt",
@@ -1044,23 +1148,24 @@ static void test_reps(void **state)
 	};
 	for (size_t i = 0; i < sizeof(bad_paths) / sizeof(bad_paths[0]); i++) {
 		rep.trace_path = bad_paths[i];
-		assert_int_equal(wb_store_rep_add(s, empty, &rep), -EINVAL);
+		check_fail(wb_store_rep_add(s, empty, &rep, &e), EINVAL, "trace path");
 	}
 	rep.trace_path = "elsewhere/rep-01.wbt";
 	rep.sha256_hex[3] = 'G';
-	assert_int_equal(wb_store_rep_add(s, empty, &rep), -EINVAL);
+	check_fail(wb_store_rep_add(s, empty, &rep, &e), EINVAL, "SHA-256");
 	hex_of("ok", rep.sha256_hex);
 	rep.sha256_hex[3] = 'A';
-	assert_int_equal(wb_store_rep_add(s, empty, &rep), -EINVAL);
+	check_fail(wb_store_rep_add(s, empty, &rep, &e), EINVAL, "SHA-256");
 	hex_of("ok", rep.sha256_hex);
 	rep.bias_v[2] = (double)INFINITY;
-	assert_int_equal(wb_store_rep_add(s, empty, &rep), -EINVAL);
+	check_fail(wb_store_rep_add(s, empty, &rep, &e), EINVAL, "bias of SG2");
 	rep.bias_v[2] = 0;
 	rep.measured_freq_hz = -1;
-	assert_int_equal(wb_store_rep_add(s, empty, &rep), -EINVAL);
+	check_fail(wb_store_rep_add(s, empty, &rep, &e), EINVAL, "measured frequency -1 Hz");
 	rep.measured_freq_hz = 0; /* no whole cycle: stored as unknown */
-	assert_int_equal(wb_store_rep_add(s, empty, &rep), 0);
-	assert_int_equal(wb_store_reps_get(s, empty, &reps, &n), 0);
+	assert_int_equal(wb_store_rep_add(s, empty, &rep, &e), 0);
+	assert_true(is_poisoned(&e));
+	assert_int_equal(wb_store_reps_get(s, empty, &reps, &n, NULL), 0);
 	assert_int_equal(n, 1);
 	assert_true(isnan(reps[0].measured_freq_hz));
 	assert_string_equal(reps[0].source_name, "rep01.csv");
@@ -1079,8 +1184,8 @@ static void test_analyses(void **state)
 	wb_store *s = open_new(path);
 	struct basics b = add_basics(s);
 	struct wb_store_run run = run_template(b.wing, &b, 20);
-	struct wb_store_result r1 = result_of(0.25, 0.01), r2 = result_of(0.26, (double)NAN),
-	                       r3 = result_of(0.30, 0.02);
+	struct wb_result r1 = result_of(0.25, 0.01), r2 = result_of(0.26, (double)NAN),
+	                 r3 = result_of(0.30, 0.02);
 	struct wb_store_analysis_record rec;
 	struct wb_store_analysis a = default_settings;
 	double means[3] = { 0.24, 0.25, 0.26 };
@@ -1089,10 +1194,8 @@ static void test_analyses(void **state)
 
 	id = add_run(s, &run);
 	add_reps(s, id, 3);
-	assert_int_equal(wb_store_analysis_newest(s, id, false, &rec), -ENOENT);
-	assert_non_null(strstr(wb_store_error(s), "has no analysis"));
-	assert_int_equal(wb_store_analysis_newest(s, 999, false, &rec), -ENOENT);
-	assert_non_null(strstr(wb_store_error(s), "no run 999"));
+	check_fail(wb_store_analysis_newest(s, id, false, &rec, &e), ENOENT, "has no analysis");
+	check_fail(wb_store_analysis_newest(s, 999, false, &rec, &e), ENOENT, "run 999: no such run");
 
 	a1 = add_analysis(s, id, true, &r1, 3);
 	a2 = add_analysis(s, id, true, &r2, 3);
@@ -1102,16 +1205,17 @@ static void test_analyses(void **state)
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM analysis_rep"), 9);
 
 	/* The newest default one, and the newest of all. */
-	assert_int_equal(wb_store_analysis_newest(s, id, true, &rec), 0);
+	assert_int_equal(wb_store_analysis_newest(s, id, true, &rec, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_int_equal(rec.id, a2);
 	assert_int_equal(rec.run_id, id);
 	assert_true(rec.settings.is_default);
 	assert_string_equal(rec.settings.filter_kind, "cheby2-zero-phase-cyclic");
 	assert_string_equal(rec.settings.padding, "cyclic");
 	assert_string_equal(rec.settings.software_version, WB_VERSION);
-	assert_int_equal(rec.settings.filter_order, 4);
-	assert_true(rec.settings.cutoff_mult == 8 && rec.settings.cutoff_hz == 0);
-	assert_true(rec.settings.atten_db == 40 && rec.settings.stopband_hz == 160);
+	assert_int_equal(rec.settings.filter.order, 4);
+	assert_true(rec.settings.filter.cutoff_mult == 8 && rec.settings.filter.cutoff_hz == 0);
+	assert_true(rec.settings.filter.atten_db == 40 && rec.result.stopband_hz == 160);
 	assert_true(rec.settings.analysed_at_ns > 0);
 	assert_true(rec.result.mean_lift_n == 0.26 && isnan(rec.result.ci95_n) &&
 	            isnan(rec.result.rep_sd_n));
@@ -1123,19 +1227,21 @@ static void test_analyses(void **state)
 	            rec.result.power_loading_g_per_w == r2.power_loading_g_per_w);
 	assert_int_equal(rec.result.cycles, 190);
 	assert_int_equal(rec.result.samples_per_cycle, 100);
-	assert_int_equal(rec.nreps, 3);
+	assert_int_equal(rec.result.reps, 3);
 	for (unsigned i = 0; i < 3; i++)
-		assert_true(rec.rep_mean_lift_n[i] == 0.26 + 0.001 * i);
+		assert_true(rec.result.rep_mean_lift_n[i] == 0.26 + 0.001 * i);
 	wb_store_analysis_record_clear(&rec);
-	assert_int_equal(wb_store_analysis_newest(s, id, false, &rec), 0);
+	assert_int_equal(wb_store_analysis_newest(s, id, false, &rec, NULL), 0);
 	assert_int_equal(rec.id, a3);
 	assert_false(rec.settings.is_default);
-	assert_true(rec.settings.cutoff_hz == 100 && rec.settings.cutoff_mult == 0);
+	assert_true(rec.settings.filter.cutoff_hz == 100 && rec.settings.filter.cutoff_mult == 0);
+	assert_true(rec.result.stopband_hz == 100);
 	wb_store_analysis_record_clear(&rec);
-	assert_int_equal(wb_store_analysis_get(s, a1, &rec), 0);
+	assert_int_equal(wb_store_analysis_get(s, a1, &rec, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_true(rec.result.mean_lift_n == 0.25 && rec.result.ci95_n == 0.01);
 	wb_store_analysis_record_clear(&rec);
-	assert_int_equal(wb_store_analysis_get(s, 999, &rec), -ENOENT);
+	check_fail(wb_store_analysis_get(s, 999, &rec, &e), ENOENT, "analysis 999: no such analysis");
 
 	/* The views agree. */
 	snprintf(sql, sizeof(sql), "SELECT id FROM run_default_analysis WHERE run_id = %" PRId64,
@@ -1147,41 +1253,61 @@ static void test_analyses(void **state)
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM run_default_analysis"), 1);
 
 	/* Refused: wrong repetition count, both or no cutoff, bad results. */
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &r1, means, 2, &keep), -EINVAL);
-	assert_non_null(strstr(wb_store_error(s), "3 repetitions recorded"));
-	a.cutoff_hz = 50;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &r1, means, 3, &keep), -EINVAL);
-	a.cutoff_mult = 0;
-	a.cutoff_hz = 0;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &r1, means, 3, &keep), -EINVAL);
+	struct wb_result in = r1;
+	in.rep_mean_lift_n = means;
+	in.reps = 2;
+	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL,
+	           "3 repetitions recorded");
+	in.reps = 3;
+	a.filter.cutoff_hz = 50;
+	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL,
+	           "either cutoff_mult or cutoff_hz");
+	a.filter.cutoff_mult = 0;
+	a.filter.cutoff_hz = 0;
+	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL,
+	           "either cutoff_mult or cutoff_hz");
 	a = default_settings;
-	a.filter_order = 0;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &r1, means, 3, &keep), -EINVAL);
+	a.filter.order = 0;
+	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL, "filter order 0");
 	a = default_settings;
 	a.filter_kind = "";
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &r1, means, 3, &keep), -EINVAL);
+	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL,
+	           "filter kind and padding");
 	a = default_settings;
-	struct wb_store_result bad = r1;
+	struct wb_result bad = in;
 	bad.mean_lift_n = (double)NAN;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &bad, means, 3, &keep), -EINVAL);
-	bad = r1;
+	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL,
+	           "mean, peak and minimum lift");
+	bad = in;
 	bad.lift_per_watt = (double)INFINITY;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &bad, means, 3, &keep), -EINVAL);
-	bad = r1;
+	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL, "power figures");
+	bad = in;
 	bad.cycles = 0;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &bad, means, 3, &keep), -EINVAL);
+	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL,
+	           "0 cycles of 100 samples");
+	bad = in;
+	bad.stopband_hz = 0;
+	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL, "stop-band edge 0 Hz");
+	bad = in;
+	bad.rep_mean_lift_n = NULL;
+	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL,
+	           "no per-repetition mean lift");
+	check_fail(wb_store_analysis_add(s, id, &a, NULL, &keep, &e), EINVAL,
+	           "no settings or results");
 	means[1] = (double)NAN;
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &r1, means, 3, &keep), -EINVAL);
+	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL,
+	           "mean lift of repetition 2");
 	means[1] = 0.25;
-	assert_int_equal(wb_store_analysis_add(s, 999, &a, &r1, means, 3, &keep), -ENOENT);
+	check_fail(wb_store_analysis_add(s, 999, &a, &in, &keep, &e), ENOENT, "run 999: no such run");
 	assert_int_equal(keep, 31);
 	/* An undefined power figure is fine. */
-	bad = r1;
+	bad = in;
 	bad.mean_power_w = bad.energy_per_cycle_j = bad.lift_per_watt =
 		bad.power_loading_g_per_w = (double)NAN;
 	a.software_version = "wingbench 9.9";
-	assert_int_equal(wb_store_analysis_add(s, id, &a, &bad, means, 3, &keep), 0);
-	assert_int_equal(wb_store_analysis_get(s, keep, &rec), 0);
+	assert_int_equal(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), 0);
+	assert_true(is_poisoned(&e));
+	assert_int_equal(wb_store_analysis_get(s, keep, &rec, NULL), 0);
 	assert_true(isnan(rec.result.lift_per_watt));
 	assert_string_equal(rec.settings.software_version, "wingbench 9.9");
 	wb_store_analysis_record_clear(&rec);
@@ -1192,6 +1318,106 @@ static void test_analyses(void **state)
 	assert_int_equal(raw_exec(path, "UPDATE analysis SET mean_lift_n = 1"), SQLITE_CONSTRAINT);
 	assert_int_equal(raw_exec(path, "UPDATE analysis_rep SET mean_lift_n = 1"),
 	                 SQLITE_CONSTRAINT);
+}
+
+/*
+ * A result through the database and back (lib/result.h): every scalar as
+ * given, bit for bit (NaN where undefined), the repetitions' mean lift in
+ * their index order, the filter from the settings, the frequency from the
+ * run and the ensemble's rate from both; no ensemble arrays.
+ */
+static void test_analysis_result(void **state)
+{
+	const char *path = new_path("result.db");
+	wb_store *s = open_new(path);
+	struct basics b = add_basics(s);
+	struct wb_store_run run = run_template(b.wing, &b, 17.25);
+	static const double lift_n[] = { 0.211, 0.219, 0.224, 0.208 };
+	static const double lift[] = { 1, 2, 3 }; /* stands for the ensemble: not kept */
+	const struct wb_result res = {
+		.mean_lift_n = 0.2155, .peak_lift_n = 0.61803398874989479,
+		.min_lift_n = -0.14142135623730951, .rep_sd_n = 0.0071, .ci95_n = 0.0113,
+		.mean_power_w = 1.25, .energy_per_cycle_j = 1.25 / 17.25,
+		.lift_per_watt = 0.2155 / 1.25, .power_loading_g_per_w = (double)NAN,
+		.peak_lift_ci95_n = 0.031, .lift_per_watt_ci95 = 0.0042,
+		.power_loading_ci95_g_per_w = (double)NAN,
+		.cycles = 321, .samples_per_cycle = 64, .reps = 4,
+		.freq_hz = 99, /* not stored: the run's is read back */
+		.order = 6, .atten_db = 55, .stopband_hz = 73.5, .ensemble_rate_hz = 1,
+		.rep_mean_lift_n = lift_n, .lift_n = lift, .lift_raw_n = lift,
+	};
+	const struct wb_store_analysis a = {
+		.filter_kind = "cheby2-zero-phase-cyclic",
+		.filter = { .order = 6, .atten_db = 55, .cutoff_hz = 73.5 },
+		.padding = "cyclic",
+		.software_version = "wingbench 0.0-test",
+		.analysed_at_ns = INT64_C(1700000000123456789),
+	};
+	struct wb_store_analysis_record rec;
+	int64_t run_id, id;
+
+	run_id = add_run(s, &run);
+	add_reps(s, run_id, 3);
+	/* The counts must agree: the run has three repetitions. */
+	check_fail(wb_store_analysis_add(s, run_id, &a, &res, &id, &e), EINVAL,
+	           "has 3 repetitions recorded; the analysis gives 4 mean lifts");
+	run.reps_planned = 4;
+	run_id = add_run(s, &run);
+	add_reps(s, run_id, 4);
+	assert_int_equal(wb_store_analysis_add(s, run_id, &a, &res, &id, &e), 0);
+	assert_true(is_poisoned(&e));
+
+	for (int pass = 0; pass < 2; pass++) {
+		memset(&rec, 0x5a, sizeof(rec));
+		if (pass == 0)
+			assert_int_equal(wb_store_analysis_get(s, id, &rec, &e), 0);
+		else
+			assert_int_equal(wb_store_analysis_newest(s, run_id, false, &rec, &e), 0);
+		assert_true(is_poisoned(&e));
+		assert_int_equal(rec.id, id);
+		assert_int_equal(rec.run_id, run_id);
+		assert_false(rec.settings.is_default);
+		assert_string_equal(rec.settings.filter_kind, a.filter_kind);
+		assert_string_equal(rec.settings.padding, a.padding);
+		assert_string_equal(rec.settings.software_version, a.software_version);
+		assert_int_equal(rec.settings.analysed_at_ns, a.analysed_at_ns);
+		assert_memory_equal(&rec.settings.filter, &a.filter, sizeof(a.filter));
+
+		const struct wb_result *r = &rec.result;
+		const double got[] = {
+			r->mean_lift_n, r->peak_lift_n, r->min_lift_n, r->rep_sd_n, r->ci95_n,
+			r->mean_power_w, r->energy_per_cycle_j, r->lift_per_watt,
+			r->peak_lift_ci95_n, r->lift_per_watt_ci95, r->stopband_hz, r->atten_db,
+		};
+		const double want[] = {
+			res.mean_lift_n, res.peak_lift_n, res.min_lift_n, res.rep_sd_n, res.ci95_n,
+			res.mean_power_w, res.energy_per_cycle_j, res.lift_per_watt,
+			res.peak_lift_ci95_n, res.lift_per_watt_ci95, res.stopband_hz, res.atten_db,
+		};
+		assert_memory_equal(got, want, sizeof(want));
+		assert_true(isnan(r->power_loading_g_per_w) && isnan(r->power_loading_ci95_g_per_w));
+		assert_int_equal(r->cycles, 321);
+		assert_int_equal(r->samples_per_cycle, 64);
+		assert_int_equal(r->order, 6);
+		assert_int_equal(r->reps, 4);
+		assert_non_null(r->rep_mean_lift_n);
+		assert_memory_equal(r->rep_mean_lift_n, lift_n, sizeof(lift_n));
+		assert_true(r->freq_hz == 17.25);
+		assert_true(r->ensemble_rate_hz == 64 * 17.25);
+		assert_null(r->rep);
+		assert_null(r->lift_n);
+		assert_null(r->lift_sd_n);
+		assert_null(r->lift_raw_n);
+		assert_null(r->power_w);
+		wb_store_analysis_record_clear(&rec);
+		assert_null(rec.result.rep_mean_lift_n);
+		assert_null(rec.settings.filter_kind);
+	}
+	/* Not default: compare and the views do not see it. */
+	check_fail(wb_store_analysis_newest(s, run_id, true, &rec, &e), ENOENT,
+	           "has no default analysis");
+	wb_store_analysis_record_clear(NULL);
+	wb_store_close(s);
 }
 
 /* ---- transactions ------------------------------------------------------- */
@@ -1205,30 +1431,32 @@ static void test_transactions(void **state)
 	struct wb_store_rep rep = { .rep = 1, .trace_path = "run-000001/rep-01.wbt" };
 	int64_t id, id2;
 
-	assert_int_equal(wb_store_commit(s), -EINVAL);
-	assert_int_equal(wb_store_rollback(s), -EINVAL);
+	check_fail(wb_store_commit(s, &e), EINVAL, "no transaction to commit");
+	check_fail(wb_store_rollback(s, &e), EINVAL, "no transaction to roll back");
 
 	/* Rolled back: nothing stays. */
-	assert_int_equal(wb_store_begin(s), 0);
-	assert_int_equal(wb_store_begin(s), -EALREADY);
+	assert_int_equal(wb_store_begin(s, &e), 0);
+	check_fail(wb_store_begin(s, &e), EALREADY, "already open");
 	id = add_run(s, &run);
 	add_reps(s, id, 2);
-	assert_int_equal(wb_store_rollback(s), 0);
+	assert_int_equal(wb_store_rollback(s, &e), 0);
+	assert_true(is_poisoned(&e));
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM run"), 0);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM repetition"), 0);
 
 	/* A failing call inside a transaction takes back only itself. */
-	assert_int_equal(wb_store_begin(s), 0);
+	assert_int_equal(wb_store_begin(s, NULL), 0);
 	id = add_run(s, &run);
 	add_reps(s, id, 2);
 	hex_of("dup", rep.sha256_hex);
 	rep.trace_path = "run-other/rep-01.wbt";
-	assert_int_equal(wb_store_rep_add(s, id, &rep), -EEXIST);
-	assert_int_equal(wb_store_rep_add(s, id + 100, &rep), -ENOENT);
+	check_fail(wb_store_rep_add(s, id, &rep, &e), EEXIST, NULL);
+	check_fail(wb_store_rep_add(s, id + 100, &rep, &e), ENOENT, "no such run");
 	/* Others do not see it before the commit... */
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM run"), 0);
 	id2 = add_run(s, &run);
-	assert_int_equal(wb_store_commit(s), 0);
+	assert_int_equal(wb_store_commit(s, &e), 0);
+	assert_true(is_poisoned(&e));
 	/* ...and see all of it after. */
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM run"), 2);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM repetition"), 2);
@@ -1238,10 +1466,111 @@ static void test_transactions(void **state)
 	/* Closing with an open transaction rolls it back. */
 	s = wb_store_open(path, 0, NULL);
 	assert_non_null(s);
-	assert_int_equal(wb_store_begin(s), 0);
+	assert_int_equal(wb_store_begin(s, NULL), 0);
 	add_run(s, &run);
 	wb_store_close(s);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM run"), 2);
+}
+
+/* ---- errors ------------------------------------------------------------- */
+
+static int stop_listing(const struct wb_store_run *run, void *userdata)
+{
+	return -ECANCELED;
+}
+
+/*
+ * The one error type (lib/basic/error.h): a call that fails fills
+ * *ret_err with its code, kind, file and message; one that succeeds
+ * leaves it alone (so a failure stays there however many calls succeed
+ * after it); NULL is fine; and no call reports another's error.
+ */
+static void test_errors(void **state)
+{
+	const char *path = new_path("errors.db");
+	const char *missing = new_path("no-such.db");
+	wb_store *s = open_new(path), *s2;
+	struct basics b = add_basics(s);
+	struct wb_store_run run = run_template(b.wing, &b, 20), back;
+	struct wb_store_rep rep = { .rep = 1, .trace_path = "run-000099/rep-01.wbt" };
+	struct list_acc acc = { 0 };
+	wb_error err, kept;
+	int64_t id = 4242, keep = 4242;
+
+	/* A run that does not exist: ENOENT, the user's mistake, about no
+	 * file. */
+	poison(&err);
+	assert_int_equal(wb_store_run_get(s, 99, &back, &err), -ENOENT);
+	assert_int_equal(err.code, ENOENT);
+	assert_int_equal(err.kind, WB_ERROR_INPUT);
+	assert_true(wb_error_is_input(&err));
+	assert_string_equal(err.file, "");
+	assert_int_equal(err.line, 0);
+	assert_string_equal(err.field, "");
+	assert_string_equal(err.message, "run 99: no such run");
+	assert_string_equal(line_of(&err), "run 99: no such run");
+	hex_of("x", rep.sha256_hex);
+	assert_int_equal(wb_store_rep_add(s, 99, &rep, &err), -ENOENT);
+	assert_string_equal(line_of(&err), "run 99, repetition 1: no such run");
+	assert_true(wb_error_is_input(&err));
+
+	/* It stays while later calls succeed, in and out of a transaction. */
+	kept = err;
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing5424", 0.5, 0.8, (double)NAN, &id, &err),
+	                 0);
+	assert_int_equal(wb_store_begin(s, &err), 0);
+	assert_int_equal(wb_store_run_add(s, &run, &id, &err), 0);
+	assert_int_equal(wb_store_commit(s, &err), 0);
+	assert_int_equal(wb_store_run_get(s, id, &back, &err), 0);
+	wb_store_run_clear(&back);
+	assert_int_equal(wb_store_runs_list(s, NULL, list_cb, &acc, &err), 0);
+	assert_int_equal(acc.n, 1);
+	assert_memory_equal(&err, &kept, sizeof(err));
+	s2 = wb_store_open(path, 0, &err);
+	assert_non_null(s2);
+	wb_store_close(s2);
+	assert_memory_equal(&err, &kept, sizeof(err));
+
+	/* A failure nobody asked about (NULL) leaves nothing behind: the next
+	 * call that fails says its own, one that succeeds nothing. */
+	assert_int_equal(wb_store_run_get(s, 98, &back, NULL), -ENOENT);
+	poison(&err);
+	assert_int_equal(wb_store_run_get(s, id, &back, &err), 0);
+	wb_store_run_clear(&back);
+	assert_true(is_poisoned(&err));
+	assert_int_equal(wb_store_run_get(s, 97, &back, NULL), -ENOENT);
+	assert_int_equal(wb_store_runs_list(s, NULL, stop_listing, NULL, &err), -ECANCELED);
+	assert_int_equal(err.code, ECANCELED);
+	assert_int_equal(err.kind, WB_ERROR_FAILURE);
+	assert_null(strstr(err.message, "no run"));
+	assert_int_equal(wb_store_mechanism_get_or_add(s, NULL, &keep, &err), -EINVAL);
+	assert_string_equal(line_of(&err), "mechanism: no rod lengths");
+	assert_true(wb_error_is_input(&err));
+	assert_int_equal(keep, 4242);
+
+	/* What the code says, where nothing says otherwise: a row already
+	 * there and a forbidden change are failures, not bad input. */
+	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_RUNNING, NULL, &err), -EPERM);
+	assert_int_equal(err.kind, wb_error_kind_of(EPERM));
+	wb_store_close(s);
+
+	/* The database file names itself in err.file; a missing one is bad
+	 * input, as a missing file is everywhere. */
+	s = wb_store_open(missing, 0, &err);
+	assert_null(s);
+	assert_int_equal(errno, ENOENT);
+	assert_int_equal(err.code, ENOENT);
+	assert_int_equal(err.kind, WB_ERROR_INPUT);
+	assert_string_equal(err.file, missing);
+	assert_string_equal(err.message, "No such file or directory");
+	/* Opened read-only, it refuses writes, the store's own failure. */
+	s = wb_store_open(path, WB_STORE_READONLY, NULL);
+	assert_non_null(s);
+	assert_int_equal(wb_store_rep_trace_path(s, 1, 1, NULL, NULL, &err), -EROFS);
+	assert_int_equal(err.kind, WB_ERROR_FAILURE);
+	assert_string_equal(err.file, "");
+	assert_string_equal(err.message, "the database was opened read-only");
+	wb_store_close(s);
 }
 
 /* ---- compare ------------------------------------------------------------ */
@@ -1264,7 +1593,7 @@ struct model_run {
 	bool done;
 	bool has_default;
 	int64_t default_analysis; /* the newest default one */
-	struct wb_store_result res;
+	struct wb_result res;     /* its scalars (no arrays) */
 };
 
 struct model {
@@ -1296,7 +1625,7 @@ static const struct model_run *model_cell(const struct model *m, enum wb_store_g
 	return best;
 }
 
-static double metric_of(const struct wb_store_result *r, enum wb_store_metric metric)
+static double metric_of(const struct wb_result *r, enum wb_store_metric metric)
 {
 	switch (metric) {
 	case WB_STORE_METRIC_MEAN_LIFT_N:
@@ -1311,7 +1640,7 @@ static double metric_of(const struct wb_store_result *r, enum wb_store_metric me
 }
 
 /* Its interval: each metric's own. */
-static double ci_of(const struct wb_store_result *r, enum wb_store_metric metric)
+static double ci_of(const struct wb_result *r, enum wb_store_metric metric)
 {
 	switch (metric) {
 	case WB_STORE_METRIC_MEAN_LIFT_N:
@@ -1436,11 +1765,12 @@ static size_t check_compare(wb_store *s, const struct model *m, enum wb_store_gr
 		.only_layout = only_layout, .last_group = -1, .doc = json_array(),
 	};
 	int r = wb_store_compare(s, by, metric, &filter, asked, asked ? ncols : 0, compare_cb,
-	                         &acc);
+	                         &acc, &e);
 
 	if (r < 0)
-		fprintf(stderr, "# compare: %s\n", wb_store_error(s));
+		fprintf(stderr, "# compare: %s\n", line_of(&e));
 	assert_int_equal(r, 0);
+	assert_true(is_poisoned(&e));
 	/* Groups after the last row have no cell either. */
 	int ngroups = by == WB_STORE_BY_LAYOUT ? NL : NV;
 	for (int g = acc.last_group + 1; g < ngroups; g++)
@@ -1481,7 +1811,7 @@ static void test_compare(void **state)
 	for (int l = 0; l < NL; l++)
 		for (int v = 0; v < NV; v++)
 			assert_int_equal(wb_store_wing_get_or_add(s, layouts[l], veins[v][0], veins[v][1],
-			                                          (double)NAN, &wings[l][v]), 0);
+			                                          (double)NAN, &wings[l][v], NULL), 0);
 
 	/* 0 to 3 runs per (layout, veins, frequency), made in a random order
 	 * (so run ids do not follow the cells), in random states, each with 0
@@ -1498,7 +1828,7 @@ static void test_compare(void **state)
 		order[j] = t;
 	}
 	assert_true(norder <= MAX_RUNS);
-	assert_int_equal(wb_store_begin(s), 0);
+	assert_int_equal(wb_store_begin(s, NULL), 0);
 	for (size_t i = 0; i < norder; i++) {
 		struct model_run *mr = &m->runs[m->n++];
 		int cell = order[i];
@@ -1518,9 +1848,9 @@ static void test_compare(void **state)
 		add_reps(s, mr->id, 3);
 		for (unsigned k = tu_int(0, 3); k > 0; k--) {
 			bool def = tu_int(0, 2) != 0;
-			struct wb_store_result res = result_of(tu_uniform(0.05, 0.3),
-			                                       tu_int(0, 4) ? tu_uniform(0.001, 0.02)
-			                                                    : (double)NAN);
+			struct wb_result res = result_of(tu_uniform(0.05, 0.3),
+			                                 tu_int(0, 4) ? tu_uniform(0.001, 0.02)
+			                                              : (double)NAN);
 			res.lift_per_watt = tu_uniform(0.01, 0.2);
 			res.power_loading_g_per_w = tu_uniform(1, 20);
 			int64_t aid = add_analysis(s, mr->id, def, &res, 3);
@@ -1531,7 +1861,7 @@ static void test_compare(void **state)
 			}
 		}
 	}
-	assert_int_equal(wb_store_commit(s), 0);
+	assert_int_equal(wb_store_commit(s, NULL), 0);
 
 	/* All frequencies, asked for in a shuffled order, with a frequency that
 	 * nothing ran at and one a hair away from 11 Hz. */
@@ -1571,14 +1901,14 @@ static void test_compare(void **state)
 	/* Bad arguments; the callback stops it. */
 	int calls = 0;
 	double zero = 0;
-	assert_int_equal(wb_store_compare(s, (enum wb_store_group)7, WB_STORE_METRIC_MEAN_LIFT_N,
-	                                  NULL, NULL, 0, stop_cb, &calls), -EINVAL);
-	assert_int_equal(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MAX, NULL, NULL,
-	                                  0, stop_cb, &calls), -EINVAL);
-	assert_int_equal(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
-	                                  &zero, 1, stop_cb, &calls), -EINVAL);
-	assert_int_equal(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
-	                                  NULL, 0, stop_cb, &calls), -EINTR);
+	check_fail(wb_store_compare(s, (enum wb_store_group)7, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
+	                            NULL, 0, stop_cb, &calls, &e), EINVAL, "unknown grouping 7");
+	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MAX, NULL, NULL, 0,
+	                            stop_cb, &calls, &e), EINVAL, "unknown metric");
+	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
+	                            &zero, 1, stop_cb, &calls, &e), EINVAL, "frequency 0 Hz");
+	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
+	                            NULL, 0, stop_cb, &calls, &e), EINTR, "stopped by the callback");
 	assert_int_equal(calls, 1);
 
 	/* Metric names. */
@@ -1621,42 +1951,45 @@ static void writer(const char *path, int who, int fd, double seconds)
 	b = add_basics(s); /* both at once: found or added, never twice */
 	while (now_s() < end || count < 5) {
 		struct wb_store_run run = run_template(b.wing, &b, 10 + who);
-		struct wb_store_result res = result_of(0.1 + (double)count, 0.01);
+		struct wb_result res = result_of(0.1 + (double)count, 0.01);
+		double means[5] = { 1, 2, 3, 4, 5 };
 		int64_t id, wing;
+		wb_error err;
 		int r;
 
 		run.operator_name = op;
 		run.reps_planned = 5;
-		r = wb_store_begin(s);
+		res.rep_mean_lift_n = means;
+		res.reps = 5;
+		r = wb_store_begin(s, &err);
 		if (r == 0)
-			r = wb_store_run_add(s, &run, &id);
+			r = wb_store_run_add(s, &run, &id, &err);
 		for (unsigned i = 1; r == 0 && i <= 5; i++) {
 			struct wb_store_rep rep = { .rep = i, .samples = i };
 			char *rel = NULL;
-			r = wb_store_rep_trace_path(s, id, i, &rel, NULL);
+			r = wb_store_rep_trace_path(s, id, i, &rel, NULL, &err);
 			if (r < 0)
 				break;
 			rep.trace_path = rel;
 			hex_of(rel, rep.sha256_hex);
-			r = wb_store_rep_add(s, id, &rep);
+			r = wb_store_rep_add(s, id, &rep, &err);
 			free(rel);
 		}
 		if (r == 0) {
-			double means[5] = { 1, 2, 3, 4, 5 };
 			int64_t aid;
 			struct wb_store_analysis a = default_settings;
-			r = wb_store_analysis_add(s, id, &a, &res, means, 5, &aid);
+			r = wb_store_analysis_add(s, id, &a, &res, &aid, &err);
 		}
 		if (r == 0)
-			r = wb_store_commit(s);
+			r = wb_store_commit(s, &err);
 		else
-			wb_store_rollback(s);
+			wb_store_rollback(s, NULL);
 		/* And outside a transaction. */
 		if (r == 0)
 			r = wb_store_wing_get_or_add(s, "Wing3535", 0.5 + 0.001 * (double)(count % 7),
-			                             0.8, (double)NAN, &wing);
+			                             0.8, (double)NAN, &wing, &err);
 		if (r < 0) {
-			fprintf(stderr, "# writer %d: %d %s\n", who, r, wb_store_error(s));
+			fprintf(stderr, "# writer %d: %d %s\n", who, r, line_of(&err));
 			wb_store_close(s);
 			_exit(1);
 		}
@@ -1689,15 +2022,16 @@ static void reader(const char *path, double seconds)
 {
 	wb_store *s = wb_store_open(path, WB_STORE_READONLY, NULL);
 	double end = now_s() + seconds;
+	wb_error err;
 
 	if (!s)
 		_exit(3);
 	while (now_s() < end) {
 		int64_t n = 0;
-		if (wb_store_runs_list(s, NULL, count_cb, &n) < 0 ||
+		if (wb_store_runs_list(s, NULL, count_cb, &n, &err) < 0 ||
 		    wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, NULL,
-		                     0, row_cb, NULL) < 0) {
-			fprintf(stderr, "# reader: %s\n", wb_store_error(s));
+		                     0, row_cb, NULL, &err) < 0) {
+			fprintf(stderr, "# reader: %s\n", line_of(&err));
 			wb_store_close(s);
 			_exit(1);
 		}
@@ -1768,17 +2102,17 @@ static void test_concurrent_create(void **state)
 		pids[i] = fork();
 		assert_true(pids[i] >= 0);
 		if (pids[i] == 0) {
-			char *err = NULL;
+			wb_error err;
 			int64_t id;
 			wb_store *s = wb_store_open(path, WB_STORE_CREATE, &err);
 			if (!s) {
-				fprintf(stderr, "# process %d: %s\n", i, err);
+				fprintf(stderr, "# process %d: %s\n", i, line_of(&err));
 				_exit(1);
 			}
 			int r = wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8 + 0.1 * i,
-			                                 (double)NAN, &id);
+			                                 (double)NAN, &id, &err);
 			if (r < 0)
-				fprintf(stderr, "# process %d: %s\n", i, wb_store_error(s));
+				fprintf(stderr, "# process %d: %s\n", i, line_of(&err));
 			wb_store_close(s);
 			_exit(r < 0 ? 1 : 0);
 		}
@@ -1809,7 +2143,9 @@ int main(void)
 		cmocka_unit_test(test_runs),
 		cmocka_unit_test(test_reps),
 		cmocka_unit_test(test_analyses),
+		cmocka_unit_test(test_analysis_result),
 		cmocka_unit_test(test_transactions),
+		cmocka_unit_test(test_errors),
 		cmocka_unit_test(test_compare),
 		cmocka_unit_test(test_two_writers),
 		cmocka_unit_test(test_concurrent_create),

@@ -302,32 +302,65 @@ static void check_frames(const wb_trace *t, const double *frames, size_t nframes
 	assert_null(wb_trace_channel(t, nch));
 }
 
+/* The block an error names ("block 12 at byte 49216"), and its offset. */
+static bool is_block(const wb_error *e)
+{
+	unsigned long long b, o;
+
+	return sscanf(e->field, "block %llu at byte %llu", &b, &o) == 2;
+}
+
+static uint64_t err_block(const wb_error *e)
+{
+	unsigned long long b = 0, o = 0;
+
+	if (sscanf(e->field, "block %llu at byte %llu", &b, &o) != 2)
+		fail_msg("not a block's error: \"%s\": %s", e->field, e->message);
+	return b;
+}
+
+static uint64_t err_offset(const wb_error *e)
+{
+	unsigned long long b = 0, o = 0;
+
+	if (sscanf(e->field, "block %llu at byte %llu", &b, &o) != 2)
+		fail_msg("not a block's error: \"%s\": %s", e->field, e->message);
+	return o;
+}
+
+/* The error as a command shows it, for the input named file. */
+static void format_as(wb_error *e, const char *file, char *buf, size_t size)
+{
+	wb_error_set_file(e, file);
+	wb_error_format(e, buf, size);
+}
+
 static wb_trace *parse_ok(const uint8_t *b, size_t len, unsigned flags)
 {
-	wb_trace_error e;
+	wb_error e;
 
 	memset(&e, 0, sizeof(e));
-	wb_trace *t = wb_trace_parse(b, len, flags, &e);
+	wb_trace *t = wb_trace_parse(b, len, flags, NULL, &e);
 	if (!t) {
 		char msg[256];
-		wb_trace_error_format(&e, "buffer", msg, sizeof(msg));
+		format_as(&e, "buffer", msg, sizeof(msg));
 		fail_msg("parse failed: %s", msg);
 	}
 	return t;
 }
 
-static void parse_fails(const uint8_t *b, size_t len, wb_trace_error *ret_err)
+static void parse_fails(const uint8_t *b, size_t len, wb_error *ret_err)
 {
-	wb_trace_error e;
+	wb_error e;
 
 	memset(&e, 0, sizeof(e));
 	errno = 0;
-	wb_trace *t = wb_trace_parse(b, len, 0, &e);
+	wb_trace *t = wb_trace_parse(b, len, 0, NULL, &e);
 	if (t) {
 		wb_trace_free(t);
 		fail_msg("parse of %zu bytes succeeded, expected an error", len);
 	}
-	assert_int_equal(errno, e.error);
+	assert_int_equal(errno, e.code);
 	assert_true(e.message[0] != '\0');
 	*ret_err = e;
 }
@@ -559,7 +592,7 @@ static void test_roundtrip_random(void **state)
 			o = NULL; /* the real clock, now and then */
 		write_trace(path, &info, o, frames, nframes, max_chunk, sha);
 
-		wb_trace_error e;
+		wb_error e;
 		wb_trace *t = wb_trace_open(path, 0, &e);
 		if (!t)
 			fail_msg("trial %u: %s", trial, e.message);
@@ -781,11 +814,10 @@ static void test_truncation_every_byte(void **state)
 	assert_int_equal(len, offs[4] + 48);
 	for (size_t cut = 0; cut <= len; cut++) {
 		if (cut < H) {
-			wb_trace_error e;
+			wb_error e;
 			parse_fails(b, cut, &e);
-			assert_int_equal(e.error, EBADMSG);
-			assert_int_equal(e.place, cut == 0 ? WB_TRACE_PLACE_FILE
-			                                   : WB_TRACE_PLACE_HEADER);
+			assert_int_equal(e.code, EBADMSG);
+			assert_string_equal(e.field, cut == 0 ? "" : "header");
 			continue;
 		}
 		wb_trace *t = parse_ok(b, cut, 0);
@@ -883,12 +915,12 @@ static void test_zero_tail(void **state)
 		/* one nonzero byte in 32 or more: damage, not a tail */
 		if (extra[i] >= 32) {
 			z[len + extra[i] - 1] = 1;
-			wb_trace_error e;
+			wb_error e;
 			parse_fails(z, len + extra[i], &e);
-			assert_int_equal(e.error, EBADMSG);
-			assert_int_equal(e.place, WB_TRACE_PLACE_BLOCK);
-			assert_int_equal(e.block, 4);
-			assert_int_equal(e.offset, len);
+			assert_int_equal(e.code, EBADMSG);
+			assert_true(is_block(&e));
+			assert_int_equal(err_block(&e), 4);
+			assert_int_equal(err_offset(&e), len);
 			assert_string_equal(e.message, "block header checksum mismatch");
 		}
 		free(z);
@@ -901,11 +933,11 @@ static void test_zero_tail(void **state)
 	uint8_t *z = calloc(1, len + 8);
 	assert_non_null(z);
 	memcpy(z, b, len);
-	wb_trace_error e;
+	wb_error e;
 	parse_fails(z, len + 8, &e);
-	assert_int_equal(e.place, WB_TRACE_PLACE_BLOCK);
-	assert_int_equal(e.block, 4);
-	assert_int_equal(e.offset, len - 48);
+	assert_true(is_block(&e));
+	assert_int_equal(err_block(&e), 4);
+	assert_int_equal(err_offset(&e), len - 48);
 	assert_string_equal(e.message, "8 bytes follow the end block");
 	free(z);
 	free(b);
@@ -934,18 +966,18 @@ static void test_bitflip_blocks(void **state)
 					lo = hi = tu_int(0, 7);
 				for (unsigned bit = lo; bit <= hi; bit++) {
 					b[at] ^= (uint8_t)(1u << bit);
-					wb_trace_error e;
+					wb_error e;
 					parse_fails(b, len, &e);
-					assert_int_equal(e.error, EBADMSG);
-					assert_int_equal(e.place, WB_TRACE_PLACE_BLOCK);
-					assert_int_equal(e.block, k);
-					assert_int_equal(e.offset, offs[k]);
+					assert_int_equal(e.code, EBADMSG);
+					assert_true(is_block(&e));
+					assert_int_equal(err_block(&e), k);
+					assert_int_equal(err_offset(&e), offs[k]);
 					size_t rel = at - offs[k];
 					assert_string_equal(e.message, rel < 28 ? "block header checksum mismatch"
 					                                        : "checksum mismatch");
 					if (rel >= 32 && bit == lo) {
 						char msg[200], want[200];
-						wb_trace_error_format(&e, "rep.wbt", msg, sizeof(msg));
+						format_as(&e, "rep.wbt", msg, sizeof(msg));
 						snprintf(want, sizeof(want), "rep.wbt: block %zu at byte %zu: "
 						         "checksum mismatch", k, offs[k]);
 						assert_string_equal(msg, want);
@@ -966,11 +998,11 @@ static void test_bitflip_blocks(void **state)
 		assert_int_equal(st.blocks, 2);
 		assert_int_equal(st.valid_bytes, offs[2]);
 		check_frames(t, frames, 6, 2);
-		const wb_trace_error *d = wb_trace_damage(t);
+		const wb_error *d = wb_trace_damage(t);
 		assert_non_null(d);
-		assert_int_equal(d->error, EBADMSG);
-		assert_int_equal(d->block, 2);
-		assert_int_equal(d->offset, offs[2]);
+		assert_int_equal(d->code, EBADMSG);
+		assert_int_equal(err_block(d), 2);
+		assert_int_equal(err_offset(d), offs[2]);
 		char msg[200], want[200];
 		wb_trace_format_tail(t, msg, sizeof(msg));
 		snprintf(want, sizeof(want), "damaged after block 1, salvaged 6 frames: block 2 "
@@ -1000,19 +1032,19 @@ static void test_header_damage(void **state)
 	for (size_t at = 0; at < H; at++) {
 		unsigned bit = tu_int(0, 7);
 		b[at] ^= (uint8_t)(1u << bit);
-		wb_trace_error e;
+		wb_error e;
 		parse_fails(b, len, &e);
-		assert_int_equal(e.place, WB_TRACE_PLACE_HEADER);
+		assert_string_equal(e.field, "header");
 		if (at >= 8 && at < 12 && rd32(b + 8) > 1)
-			assert_int_equal(e.error, EPROTONOSUPPORT);
+			assert_int_equal(e.code, EPROTONOSUPPORT);
 		else
-			assert_int_equal(e.error, EBADMSG);
+			assert_int_equal(e.code, EBADMSG);
 		if (at < 8)
 			assert_string_equal(e.message, "not a wingbench trace (bad magic)");
 		else if (at >= 20)
 			assert_string_equal(e.message, "checksum mismatch");
 		/* salvage does not help with a header */
-		assert_null(wb_trace_parse(b, len, WB_TRACE_SALVAGE, NULL));
+		assert_null(wb_trace_parse(b, len, WB_TRACE_SALVAGE, NULL, NULL));
 		b[at] ^= (uint8_t)(1u << bit);
 	}
 	wb_trace *t = parse_ok(b, len, 0);
@@ -1044,10 +1076,10 @@ static void test_header_damage(void **state)
 			wr32(c + bad[i].at, bad[i].value);
 		}
 		wr32(c + H - 4, ref_crc(c, H - 4));
-		wb_trace_error e;
+		wb_error e;
 		parse_fails(c, len, &e);
-		assert_int_equal(e.error, EBADMSG);
-		assert_int_equal(e.place, WB_TRACE_PLACE_HEADER);
+		assert_int_equal(e.code, EBADMSG);
+		assert_string_equal(e.field, "header");
 		assert_string_equal(e.message, bad[i].message);
 		free(c);
 	}
@@ -1064,28 +1096,27 @@ static void test_versions(void **state)
 	double *frames;
 	uint8_t *b = small_trace(&len, &frames, true);
 	uint32_t H = rd32(b + 16);
-	wb_trace_error e;
+	wb_error e;
 	char msg[200];
 
 	wr32(b + 8, 3);
 	wr32(b + H - 4, ref_crc(b, H - 4));
 	parse_fails(b, len, &e);
-	assert_int_equal(e.error, EPROTONOSUPPORT);
-	assert_int_equal(e.place, WB_TRACE_PLACE_HEADER);
-	assert_int_equal(e.offset, 8);
-	wb_trace_error_format(&e, "rep01.wbt", msg, sizeof(msg));
+	assert_int_equal(e.code, EPROTONOSUPPORT);
+	assert_string_equal(e.field, "header");
+	format_as(&e, "rep01.wbt", msg, sizeof(msg));
 	assert_string_equal(msg, "rep01.wbt: header: format version 3 is newer than this "
 	                         "reader (1)");
 	/* even with a header this reader could not make sense of */
 	wr32(b + 16, 7);
 	parse_fails(b, len, &e);
-	assert_int_equal(e.error, EPROTONOSUPPORT);
+	assert_int_equal(e.code, EPROTONOSUPPORT);
 
 	wr32(b + 16, H);
 	wr32(b + 8, 0);
 	wr32(b + H - 4, ref_crc(b, H - 4));
 	parse_fails(b, len, &e);
-	assert_int_equal(e.error, EBADMSG);
+	assert_int_equal(e.code, EBADMSG);
 	assert_string_equal(e.message, "format version 0 is invalid");
 
 	/* version 1.7 with 16 more header bytes, non-zero, before the CRC */
@@ -1140,7 +1171,7 @@ static void test_crafted_blocks(void **state)
 	uint32_t H = rd32(b + 16);
 	uint8_t *c = malloc(H + 4 * 80 + 128);
 	uint8_t payload[64];
-	wb_trace_error e;
+	wb_error e;
 
 	assert_non_null(c);
 	for (size_t i = 0; i < sizeof(payload); i++)
@@ -1149,8 +1180,8 @@ static void test_crafted_blocks(void **state)
 
 	size_t n = craft_block(c + H, "WBDA", 4, 0, 0, payload, 64);
 	parse_fails(c, H + n, &e);
-	assert_int_equal(e.block, 0);
-	assert_int_equal(e.offset, H);
+	assert_int_equal(err_block(&e), 0);
+	assert_int_equal(err_offset(&e), H);
 	assert_string_equal(e.message, "frame count 4 is out of range (1 to 3)");
 
 	n = craft_block(c + H, "WBDA", 0, 0, 0, payload, 0);
@@ -1169,8 +1200,8 @@ static void test_crafted_blocks(void **state)
 	size_t k = craft_block(c + H, "WBDA", 2, 0, 0, payload, 32);
 	n = craft_block(c + H + k, "WBEN", 0, 1, 5, payload, 16);
 	parse_fails(c, H + k + n, &e);
-	assert_int_equal(e.block, 1);
-	assert_int_equal(e.offset, H + k);
+	assert_int_equal(err_block(&e), 1);
+	assert_int_equal(err_offset(&e), H + k);
 	assert_string_equal(e.message, "end block counts 5 frames, the blocks hold 2");
 	n = craft_block(c + H + k, "WBEN", 1, 1, 2, payload, 16);
 	parse_fails(c, H + k + n, &e);
@@ -1204,7 +1235,7 @@ static void test_block_order(void **state)
 	block_offsets(b, len, offs, 16);
 	size_t bs = offs[1] - offs[0]; /* blocks 0..2 are alike in size */
 	uint8_t *c = malloc(len + bs);
-	wb_trace_error e;
+	wb_error e;
 
 	assert_non_null(c);
 	/* swap blocks 1 and 2 */
@@ -1212,22 +1243,22 @@ static void test_block_order(void **state)
 	memcpy(c + offs[1], b + offs[2], bs);
 	memcpy(c + offs[2], b + offs[1], bs);
 	parse_fails(c, len, &e);
-	assert_int_equal(e.block, 1);
-	assert_int_equal(e.offset, offs[1]);
+	assert_int_equal(err_block(&e), 1);
+	assert_int_equal(err_offset(&e), offs[1]);
 	assert_string_equal(e.message, "sequence number 2, expected 1");
 	/* block 1 lost */
 	memcpy(c, b, offs[1]);
 	memcpy(c + offs[1], b + offs[2], len - offs[2]);
 	parse_fails(c, len - bs, &e);
-	assert_int_equal(e.block, 1);
+	assert_int_equal(err_block(&e), 1);
 	assert_string_equal(e.message, "sequence number 2, expected 1");
 	/* block 1 twice */
 	memcpy(c, b, offs[2]);
 	memcpy(c + offs[2], b + offs[1], bs);
 	memcpy(c + offs[2] + bs, b + offs[2], len - offs[2]);
 	parse_fails(c, len + bs, &e);
-	assert_int_equal(e.block, 2);
-	assert_int_equal(e.offset, offs[2]);
+	assert_int_equal(err_block(&e), 2);
+	assert_int_equal(err_offset(&e), offs[2]);
 	assert_string_equal(e.message, "sequence number 1, expected 2");
 	free(c);
 	free(b);
@@ -1453,49 +1484,51 @@ static void test_invalid_info(void **state)
 static void test_open_errors(void **state)
 {
 	(void)state;
-	wb_trace_error e;
+	wb_error e;
 	char msg[200];
 
 	memset(&e, 0, sizeof(e));
 	errno = 0;
 	assert_null(wb_trace_open("/nonexistent/rep01.wbt", 0, &e));
 	assert_int_equal(errno, ENOENT);
-	assert_int_equal(e.error, ENOENT);
-	assert_int_equal(e.place, WB_TRACE_PLACE_FILE);
-	wb_trace_error_format(&e, "rep01.wbt", msg, sizeof(msg));
+	assert_int_equal(e.code, ENOENT);
+	assert_string_equal(e.field, "");
+	assert_string_equal(e.file, "/nonexistent/rep01.wbt");
+	format_as(&e, "rep01.wbt", msg, sizeof(msg));
 	assert_string_equal(msg, "rep01.wbt: No such file or directory");
 
 	assert_null(wb_trace_open(tmpdir, 0, &e));
-	assert_int_equal(e.error, EISDIR);
+	assert_int_equal(e.code, EISDIR);
 	assert_null(wb_trace_open(NULL, 0, &e));
-	assert_int_equal(e.error, EINVAL);
+	assert_int_equal(e.code, EINVAL);
 
 	const char *path = new_path("empty.wbt");
 	spit(path, "", 0);
 	assert_null(wb_trace_open(path, 0, &e));
-	assert_int_equal(e.error, EBADMSG);
-	assert_int_equal(e.place, WB_TRACE_PLACE_FILE);
+	assert_int_equal(e.code, EBADMSG);
+	assert_string_equal(e.field, "");
 	assert_string_equal(e.message, "empty file");
+	assert_string_equal(e.file, path);
 
 	path = new_path("text.csv");
 	spit(path, "t_s,sg0\n0,1\n", 12);
 	assert_null(wb_trace_open(path, 0, &e));
-	assert_int_equal(e.error, EBADMSG);
-	wb_trace_error_format(&e, "text.csv", msg, sizeof(msg));
+	assert_int_equal(e.code, EBADMSG);
+	format_as(&e, "text.csv", msg, sizeof(msg));
 	assert_string_equal(msg, "text.csv: header: not a wingbench trace (bad magic)");
 
 	/* left alone on success */
 	memset(&e, 0x5a, sizeof(e));
-	wb_trace_error keep = e;
+	wb_error keep = e;
 	size_t len;
 	double *frames;
 	uint8_t *b = small_trace(&len, &frames, true);
-	wb_trace *t = wb_trace_parse(b, len, 0, &e);
+	wb_trace *t = wb_trace_parse(b, len, 0, NULL, &e);
 	assert_non_null(t);
 	assert_memory_equal(&e, &keep, sizeof(e));
 	wb_trace_free(t);
-	assert_null(wb_trace_parse(NULL, 5, 0, &e));
-	assert_int_equal(e.error, EINVAL);
+	assert_null(wb_trace_parse(NULL, 5, 0, NULL, &e));
+	assert_int_equal(e.code, EINVAL);
 	free(b);
 	free(frames);
 }
@@ -1741,7 +1774,7 @@ static void test_python_reader(void **state)
 	spit(bad, b, len);
 	const char *a4[] = { script, bad, NULL };
 	expect_python(a4, out, err, 2);
-	wb_trace_error e;
+	wb_error e;
 	assert_null(wb_trace_open(bad, 0, &e));
 	char *etext = read_text(err);
 	if (!strstr(etext, e.message) || !strstr(etext, "block 2 at byte"))

@@ -228,16 +228,12 @@ static int write_json(const char *path, const wb_atical *cal)
 		goto fail;
 	/* The strings are the file's, as UTF-8 from expat: valid for
 	 * jansson, which would refuse (NULL above) anything else. */
-	if (json_dumpf(root, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(17)) < 0) {
-		wb_error("stdout: %s", strerror(errno ? errno : EIO));
-		json_decref(root);
-		return WB_EXIT_FAILURE;
-	}
-	fputc('\n', stdout);
-	ret = WB_EXIT_OK;
+	ret = wb_report_json(root);
+	json_decref(root);
+	return ret;
 fail:
 	if (ret != WB_EXIT_OK)
-		wb_error("calibration: cannot make the JSON document: %s", strerror(ENOMEM));
+		wb_errorf("calibration: cannot make the JSON document: %s", strerror(ENOMEM));
 	json_decref(root);
 	return ret;
 }
@@ -263,46 +259,41 @@ int wb_cmd_calibration(int argc, char **argv, const struct wb_globals *g)
 			if (wb_opt_unsigned("--index", optarg, &index) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
-		case OPT_JSON:
-			json = true;
-			break;
 		case 'h':
 			usage(stdout);
 			return WB_EXIT_OK;
+		case OPT_JSON:
+			json = true;
+			break;
 		default:
 			return wb_opt_failed("calibration", c, argv);
 		}
 	}
 	if (optind >= argc) {
-		wb_error("calibration: missing command, e.g. show (see wingbench calibration --help)");
+		wb_errorf("calibration: missing command, e.g. show (see wingbench calibration --help)");
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (strcmp(argv[optind], "show") != 0) {
-		wb_error("calibration: unknown command \"%s\" (see wingbench calibration --help)",
+		wb_errorf("calibration: unknown command \"%s\" (see wingbench calibration --help)",
 		         argv[optind]);
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (argc - optind != 2) {
-		wb_error("calibration show: %s (see wingbench calibration --help)",
+		wb_errorf("calibration show: %s (see wingbench calibration --help)",
 		         argc - optind < 2 ? "missing FILE" : "one FILE only");
 		return WB_EXIT_BAD_INPUT;
 	}
 
 	const char *path = argv[optind + 1];
-	wb_atical_error err;
+	wb_error err;
 	wb_atical *cal = wb_atical_read_file(path, index, &err);
-	if (!cal) {
-		char msg[WB_ATICAL_MESSAGE_MAX + WB_ATICAL_ELEMENT_MAX + 1024];
-		wb_atical_error_format(&err, path, msg, sizeof(msg));
-		wb_error("%s", msg);
-		return err.error == EBADMSG || err.error == ERANGE ? WB_EXIT_BAD_INPUT
-		                                                   : WB_EXIT_FAILURE;
-	}
+	if (!cal)
+		return wb_fail(&err);
 
 	int ret = json ? write_json(path, cal) : write_table(path, cal);
 	wb_atical_free(cal);
 	if (ret == WB_EXIT_OK && (fflush(stdout) != 0 || ferror(stdout))) {
-		wb_error("stdout: %s", strerror(errno));
+		wb_errorf("stdout: %s", strerror(errno));
 		ret = WB_EXIT_FAILURE;
 	}
 	return ret;

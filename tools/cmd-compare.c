@@ -15,7 +15,7 @@
 #include <string.h>
 
 #include "commands.h"
-#include "csv.h"
+#include "json.h"
 #include "store.h"
 
 static void usage(FILE *f)
@@ -153,42 +153,36 @@ static void print_csv(const struct table *t, const char *metric)
 		}
 }
 
-static json_t *id_or_null(int64_t id)
-{
-	return id > 0 ? json_integer((json_int_t)id) : json_null();
-}
-
 static int print_json(const struct table *t, const char *metric)
 {
 	json_t *arr = json_array();
-	int r = arr ? 0 : -ENOMEM;
+	int rc;
 
-	for (size_t i = 0; r == 0 && i < t->n; i++)
-		for (size_t j = 0; r == 0 && j < t->ncols; j++) {
+	for (size_t i = 0; arr && i < t->n; i++)
+		for (size_t j = 0; arr && j < t->ncols; j++) {
 			const struct row *row = &t->rows[i];
 			const struct wb_store_compare_cell *c = &row->cells[j];
-			const char *layout = cell_layout(row, c);
 			double in, out;
 
 			cell_veins(row, c, &in, &out);
-			r = json_array_append_new(
-				arr, json_pack("{so so sf so so so so sI}",
-				               "wing", layout ? json_string(layout) : json_null(),
-				               "veins_mm", isfinite(in) ? json_pack("[ff]", in, out)
-				                                        : json_null(),
-				               "freq_hz", t->freqs_hz[j],
-				               metric, wb_report_json_real(c->value),
-				               "ci95", wb_report_json_real(c->ci95),
-				               "run", id_or_null(c->run_id),
-				               "analysis", id_or_null(c->analysis_id),
-				               "n_runs", (json_int_t)c->n_runs));
+			if (json_array_append_new(
+				    arr, json_pack("{so so so so so so so sI}",
+				                   "wing", wb_json_text(cell_layout(row, c)),
+				                   "veins_mm", isfinite(in) ? json_pack("[ff]", in, out)
+				                                            : json_null(),
+				                   "freq_hz", wb_json_real(t->freqs_hz[j]),
+				                   metric, wb_json_real(c->value),
+				                   "ci95", wb_json_real(c->ci95),
+				                   "run", wb_json_id(c->run_id),
+				                   "analysis", wb_json_id(c->analysis_id),
+				                   "n_runs", (json_int_t)c->n_runs)) < 0) {
+				json_decref(arr);
+				arr = NULL;
+			}
 		}
-	if (r == 0)
-		r = json_dumpf(arr, stdout, JSON_INDENT(1) | JSON_REAL_PRECISION(17));
-	if (r == 0)
-		putchar('\n');
+	rc = wb_report_json(arr);
 	json_decref(arr);
-	return r < 0 ? -EIO : 0;
+	return rc;
 }
 
 /* Table cells are formatted first, so that every column is as wide as its
@@ -253,37 +247,6 @@ static int print_table(const struct table *t, bool by_layout, enum wb_store_metr
 	return 0;
 }
 
-/* Adds the frequencies of a "--freq" value, one or a comma list. */
-static int add_freqs(const char *arg, double **freqs, size_t *n)
-{
-	for (const char *p = arg;;) {
-		const char *comma = strchr(p, ',');
-		size_t len = comma ? (size_t)(comma - p) : strlen(p);
-		char *one = strndup(p, len);
-		double f, *v;
-		int r;
-
-		if (!one)
-			return -ENOMEM;
-		r = wb_opt_double("--freq", one, &f);
-		if (r == 0 && !(f > 0)) {
-			wb_error("--freq: expected frequencies above 0 Hz, got \"%s\"", arg);
-			r = -EINVAL;
-		}
-		free(one);
-		if (r < 0)
-			return r;
-		v = realloc(*freqs, (*n + 1) * sizeof(**freqs));
-		if (!v)
-			return -ENOMEM;
-		v[(*n)++] = f;
-		*freqs = v;
-		if (!comma)
-			return 0;
-		p = comma + 1;
-	}
-}
-
 int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 {
 	enum { OPT_BY = 256, OPT_METRIC, OPT_FREQ, OPT_FORMAT };
@@ -301,33 +264,24 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 	double *freqs = NULL;
 	size_t nfreqs = 0;
 	wb_store *s = NULL;
-	int by = -1, c, r, rc = WB_EXIT_BAD_INPUT;
+	wb_error e;
+	int by = -1, m, c, r, rc = WB_EXIT_BAD_INPUT;
 
 	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
 		switch (c) {
 		case OPT_BY:
-			if (strcmp(optarg, "layout") == 0)
-				by = WB_STORE_BY_LAYOUT;
-			else if (strcmp(optarg, "veins") == 0)
-				by = WB_STORE_BY_VEINS;
-			else {
-				wb_error("--by: expected layout or veins, got \"%s\"", optarg);
+			if (wb_opt_by(optarg, &by) < 0)
 				goto out;
-			}
 			break;
 		case OPT_METRIC:
-			if (wb_store_metric_from_name(optarg, &metric) < 0) {
-				wb_error("--metric: expected mean_lift_n, peak_lift_n, lift_per_watt or "
-				         "power_loading_g_per_w, got \"%s\"", optarg);
+			if (wb_opt_metric(optarg, &m) < 0)
 				goto out;
-			}
+			metric = (enum wb_store_metric)m;
 			break;
 		case OPT_FREQ:
-			r = add_freqs(optarg, &freqs, &nfreqs);
-			if (r == -ENOMEM) {
-				wb_error("compare: %s", strerror(ENOMEM));
+			r = wb_opt_freqs(optarg, &freqs, &nfreqs);
+			if (r == -ENOMEM)
 				rc = WB_EXIT_FAILURE;
-			}
 			if (r < 0)
 				goto out;
 			break;
@@ -344,36 +298,39 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 			goto out;
 		}
 	}
-	if (optind < argc) {
-		wb_error("compare: unexpected argument \"%s\" (see wingbench compare --help)",
-		         argv[optind]);
+	if (wb_opt_no_args("compare", "compare", argc, argv) < 0)
 		goto out;
-	}
 	if (by < 0) {
-		wb_error("compare: --by is required: layout or veins");
+		wb_errorf("compare: --by is required: layout or veins");
 		goto out;
 	}
 
-	rc = WB_EXIT_FAILURE;
-	s = wb_cmd_open_store(g, WB_STORE_READONLY);
+	s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
 	if (!s)
 		goto out;
-	r = wb_store_compare(s, (enum wb_store_group)by, metric, NULL, freqs, nfreqs, collect, &t);
+	r = wb_store_compare(s, (enum wb_store_group)by, metric, NULL, freqs, nfreqs, collect, &t,
+	                     &e);
+	if (r == -ENOMEM)
+		wb_error_errno(&e, ENOMEM, NULL);
 	if (r < 0) {
-		wb_error("%s: %s", wb_store_path(s), r == -ENOMEM ? strerror(ENOMEM) : wb_store_error(s));
+		rc = wb_fail(&e);
 		goto out;
 	}
 	if (!t.freqs_hz) /* no row: the columns asked for, if any */
 		t.freqs_hz = freqs, t.ncols = nfreqs, freqs = NULL;
 
-	if (format == WB_FORMAT_JSON)
-		r = print_json(&t, wb_store_metric_name(metric));
-	else if (format == WB_FORMAT_CSV)
+	if (format == WB_FORMAT_JSON) {
+		rc = print_json(&t, wb_store_metric_name(metric));
+		goto out;
+	}
+	r = 0;
+	if (format == WB_FORMAT_CSV)
 		print_csv(&t, wb_store_metric_name(metric));
 	else
 		r = print_table(&t, by == WB_STORE_BY_LAYOUT, metric);
+	rc = WB_EXIT_FAILURE;
 	if (r < 0 || fflush(stdout) != 0 || ferror(stdout)) {
-		wb_error("compare: cannot write the comparison: %s",
+		wb_errorf("compare: cannot write the comparison: %s",
 		         strerror(r == -ENOMEM ? ENOMEM : errno ? errno : EIO));
 		goto out;
 	}

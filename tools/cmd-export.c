@@ -16,12 +16,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "atomicfile.h"
 #include "commands.h"
 #include "repfile.h"
 #include "rig.h"
-#include "sha256.h"
 #include "store.h"
-#include "trace.h"
+#include "storedrun.h"
 
 static void usage(FILE *f)
 {
@@ -60,104 +60,53 @@ static int fill_text(FILE *f, const void *userdata)
 	return ferror(f) ? -EIO : 0;
 }
 
-/* A repetition's channels, the rate they were recorded at. */
-struct rep_data {
-	double rate_hz;
-	size_t n;
-	const double *ch[WB_REPFILE_CHANNELS];
-};
-
 static int fill_rep(FILE *f, const void *userdata)
 {
-	const struct rep_data *d = userdata;
+	const struct wb_repfile *t = userdata;
 
-	return wb_repfile_write(f, d->rate_hz, d->ch, d->n);
-}
-
-/* Renames tmp to path unless path exists (-EEXIST). */
-static int rename_noreplace(const char *tmp, const char *path)
-{
-	if (renameat2(AT_FDCWD, tmp, AT_FDCWD, path, RENAME_NOREPLACE) == 0)
-		return 0;
-	if (errno != EINVAL && errno != ENOSYS)
-		return -errno;
-	/* A filesystem without RENAME_NOREPLACE: a link fails on an existing
-	 * name as well. */
-	if (link(tmp, path) < 0)
-		return -errno;
-	unlink(tmp);
-	return 0;
+	return wb_repfile_write(f, t->file_rate_hz, t->ch, t->n);
 }
 
 /*
- * Writes dir/name through fill, under a temporary name first; records the
- * path in *w. Prints what failed and returns the exit status.
+ * Writes dir/name through fill, whole or not at all, never over an
+ * existing file (lib/basic/atomicfile.h); records the path in *w. Prints
+ * what failed and returns the exit status.
  */
 static int write_file(const char *dir, const char *name, fill_fn fill, const void *userdata,
                       struct written *w)
 {
-	char *path = NULL, *tmp = NULL, **v;
-	FILE *f = NULL;
-	int fd = -1, r;
+	wb_atomic_file *f = NULL;
+	char *path = NULL, **v;
+	wb_error e;
+	int r;
 
-	if (asprintf(&path, "%s/%s", dir, name) < 0)
-		path = NULL;
-	if (!path || asprintf(&tmp, "%s/.%s.XXXXXX", dir, name) < 0) {
-		tmp = NULL;
-		r = -ENOMEM;
-		goto fail;
-	}
-	fd = mkstemp(tmp);
-	if (fd < 0) {
-		r = -errno;
-		free(tmp);
-		tmp = NULL;
-		goto fail;
-	}
-	/* mkstemp makes it 0600; these are ordinary output files. */
-	mode_t mask = umask(0);
-	umask(mask);
-	(void)fchmod(fd, 0666 & ~mask);
-	f = fdopen(fd, "w");
-	if (!f) {
-		r = -errno;
-		close(fd);
-		goto fail;
-	}
-	r = fill(f, userdata);
-	if (r == 0 && (fflush(f) != 0 || fsync(fileno(f)) < 0))
-		r = -errno;
-	if (fclose(f) != 0 && r == 0)
-		r = -errno;
-	if (r == 0)
-		r = rename_noreplace(tmp, path);
-	if (r < 0)
-		goto fail;
-	free(tmp);
 	v = realloc(w->paths, (w->n + 1) * sizeof(*v));
-	if (!v) {
-		unlink(path);
-		free(path);
-		wb_error("export: %s", strerror(ENOMEM));
-		return WB_EXIT_FAILURE;
+	if (!v || asprintf(&path, "%s/%s", dir, name) < 0) {
+		if (v)
+			w->paths = v;
+		wb_error_errno(&e, ENOMEM, NULL);
+		return wb_fail(&e);
 	}
 	w->paths = v;
+	f = wb_atomic_file_open(path, WB_ATOMIC_NOREPLACE, &e);
+	if (!f) {
+		free(path);
+		return wb_fail(&e);
+	}
+	r = fill(wb_atomic_file_stream(f), userdata);
+	if (r < 0) {
+		wb_atomic_file_abort(f);
+		wb_errorf("%s: %s", path, r == -EDOM ? "a sample is not a finite number"
+		                                      : strerror(-r));
+		free(path);
+		return WB_EXIT_FAILURE;
+	}
+	if (wb_atomic_file_commit(f, &e) < 0) {
+		free(path);
+		return wb_fail(&e);
+	}
 	w->paths[w->n++] = path;
 	return WB_EXIT_OK;
-
-fail:
-	if (tmp)
-		unlink(tmp);
-	free(tmp);
-	if (r == -EEXIST) {
-		wb_error("%s: exists, not overwritten", path);
-		free(path);
-		return WB_EXIT_BAD_INPUT;
-	}
-	wb_error("%s: %s", path ? path : dir,
-	         r == -EDOM ? "a sample is not a finite number" : strerror(-r));
-	free(path);
-	return WB_EXIT_FAILURE;
 }
 
 /* A name for a file of DIR: not empty, no folder, not "." or "..". */
@@ -211,78 +160,6 @@ static int calibration_name(const wb_rig *rig, const char *serial, char **ret_na
 	return 0;
 }
 
-/*
- * Checks repetition rep of the run and reads its trace: the file's
- * SHA-256 against the recorded one, before and after reading it.
- * Prints what failed and returns the exit status.
- */
-static int read_rep(wb_store *s, int64_t run_id, const struct wb_store_rep *rep,
-                    wb_trace **ret_trace, struct rep_data *ret)
-{
-	uint8_t digest[WB_SHA256_DIGEST_SIZE];
-	char hex[WB_SHA256_HEX_SIZE], *path = NULL, msg[512];
-	struct wb_trace_status st;
-	wb_trace_error terr;
-	wb_trace *tr = NULL;
-	int r, rc = WB_EXIT_BAD_INPUT;
-
-	if (asprintf(&path, "%s/%s", wb_store_trace_dir(s), rep->trace_path) < 0) {
-		wb_error("export: %s", strerror(ENOMEM));
-		return WB_EXIT_FAILURE;
-	}
-	r = wb_sha256_file(path, digest);
-	if (r < 0) {
-		wb_error("%s: %s", path, strerror(-r));
-		rc = WB_EXIT_FAILURE;
-		goto out;
-	}
-	wb_sha256_to_hex(digest, hex);
-	if (strcmp(hex, rep->sha256_hex) != 0)
-		goto changed;
-	tr = wb_trace_open(path, 0, &terr);
-	if (!tr) {
-		wb_trace_error_format(&terr, path, msg, sizeof(msg));
-		wb_error("%s", msg);
-		rc = terr.error == EBADMSG || terr.error == EPROTONOSUPPORT ? WB_EXIT_BAD_INPUT
-		                                                             : WB_EXIT_FAILURE;
-		goto out;
-	}
-	wb_trace_get_status(tr, &st);
-	wb_sha256_to_hex(st.sha256, hex);
-	if (strcmp(hex, rep->sha256_hex) != 0)
-		goto changed;
-	if (wb_trace_truncated(tr)) {
-		wb_trace_format_tail(tr, msg, sizeof(msg));
-		wb_error("%s: %s: cut short while recording, not exported", path, msg);
-		goto out;
-	}
-	*ret = (struct rep_data){
-		.rate_hz = wb_trace_get_info(tr)->sample_rate_hz,
-		.n = wb_trace_frames(tr),
-	};
-	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
-		long i = wb_trace_find_channel(tr, wb_repfile_header[c + 1]);
-		if (i < 0) {
-			wb_error("%s: the trace has no channel \"%s\"", path, wb_repfile_header[c + 1]);
-			goto out;
-		}
-		ret->ch[c] = wb_trace_channel(tr, (size_t)i);
-	}
-	*ret_trace = tr;
-	tr = NULL;
-	rc = WB_EXIT_OK;
-	goto out;
-
-changed:
-	wb_error("run %" PRId64 ", repetition %u: %s: the trace was changed since it was recorded "
-	         "(SHA-256 %s, recorded %s): not exported", run_id, rep->rep, path, hex,
-	         rep->sha256_hex);
-out:
-	wb_trace_free(tr);
-	free(path);
-	return rc;
-}
-
 int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 {
 	enum { OPT_CSV = 256 };
@@ -292,8 +169,9 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 		{ 0 },
 	};
 	const char *dir = NULL;
-	unsigned run_id = 0;
+	int64_t run_id = 0;
 	wb_store *s = NULL;
+	wb_error e;
 	struct wb_store_run run = { 0 };
 	struct wb_store_calibration cal = { 0 };
 	struct wb_store_rep *reps = NULL;
@@ -320,53 +198,46 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 	if (optind >= argc) {
-		wb_error("export: which run? (wingbench export RUN --csv DIR)");
+		wb_errorf("export: which run? (wingbench export RUN --csv DIR)");
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (optind + 1 < argc) {
-		wb_error("export: unexpected argument \"%s\": one run at a time", argv[optind + 1]);
+		wb_errorf("export: unexpected argument \"%s\": one run at a time", argv[optind + 1]);
 		return WB_EXIT_BAD_INPUT;
 	}
-	if (wb_opt_unsigned("RUN", argv[optind], &run_id) < 0)
+	if (wb_opt_run_id("RUN", argv[optind], &run_id) < 0)
 		return WB_EXIT_BAD_INPUT;
-	if (run_id == 0) {
-		wb_error("RUN: expected a run id, 1 or more, got \"%s\"", argv[optind]);
-		return WB_EXIT_BAD_INPUT;
-	}
 	if (!dir || !dir[0]) {
-		wb_error("export: --csv DIR is required: the folder to write to");
+		wb_errorf("export: --csv DIR is required: the folder to write to");
 		return WB_EXIT_BAD_INPUT;
 	}
 
-	rc = WB_EXIT_FAILURE;
-	s = wb_cmd_open_store(g, WB_STORE_READONLY);
+	s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
 	if (!s)
 		goto out;
-	r = wb_store_run_get(s, run_id, &run);
+	rc = WB_EXIT_FAILURE;
+	r = wb_store_run_get(s, run_id, &run, &e);
 	if (r == 0)
-		r = wb_store_reps_get(s, run_id, &reps, &nreps);
+		r = wb_store_reps_get(s, run_id, &reps, &nreps, &e);
 	if (r == 0)
-		r = wb_store_rig_get(s, run.rig_id, &rig_text, NULL);
+		r = wb_store_rig_get(s, run.rig_id, &rig_text, NULL, &e);
 	if (r == 0)
-		r = wb_store_calibration_get(s, run.calibration_id, &cal);
+		r = wb_store_calibration_get(s, run.calibration_id, &cal, &e);
 	if (r < 0) {
-		wb_error("%s: %s", wb_store_path(s), wb_store_error(s));
+		rc = wb_fail(&e);
 		goto out;
 	}
 	if (nreps == 0) {
-		wb_error("export: run %u has no repetition recorded: nothing to export", run_id);
+		wb_errorf("export: run %" PRId64 " has no repetition recorded: nothing to export",
+		          run_id);
 		rc = WB_EXIT_BAD_INPUT;
 		goto out;
 	}
-	{
-		wb_rig_error err;
-		char msg[512];
-		rig = wb_rig_parse(rig_text, strlen(rig_text), "rig.ini", &err);
-		if (!rig) {
-			wb_rig_error_format(&err, msg, sizeof(msg));
-			wb_error("run %u: its recorded rig file: %s", run_id, msg);
-			goto out;
-		}
+	rig = wb_rig_parse(rig_text, strlen(rig_text), "rig.ini", &e);
+	if (!rig) {
+		wb_error_prefix(&e, "run %" PRId64 ": its recorded rig file", run_id);
+		rc = wb_fail(&e);
+		goto out;
 	}
 	if (calibration_name(rig, cal.serial, &cal_name, &rig_export) < 0)
 		goto nomem;
@@ -385,7 +256,7 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 	if (mkdir(dir, 0777) == 0)
 		made_dir = true;
 	else if (errno != EEXIST) {
-		wb_error("%s: %s", dir, strerror(errno));
+		wb_errorf("%s: %s", dir, strerror(errno));
 		goto out;
 	}
 	for (size_t i = 0; i < nreps + 2; i++) {
@@ -395,7 +266,7 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 			goto nomem;
 		r = lstat(p, &sb) == 0 ? -EEXIST : errno == ENOENT ? 0 : -errno;
 		if (r < 0)
-			wb_error("%s: %s", p, r == -EEXIST ? "exists, not overwritten" : strerror(-r));
+			wb_errorf("%s: %s", p, r == -EEXIST ? "exists, not overwritten" : strerror(-r));
 		free(p);
 		if (r < 0) {
 			rc = r == -EEXIST ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
@@ -407,25 +278,27 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 	if (rc == WB_EXIT_OK)
 		rc = write_file(dir, names[1], fill_text, cal.contents, &w);
 	for (size_t i = 0; rc == WB_EXIT_OK && i < nreps; i++) {
-		struct rep_data d;
-		wb_trace *tr = NULL;
-		rc = read_rep(s, run.id, &reps[i], &tr, &d);
-		if (rc == WB_EXIT_OK)
-			rc = write_file(dir, names[i + 2], fill_rep, &d, &w);
-		wb_trace_free(tr);
+		struct wb_repfile t;
+		/* Exactly as recorded: at its own rate, checked first. */
+		if (wb_stored_rep_load(s, &reps[i], 0, WB_REPFILE_OWN_RATE, &t, &e) < 0) {
+			rc = wb_fail(&e);
+			break;
+		}
+		rc = write_file(dir, names[i + 2], fill_rep, &t, &w);
+		wb_repfile_clear(&t);
 	}
 	if (rc != WB_EXIT_OK)
 		goto out;
 	for (size_t i = 0; i < w.n; i++)
 		puts(w.paths[i]);
 	if (fflush(stdout) != 0) {
-		wb_error("export: standard output: %s", strerror(errno));
+		wb_errorf("export: standard output: %s", strerror(errno));
 		rc = WB_EXIT_FAILURE;
 	}
 	goto out;
 
 nomem:
-	wb_error("export: %s", strerror(ENOMEM));
+	wb_errorf("export: %s", strerror(ENOMEM));
 	rc = WB_EXIT_FAILURE;
 out:
 	for (size_t i = 0; i < w.n; i++) {

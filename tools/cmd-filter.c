@@ -18,6 +18,7 @@
 #include "cheby2.h"
 #include "commands.h"
 #include "csv.h"
+#include "number.h"
 #include "sosfilt.h"
 
 static void usage(FILE *f)
@@ -40,29 +41,12 @@ static void usage(FILE *f)
 	      "  -h, --help       this text\n", f);
 }
 
-/*
- * Which option makes the design invalid, so that the message can name it.
- * wb_cheby2_invalid() keeps the ranges; each parameter is tried beside
- * values that are valid whatever it is.
- */
-static const char *culprit(unsigned order, double atten_db, double stopband_hz,
-                           double rate_hz)
-{
-	if (wb_cheby2_invalid(order, 40, 100, 1000))
-		return "--order";
-	if (wb_cheby2_invalid(4, atten_db, 100, 1000))
-		return "--atten";
-	if (wb_cheby2_invalid(4, 40, rate_hz / 4, rate_hz))
-		return "--rate";
-	return "--stopband";
-}
-
 static void format_number(double x, char *buf)
 {
 	/* The input held only finite numbers and the filter is stable, so
 	 * -EDOM cannot happen; write something the reader refuses if it
 	 * does, rather than nothing. */
-	if (wb_csv_format_double(x, buf, WB_CSV_DOUBLE_MAX) < 0)
+	if (wb_number_format(x, buf, WB_NUMBER_MAX) < 0)
 		strcpy(buf, "nan");
 }
 
@@ -70,10 +54,10 @@ static int write_csv(const wb_csv *t)
 {
 	const size_t ncols = wb_csv_columns(t), nrows = wb_csv_rows(t);
 	const double **cols = malloc(ncols * sizeof(*cols));
-	char num[WB_CSV_DOUBLE_MAX];
+	char num[WB_NUMBER_MAX];
 
 	if (!cols) {
-		wb_error("filter: %s", strerror(ENOMEM));
+		wb_errorf("filter: %s", strerror(ENOMEM));
 		return WB_EXIT_FAILURE;
 	}
 	for (size_t c = 0; c < ncols; c++) {
@@ -90,7 +74,7 @@ static int write_csv(const wb_csv *t)
 	}
 	free(cols);
 	if (fflush(stdout) != 0 || ferror(stdout)) {
-		wb_error("stdout: %s", strerror(errno));
+		wb_errorf("stdout: %s", strerror(errno));
 		return WB_EXIT_FAILURE;
 	}
 	return WB_EXIT_OK;
@@ -160,20 +144,23 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	const bool have[] = { have_order, have_atten, have_stopband, have_rate };
 	for (size_t i = 0; i < 4; i++) {
 		if (!have[i]) {
-			wb_error("filter: %s is required (see wingbench filter --help)",
+			wb_errorf("filter: %s is required (see wingbench filter --help)",
 			         names[i]);
 			return WB_EXIT_BAD_INPUT;
 		}
 	}
 	if (argc - optind > 1) {
-		wb_error("filter: %d input files given, one at most (see wingbench filter --help)",
+		wb_errorf("filter: %d input files given, one at most (see wingbench filter --help)",
 		         argc - optind);
 		return WB_EXIT_BAD_INPUT;
 	}
-	const char *why = wb_cheby2_invalid(order, atten_db, stopband_hz, rate_hz);
-	if (why) {
-		wb_error("%s: %s", culprit(order, atten_db, stopband_hz, rate_hz),
-		         why);
+	enum wb_cheby2_param bad;
+	const char *why;
+	if (wb_cheby2_check(order, atten_db, stopband_hz, rate_hz, &bad, &why) < 0) {
+		/* The options in the order of enum wb_cheby2_param. */
+		static const char *const option_of[] = { "", "--order", "--atten", "--stopband",
+		                                         "--rate" };
+		wb_errorf("%s: %s", option_of[bad], why);
 		return WB_EXIT_BAD_INPUT;
 	}
 
@@ -181,15 +168,11 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	const char *path = optind < argc ? argv[optind] : "-";
 	const bool is_stdin = strcmp(path, "-") == 0;
 	const char *shown = is_stdin ? "stdin" : path;
-	wb_csv_error err;
-	t = is_stdin ? wb_csv_read_fd(STDIN_FILENO, &err)
+	wb_error err;
+	t = is_stdin ? wb_csv_read_fd(STDIN_FILENO, shown, &err)
 	             : wb_csv_read_file(path, &err);
-	if (!t) {
-		char msg[512];
-		wb_csv_error_format(&err, shown, msg, sizeof(msg));
-		wb_error("%s", msg);
-		return err.error == EBADMSG ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
-	}
+	if (!t)
+		return wb_fail(&err);
 
 	const size_t ncols = wb_csv_columns(t), nrows = wb_csv_rows(t);
 	const long t_col = wb_csv_find(t, "t_s");
@@ -232,7 +215,7 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	goto out;
 
 fail_errno:
-	wb_error("filter: %s: %s", shown, strerror(errno));
+	wb_errorf("filter: %s: %s", shown, strerror(errno));
 	ret = WB_EXIT_FAILURE;
 out:
 	wb_filtfilt_free(ff);

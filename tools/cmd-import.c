@@ -13,8 +13,10 @@
 #include <string.h>
 
 #include "commands.h"
+#include "import.h"
+#include "json.h"
+#include "params.h"
 #include "rig.h"
-#include "runstore.h"
 #include "store.h"
 
 static void usage(FILE *f)
@@ -56,16 +58,15 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
-	struct wb_import imp = { .mass_g = NAN, .inner_mm = NAN, .freq_hz = NAN,
-	                         .amplitude_deg = NAN, .k = NAN };
+	struct wb_run_params rp = { .mass_g = NAN, .inner_mm = NAN, .freq_hz = NAN,
+	                            .amplitude_deg = NAN, .k = NAN };
 	const char *rig_path = NULL;
 	bool json = false;
-	unsigned alpha, beta;
 	wb_rig *rig = NULL;
 	wb_store *s = NULL;
 	int64_t run_id;
-	char why[1024], msg[1024];
-	int c, r, rc = WB_EXIT_BAD_INPUT;
+	wb_error e;
+	int c, rc = WB_EXIT_BAD_INPUT;
 
 	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
 		switch (c) {
@@ -73,30 +74,30 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 			rig_path = optarg;
 			break;
 		case O_WING:
-			imp.layout = optarg;
+			rp.wing = optarg;
 			break;
 		case O_VEINS:
-			if (wb_opt_veins("--veins", optarg, &imp.inner_mm, &imp.outer_mm) < 0)
+			if (wb_opt_veins("--veins", optarg, &rp.inner_mm, &rp.outer_mm) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_MASS:
-			if (wb_opt_double("--mass", optarg, &imp.mass_g) < 0)
+			if (wb_opt_double("--mass", optarg, &rp.mass_g) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_FREQ:
-			if (wb_opt_double("--freq", optarg, &imp.freq_hz) < 0)
+			if (wb_opt_double("--freq", optarg, &rp.freq_hz) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_AMP:
-			if (wb_opt_double("--amplitude", optarg, &imp.amplitude_deg) < 0)
+			if (wb_opt_double("--amplitude", optarg, &rp.amplitude_deg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_K:
-			if (wb_opt_double("--k", optarg, &imp.k) < 0)
+			if (wb_opt_double("--k", optarg, &rp.k) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_OPER:
-			imp.operator_name = optarg;
+			rp.operator_name = optarg;
 			break;
 		case O_JSON:
 			json = true;
@@ -108,70 +109,45 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 			return wb_opt_failed("import", c, argv);
 		}
 	}
-	if (!rig_path || !imp.layout || isnan(imp.inner_mm) || isnan(imp.freq_hz) ||
-	    isnan(imp.amplitude_deg) || isnan(imp.k)) {
-		wb_error("import: --rig, --wing, --veins, --freq, --amplitude and --k are required "
-		         "(see wingbench import --help)");
+	if (!rig_path || !rp.wing || isnan(rp.inner_mm) || isnan(rp.freq_hz) ||
+	    isnan(rp.amplitude_deg) || isnan(rp.k)) {
+		wb_errorf("import: --rig, --wing, --veins, --freq, --amplitude and --k are required "
+		          "(see wingbench import --help)");
 		return WB_EXIT_BAD_INPUT;
 	}
-	if (wb_store_layout_parse(imp.layout, &alpha, &beta) < 0) {
-		wb_error("import: --wing: expected a layout Wing<alpha><beta> with two angles of "
-		         "two digits, 1 to 89 degrees (e.g. Wing8235), got \"%s\"", imp.layout);
-		return WB_EXIT_BAD_INPUT;
-	}
-	if (!(imp.mass_g > 0) && !isnan(imp.mass_g)) {
-		wb_error("import: --mass: expected a mass above 0 g");
-		return WB_EXIT_BAD_INPUT;
-	}
-	if (!(imp.freq_hz > 0) || !(imp.amplitude_deg > 0 && imp.amplitude_deg < 180) ||
-	    !(imp.k >= 1)) {
-		wb_error("import: --freq must be above 0 Hz, --amplitude between 0 and 180 degrees, "
-		         "--k at least 1");
-		return WB_EXIT_BAD_INPUT;
-	}
+	if (wb_run_params_check(&rp, &e) < 0)
+		return wb_fail(&e);
 	if (optind >= argc) {
-		wb_error("import: no repetition given (REP...)");
+		wb_errorf("import: no repetition given (REP...)");
 		return WB_EXIT_BAD_INPUT;
 	}
-	{
-		wb_rig_error err;
-		rig = wb_rig_read_file(rig_path, &err);
-		if (!rig) {
-			wb_rig_error_format(&err, msg, sizeof(msg));
-			wb_error("%s", msg);
-			return err.error == EBADMSG ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
-		}
-	}
-	s = wb_cmd_open_store(g, WB_STORE_CREATE);
-	if (!s) {
-		rc = WB_EXIT_FAILURE;
+	rig = wb_rig_read_file(rig_path, &e);
+	if (!rig)
+		return wb_fail(&e);
+	s = wb_cmd_open_store(g, WB_STORE_CREATE, &rc);
+	if (!s)
 		goto out;
-	}
-	r = wb_run_import(s, rig, (const char *const *)argv + optind, (size_t)(argc - optind), &imp,
-	                  &run_id, why, sizeof(why));
-	if (r < 0) {
-		wb_error("%s", why);
-		/* Bad files and values are the technician's; the rest is ours. */
-		rc = r == -EBADMSG || r == -EINVAL || r == -ERANGE ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;
+	if (wb_run_import(s, rig, (const char *const *)argv + optind, (size_t)(argc - optind), &rp,
+	                  &run_id, &e) < 0) {
+		rc = wb_fail(&e);
 		goto out;
 	}
 	if (json) {
 		struct wb_store_analysis_record rec;
 		json_t *o = json_pack("{s:I}", "run", (json_int_t)run_id);
-		if (wb_store_analysis_newest(s, run_id, true, &rec) == 0) {
+		if (wb_store_analysis_newest(s, run_id, true, &rec, NULL) == 0) {
 			json_object_set_new(o, "analysis", json_integer((json_int_t)rec.id));
-			json_object_set_new(o, "mean_lift_n", json_real(rec.result.mean_lift_n));
-			json_object_set_new(o, "ci95_n", isfinite(rec.result.ci95_n) ?
-			                                         json_real(rec.result.ci95_n) : json_null());
-			json_object_set_new(o, "lift_per_watt", json_real(rec.result.lift_per_watt));
+			json_object_set_new(o, "mean_lift_n", wb_json_real(rec.result.mean_lift_n));
+			json_object_set_new(o, "ci95_n", wb_json_real(rec.result.ci95_n));
+			json_object_set_new(o, "lift_per_watt", wb_json_real(rec.result.lift_per_watt));
 			wb_store_analysis_record_clear(&rec);
 		}
-		json_dumpf(o, stdout, JSON_INDENT(1) | JSON_REAL_PRECISION(17));
-		putchar('\n');
+		rc = wb_report_json(o);
 		json_decref(o);
-	} else
+	} else {
 		printf("%lld\n", (long long)run_id);
-	rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
+		rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
+	}
 out:
 	wb_store_close(s);
 	wb_rig_free(rig);

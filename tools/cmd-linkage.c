@@ -83,7 +83,7 @@ static int opt_length(const char *opt, const char *arg, double *ret_value)
 	if (opt_double(opt, arg, &v) < 0)
 		return -EINVAL;
 	if (!(v > 0)) {
-		wb_error("linkage: %s: expected a length above 0 mm, got \"%s\"", opt, arg);
+		wb_errorf("linkage: %s: expected a length above 0 mm, got \"%s\"", opt, arg);
 		return -EINVAL;
 	}
 	*ret_value = v;
@@ -94,11 +94,11 @@ static int opt_failed(int c, char **argv)
 {
 	const char *arg = optind > 0 ? argv[optind - 1] : "?";
 	if (c == ':')
-		wb_error("linkage: %s: missing value (see wingbench linkage --help)", arg);
+		wb_errorf("linkage: %s: missing value (see wingbench linkage --help)", arg);
 	else if (strncmp(arg, "--", 2) == 0 || optopt == 0)
-		wb_error("linkage: %s: unknown option (see wingbench linkage --help)", arg);
+		wb_errorf("linkage: %s: unknown option (see wingbench linkage --help)", arg);
 	else
-		wb_error("linkage: -%c: unknown option (see wingbench linkage --help)", optopt);
+		wb_errorf("linkage: -%c: unknown option (see wingbench linkage --help)", optopt);
 	return WB_EXIT_BAD_INPUT;
 }
 
@@ -144,7 +144,7 @@ static int parse(int argc, char **argv, struct request *req)
 		case OPT_K:
 			r = opt_double("--k", optarg, &req->k);
 			if (r == 0 && !(req->k > 1)) {
-				wb_error("linkage: --k: expected a quick-return ratio above 1 "
+				wb_errorf("linkage: --k: expected a quick-return ratio above 1 "
 				         "(the slower stroke over the faster), got \"%s\"", optarg);
 				r = -EINVAL;
 			}
@@ -153,7 +153,7 @@ static int parse(int argc, char **argv, struct request *req)
 		case OPT_SWING:
 			r = opt_double("--swing", optarg, &req->swing_deg);
 			if (r == 0 && !(req->swing_deg > 0 && req->swing_deg < 180)) {
-				wb_error("linkage: --swing: expected an angle above 0 and below "
+				wb_errorf("linkage: --swing: expected an angle above 0 and below "
 				         "180 deg, got \"%s\"", optarg);
 				r = -EINVAL;
 			}
@@ -166,7 +166,7 @@ static int parse(int argc, char **argv, struct request *req)
 			} else if (strcmp(optarg, "far") == 0) {
 				req->branch = WB_LINKAGE_FAR;
 			} else {
-				wb_error("linkage: --branch: expected near or far, got \"%s\"",
+				wb_errorf("linkage: --branch: expected near or far, got \"%s\"",
 				         optarg);
 				r = -EINVAL;
 			}
@@ -184,7 +184,7 @@ static int parse(int argc, char **argv, struct request *req)
 			return WB_EXIT_BAD_INPUT;
 	}
 	if (optind < argc) {
-		wb_error("linkage: %s: unexpected argument (see wingbench linkage --help)",
+		wb_errorf("linkage: %s: unexpected argument (see wingbench linkage --help)",
 		         argv[optind]);
 		return WB_EXIT_BAD_INPUT;
 	}
@@ -204,13 +204,13 @@ static int parse(int argc, char **argv, struct request *req)
 	};
 	for (size_t i = 0; i < sizeof(opts) / sizeof(opts[0]); i++) {
 		if (opts[i].have && !opts[i].allowed) {
-			wb_error("linkage: %s: only for %s (see wingbench linkage --help)",
+			wb_errorf("linkage: %s: only for %s (see wingbench linkage --help)",
 			         opts[i].name,
 			         req->design ? "the rod-length form" : "linkage design");
 			return WB_EXIT_BAD_INPUT;
 		}
 		if (!opts[i].have && opts[i].required) {
-			wb_error("linkage: %s is required (see wingbench linkage --help)",
+			wb_errorf("linkage: %s is required (see wingbench linkage --help)",
 			         opts[i].name);
 			return WB_EXIT_BAD_INPUT;
 		}
@@ -252,14 +252,10 @@ static json_t *kinematics_json(const struct wb_linkage_kinematics *kin)
 
 static int print_json(json_t *o)
 {
-	if (!o || json_dumpf(o, stdout, JSON_INDENT(2) | JSON_PRESERVE_ORDER) < 0) {
-		json_decref(o);
-		wb_error("linkage: %s", strerror(ENOMEM));
-		return WB_EXIT_FAILURE;
-	}
+	int rc = wb_report_json(o);
+
 	json_decref(o);
-	fputc('\n', stdout);
-	return WB_EXIT_OK;
+	return rc;
 }
 
 static void print_kinematics(const struct wb_linkage_kinematics *kin)
@@ -280,7 +276,7 @@ static void print_kinematics(const struct wb_linkage_kinematics *kin)
 static int finish(void)
 {
 	if (fflush(stdout) != 0 || ferror(stdout)) {
-		wb_error("stdout: %s", strerror(errno));
+		wb_errorf("stdout: %s", strerror(errno));
 		return WB_EXIT_FAILURE;
 	}
 	return WB_EXIT_OK;
@@ -291,10 +287,10 @@ static int analyse(const struct request *req)
 	const struct wb_linkage l = { req->crank_mm, req->coupler_mm, req->rocker_mm,
 	                              req->frame_mm };
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error err;
+	wb_error err;
 
 	if (wb_linkage_analyse(&l, &kin, &err) < 0) {
-		wb_error("linkage: %s", err.message);
+		wb_errorf("linkage: %s", err.message);
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (req->json) {
@@ -323,26 +319,26 @@ static int design(const struct request *req)
 {
 	struct wb_linkage l;
 	struct wb_linkage_kinematics kin;
-	wb_linkage_error err;
+	wb_error err;
 
 	if (wb_linkage_design(req->crank_mm, req->rocker_mm, req->k, req->swing_deg,
 	                      req->branch, &l, &err) < 0) {
 		struct wb_linkage other;
 		enum wb_linkage_branch ob = req->branch == WB_LINKAGE_NEAR ? WB_LINKAGE_FAR
 		                                                           : WB_LINKAGE_NEAR;
-		bool hint = err.error == EDOM &&
+		bool hint = err.code == EDOM &&
 		            wb_linkage_design(req->crank_mm, req->rocker_mm, req->k,
 		                              req->swing_deg, ob, &other, NULL) == 0;
 		if (hint)
-			wb_error("linkage: design: %s (the %s branch has one: --branch %s)",
+			wb_errorf("linkage: design: %s (the %s branch has one: --branch %s)",
 			         err.message, branch_name(ob), branch_name(ob));
 		else
-			wb_error("linkage: design: %s", err.message);
+			wb_errorf("linkage: design: %s", err.message);
 		return WB_EXIT_BAD_INPUT;
 	}
 	/* wb_linkage_design() analysed it already; this cannot fail. */
 	if (wb_linkage_analyse(&l, &kin, &err) < 0) {
-		wb_error("linkage: design: %s", err.message);
+		wb_errorf("linkage: design: %s", err.message);
 		return WB_EXIT_FAILURE;
 	}
 	if (req->json) {

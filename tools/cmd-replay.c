@@ -12,11 +12,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "analysis.h"
 #include "commands.h"
-#include "csv.h"
-#include "runstore.h"
+#include "json.h"
+#include "params.h"
+#include "results-json.h"
 #include "store.h"
+#include "storedrun.h"
 
 static void usage(FILE *f)
 {
@@ -47,16 +48,16 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		{ 0 },
 	};
 	static const char *const names[] = { "--order", "--atten", "--cutoff-mult", "--cutoff-hz" };
-	struct wb_filter_opts fo = { 0 };
+	struct wb_filter_override fo = { 0 };
 	struct wb_filter_settings fs;
 	struct wb_result res;
 	const char *trace_out = NULL;
 	bool save = false, json = false;
 	wb_stored_run *run = NULL;
+	wb_pipeline *p;
 	wb_store *s = NULL;
-	int64_t analysis_id = 0;
-	double id;
-	char why[1024];
+	int64_t id, analysis_id = 0;
+	wb_error e;
 	int c, rc = WB_EXIT_BAD_INPUT;
 
 	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
@@ -65,7 +66,7 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		case O_ATTEN:
 		case O_MULT:
 		case O_HZ:
-			if (wb_filter_opts_set(&fo, names[c - O_ORDER], optarg) < 0)
+			if (wb_opt_filter(&fo, names[c - O_ORDER], optarg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_SAVE:
@@ -85,66 +86,39 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 	if (optind != argc - 1) {
-		wb_error("replay: expected one run id (see wingbench replay --help)");
+		wb_errorf("replay: expected one run id (see wingbench replay --help)");
 		return WB_EXIT_BAD_INPUT;
 	}
-	if (wb_opt_double("replay: RUN", argv[optind], &id) < 0)
+	if (wb_opt_run_id("replay: RUN", argv[optind], &id) < 0)
 		return WB_EXIT_BAD_INPUT;
-	if (!(id >= 1) || id != (double)(int64_t)id) {
-		wb_error("replay: RUN: expected a run id (a whole number from 1), got \"%s\"",
-		         argv[optind]);
-		return WB_EXIT_BAD_INPUT;
-	}
-	memset(&fs, 0, sizeof(fs));
-	if (wb_filter_opts_apply("replay", &fo, &fs) < 0)
-		return WB_EXIT_BAD_INPUT;
+	if (wb_filter_override_check(&fo, &e) < 0)
+		return wb_fail(&e);
 
-	s = wb_cmd_open_store(g, save ? 0 : WB_STORE_READONLY);
-	if (!s) {
-		rc = WB_EXIT_FAILURE;
+	s = wb_cmd_open_store(g, save ? 0 : WB_STORE_READONLY, &rc);
+	if (!s)
 		goto out;
-	}
-	run = wb_stored_run_load(s, (int64_t)id, why, sizeof(why));
-	if (!run) {
-		wb_error("%s", why);
-		rc = errno == EBADMSG || errno == ENOENT || errno == ENODATA ? WB_EXIT_BAD_INPUT
-		                                                             : WB_EXIT_FAILURE;
-		goto out;
-	}
-	wb_stored_run_default_filter(run, &fs);
-	wb_filter_opts_apply("replay", &fo, &fs);
-	if (wb_analysis_run(wb_stored_run_analysis(run), &fs, &res) < 0) {
-		wb_error("replay: run %lld: %s", (long long)id,
-		         wb_analysis_error(wb_stored_run_analysis(run)));
-		goto out;
-	}
+	run = wb_stored_run_load(s, id, WB_REPFILE_ALLOW_TRUNCATED, &e);
+	if (!run)
+		goto fail;
+	p = wb_stored_run_pipeline(run);
+	wb_pipeline_default_filter(p, &fs);
+	if (wb_filter_override_apply(&fo, &fs, &fs, &e) < 0 || wb_pipeline_run(p, &fs, &res, &e) < 0)
+		goto fail;
 	if (trace_out) {
-		int r = wb_report_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
-		if (r < 0) {
-			wb_error("%s: %s", trace_out, strerror(-r));
-			rc = WB_EXIT_FAILURE;
+		rc = wb_report_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
+		if (rc != WB_EXIT_OK)
 			goto out;
-		}
 	}
-	if (save && wb_stored_run_save(s, run, &fs, &res, &analysis_id) < 0) {
-		wb_error("replay: run %lld: %s", (long long)id, wb_store_error(s));
-		rc = WB_EXIT_FAILURE;
-		goto out;
-	}
+	if (save && wb_pipeline_save(p, s, id, &fs, &res, &analysis_id, &e) < 0)
+		goto fail;
 	if (json) {
 		const struct wb_store_run *info = wb_stored_run_info(run);
 		json_t *o = wb_result_json(&res);
 		json_object_set_new(o, "run", json_integer((json_int_t)info->id));
 		if (save)
 			json_object_set_new(o, "analysis", json_integer((json_int_t)analysis_id));
-		json_object_set_new(o, "wing", json_string(info->layout));
-		json_object_set_new(o, "veins_mm", json_pack("[f,f]", info->inner_mm, info->outer_mm));
-		json_object_set_new(o, "wing_mass_g", isfinite(info->mass_g) ? json_real(info->mass_g)
-		                                                             : json_null());
-		json_object_set_new(o, "amplitude_deg", json_real(info->amplitude_deg));
-		json_object_set_new(o, "k", json_real(info->k));
-		json_dumpf(o, stdout, JSON_INDENT(1) | JSON_REAL_PRECISION(17));
-		putchar('\n');
+		wb_json_add_wing(o, info);
+		rc = wb_report_json(o);
 		json_decref(o);
 	} else {
 		const struct wb_store_run *info = wb_stored_run_info(run);
@@ -153,9 +127,8 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		if (!labels || !files) {
 			free(labels);
 			free(files);
-			wb_error("replay: %s", strerror(ENOMEM));
-			rc = WB_EXIT_FAILURE;
-			goto out;
+			wb_error_errno(&e, ENOMEM, NULL);
+			goto fail;
 		}
 		printf("run %lld: %s, veins [%g, %g] mm, %g Hz, amplitude %g deg, k %g\n",
 		       (long long)info->id, info->layout, info->inner_mm, info->outer_mm,
@@ -164,13 +137,17 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 			snprintf(labels[i], sizeof(labels[i]), "repetition %zu", i + 1);
 			files[i] = labels[i];
 		}
-		wb_report_table(&res, &fs, files, NULL, NULL);
+		wb_report_table(&res, &fs, files, NULL);
 		free(labels);
 		free(files);
 		if (save)
 			printf("\nsaved as analysis %lld\n", (long long)analysis_id);
+		rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
 	}
-	rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
+	goto out;
+
+fail:
+	rc = wb_fail(&e);
 out:
 	wb_stored_run_free(run);
 	wb_store_close(s);

@@ -14,7 +14,8 @@
 #include <time.h>
 
 #include "commands.h"
-#include "csv.h"
+#include "json.h"
+#include "results-json.h"
 #include "store.h"
 
 static void usage(FILE *f)
@@ -156,58 +157,36 @@ static void print_csv(const struct rows *rows)
 	}
 }
 
-static json_t *text_or_null(const char *s)
-{
-	return s ? json_string(s) : json_null();
-}
-
-static json_t *time_or_null(int64_t ns)
-{
-	char buf[32];
-
-	return ns != 0 ? json_string(when(ns, true, buf, sizeof(buf))) : json_null();
-}
-
 static json_t *row_json(const struct row *r)
 {
-	const struct wb_store_run *u = &r->run;
+	json_t *o = wb_run_json(&r->run);
 	bool a = r->analysis > 0;
 
-	return json_pack("{sI ss ss s[ff] so sf sf sf sI sI so so so so so so so so so}",
-	                 "id", (json_int_t)u->id,
-	                 "state", wb_store_run_state_name(u->state),
-	                 "wing", u->layout,
-	                 "veins_mm", u->inner_mm, u->outer_mm,
-	                 "wing_mass_g", wb_report_json_real(u->mass_g),
-	                 "freq_hz", u->freq_hz,
-	                 "amplitude_deg", u->amplitude_deg,
-	                 "k", u->k,
-	                 "reps_recorded", (json_int_t)u->reps_recorded,
-	                 "reps_planned", (json_int_t)u->reps_planned,
-	                 "operator", text_or_null(u->operator_name),
-	                 "queued_at", time_or_null(u->queued_at_ns),
-	                 "started_at", time_or_null(u->started_at_ns),
-	                 "ended_at", time_or_null(u->ended_at_ns),
-	                 "state_reason", text_or_null(u->state_reason),
-	                 "analysis", a ? json_integer((json_int_t)r->analysis) : json_null(),
-	                 "mean_lift_n", wb_report_json_real(a ? r->mean_lift_n : (double)NAN),
-	                 "ci95_n", wb_report_json_real(a ? r->ci95_n : (double)NAN),
-	                 "lift_per_watt", wb_report_json_real(a ? r->lift_per_watt : (double)NAN));
+	if (o && (json_object_set_new(o, "analysis", wb_json_id(a ? r->analysis : 0)) < 0 ||
+	          json_object_set_new(o, "mean_lift_n",
+	                              wb_json_real(a ? r->mean_lift_n : (double)NAN)) < 0 ||
+	          json_object_set_new(o, "ci95_n", wb_json_real(a ? r->ci95_n : (double)NAN)) < 0 ||
+	          json_object_set_new(o, "lift_per_watt",
+	                              wb_json_real(a ? r->lift_per_watt : (double)NAN)) < 0)) {
+		json_decref(o);
+		return NULL;
+	}
+	return o;
 }
 
 static int print_json(const struct rows *rows)
 {
 	json_t *arr = json_array();
-	int r = arr ? 0 : -ENOMEM;
+	int rc;
 
-	for (size_t i = 0; r == 0 && i < rows->n; i++)
-		r = json_array_append_new(arr, row_json(&rows->v[i]));
-	if (r == 0)
-		r = json_dumpf(arr, stdout, JSON_INDENT(1) | JSON_REAL_PRECISION(17));
-	if (r == 0)
-		putchar('\n');
+	for (size_t i = 0; arr && i < rows->n; i++)
+		if (json_array_append_new(arr, row_json(&rows->v[i])) < 0) {
+			json_decref(arr);
+			arr = NULL;
+		}
+	rc = wb_report_json(arr);
 	json_decref(arr);
-	return r < 0 ? -EIO : 0;
+	return rc;
 }
 
 /* x to digits significant digits, or "-" when it is unknown. */
@@ -265,13 +244,14 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 	enum wb_format format = WB_FORMAT_TABLE;
 	struct rows rows = { 0 };
 	wb_store *s;
+	wb_error e;
 	int c, r, rc = WB_EXIT_FAILURE;
 
 	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
 		switch (c) {
 		case OPT_WING:
 			if (wb_store_layout_parse(optarg, NULL, NULL) < 0) {
-				wb_error("--wing: expected a layout name such as Wing8235 or Wing00, "
+				wb_errorf("--wing: expected a layout name such as Wing8235 or Wing00, "
 				         "got \"%s\"", optarg);
 				return WB_EXIT_BAD_INPUT;
 			}
@@ -285,7 +265,7 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 			if (wb_opt_double("--freq", optarg, &filter.freq_hz) < 0)
 				return WB_EXIT_BAD_INPUT;
 			if (!(filter.freq_hz > 0)) {
-				wb_error("--freq: expected a frequency above 0 Hz, got \"%s\"", optarg);
+				wb_errorf("--freq: expected a frequency above 0 Hz, got \"%s\"", optarg);
 				return WB_EXIT_BAD_INPUT;
 			}
 			break;
@@ -300,28 +280,29 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 			return wb_opt_failed("runs", c, argv);
 		}
 	}
-	if (optind < argc) {
-		wb_error("runs: unexpected argument \"%s\" (see wingbench runs --help)", argv[optind]);
+	if (wb_opt_no_args("runs", "runs", argc, argv) < 0)
 		return WB_EXIT_BAD_INPUT;
-	}
 
-	s = wb_cmd_open_store(g, WB_STORE_READONLY);
+	s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
 	if (!s)
-		return WB_EXIT_FAILURE;
-	r = wb_store_runs_list(s, &filter, collect, &rows);
+		return rc;
+	rc = WB_EXIT_FAILURE;
+	r = wb_store_runs_list(s, &filter, collect, &rows, &e);
+	if (r == -ENOMEM)
+		wb_error_errno(&e, ENOMEM, NULL);
 	if (r < 0) {
-		wb_error("%s: %s", wb_store_path(s), r == -ENOMEM ? strerror(ENOMEM) : wb_store_error(s));
+		rc = wb_fail(&e);
 		goto out;
 	}
 	for (size_t i = 0; i < rows.n; i++) {
 		struct wb_store_analysis_record rec;
 		struct row *row = &rows.v[i];
 
-		r = wb_store_analysis_newest(s, row->run.id, true, &rec);
+		r = wb_store_analysis_newest(s, row->run.id, true, &rec, &e);
 		if (r == -ENOENT)
 			continue;
 		if (r < 0) {
-			wb_error("%s: %s", wb_store_path(s), wb_store_error(s));
+			rc = wb_fail(&e);
 			goto out;
 		}
 		row->analysis = rec.id;
@@ -332,16 +313,14 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 	}
 
 	if (format == WB_FORMAT_JSON) {
-		if (print_json(&rows) < 0) {
-			wb_error("runs: cannot write the list");
-			goto out;
-		}
+		rc = print_json(&rows);
+		goto out;
 	} else if (format == WB_FORMAT_CSV)
 		print_csv(&rows);
 	else
 		print_table(&rows);
 	if (fflush(stdout) != 0 || ferror(stdout)) {
-		wb_error("runs: standard output: %s", strerror(errno ? errno : EIO));
+		wb_errorf("runs: standard output: %s", strerror(errno ? errno : EIO));
 		goto out;
 	}
 	rc = WB_EXIT_OK;

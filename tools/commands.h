@@ -3,7 +3,8 @@
 
 /*
  * The subcommands of wingbench (tools/cmd-<name>.c) and the few helpers
- * they share (tools/wingbench.c).
+ * they share: option values (tools/options.c) and what analyse and replay
+ * print (tools/report.c). Everything else is lib/'s.
  *
  * A subcommand is called with argv[0] its own name and the arguments after
  * it; it parses them with getopt_long (optind is reset for it), does its
@@ -17,16 +18,17 @@
  */
 
 #include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "error.h"
 
 /* Options given before the subcommand; NULL when not given (the
- * subcommand then uses the daemon's defaults). */
+ * subcommand then uses the daemon's defaults, lib/paths.h). */
 struct wb_globals {
 	const char *db_path;
 	const char *socket_path;
 };
-
-/* The daemon's database, used when --db is not given. */
-#define WB_DEFAULT_DB "/var/lib/wingbench/wingbench.db"
 
 int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_import(int argc, char **argv, const struct wb_globals *g);
@@ -46,8 +48,23 @@ enum {
 	WB_EXIT_BAD_INPUT = 2,
 };
 
-/* Prints "wingbench: " fmt "\n" to stderr. */
-void wb_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* ---- errors (tools/options.c) ----------------------------------------- */
+
+/*
+ * Says what failed, once, as "wingbench: <what>: <why>" (lib's
+ * wb_error_print), and returns the exit status its kind calls for: 2 for
+ * bad input, 1 otherwise. A field that names a run parameter or filter
+ * setting of an error about no file ("freq_hz") is shown as the option
+ * that sets it ("--freq").
+ */
+int wb_fail(wb_error *e);
+
+/* A message of the command's own (about its options, mostly), through
+ * the same formatter: "wingbench: " fmt "\n". The caller chooses the exit
+ * status. */
+void wb_errorf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/* ---- option values (tools/options.c) ---------------------------------- */
 
 /*
  * Option values, strict: the whole of arg must be the value. On failure
@@ -57,6 +74,22 @@ void wb_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 int wb_opt_unsigned(const char *opt, const char *arg, unsigned *ret_value);
 int wb_opt_double(const char *opt, const char *arg, double *ret_value);
 
+/* A run id: digits only (no sign, no exponent, no spaces), 1 to
+ * INT64_MAX. opt names it in the message ("RUN"). */
+int wb_opt_run_id(const char *opt, const char *arg, int64_t *ret_id);
+
+/* "IN,OUT": two numbers above 0, mm. */
+int wb_opt_veins(const char *opt, const char *arg, double *ret_inner_mm, double *ret_outer_mm);
+
+/* --freq HZ[,HZ...]: one frequency or a comma list, each above 0 Hz,
+ * appended to *freqs (malloc'd, grown), *n of them. */
+int wb_opt_freqs(const char *arg, double **freqs, size_t *n);
+
+/* 0 when no argument is left after the options (optind == argc), else
+ * prints "cmd: unexpected argument ..." naming it and its help (help:
+ * the command whose --help to see, e.g. "plot") and returns -EINVAL. */
+int wb_opt_no_args(const char *cmd, const char *help, int argc, char **argv);
+
 /*
  * Reports a getopt_long() failure (it returned '?' or ':', with opterr 0
  * and an optstring starting with ':') for subcommand cmd, naming the
@@ -64,67 +97,58 @@ int wb_opt_double(const char *opt, const char *arg, double *ret_value);
  */
 int wb_opt_failed(const char *cmd, int c, char **argv);
 
-struct wb_store;
-
-/*
- * Opens the results database of --db (or WB_DEFAULT_DB) with lib/store.h's
- * flags; on failure prints why and returns NULL.
- */
-struct wb_store *wb_cmd_open_store(const struct wb_globals *g, unsigned flags);
-
-/*
- * Parses "IN,OUT" (two numbers above 0, mm) for option opt; prints and
- * returns -EINVAL when it is not that.
- */
-int wb_opt_veins(const char *opt, const char *arg, double *ret_inner_mm, double *ret_outer_mm);
-
-struct wb_result;
-struct wb_filter_settings;
-
-/* The results as a table a technician reads: the metrics, then one line a
- * repetition named files[i] (saturated and file_rate may be NULL). */
-void wb_report_table(const struct wb_result *r, const struct wb_filter_settings *fs,
-                     const char *const *files, const size_t *saturated,
-                     const double *file_rate);
-
-/* The filtered ensemble-averaged lift to path, one value a line under the
- * header lift_n, through a temporary file renamed when complete. 0 or a
- * negative errno. */
-int wb_report_trace(const char *path, const double *x, size_t n);
-
-/* The filter options of analyse, replay and plot: --order N, --atten DB,
- * --cutoff-mult M or --cutoff-hz HZ; 0 = not given. */
-struct wb_filter_opts {
-	unsigned order;
-	double atten_db;
-	double cutoff_mult;
-	double cutoff_hz;
-};
-
-/* Parses the value of option opt (one of the four names above). Prints and
- * returns -EINVAL when it is not a number. */
-int wb_filter_opts_set(struct wb_filter_opts *o, const char *opt, const char *arg);
-
-/* Checks the options given (the two cut-offs exclude each other, values
- * above 0) and lays them over the defaults in *fs. Prints and returns
- * -EINVAL when they are wrong. */
-int wb_filter_opts_apply(const char *cmd, const struct wb_filter_opts *o,
-                         struct wb_filter_settings *fs);
-
-/* A number for CSV output, shortest round trip; nothing when not finite. */
-void wb_report_csv_number(double x);
-
-/* A JSON number, or null when x is not finite (NaN: unknown). */
-typedef struct json_t json_t;
-json_t *wb_report_json_real(double x);
-
-/* "value +- ci95", both to the decimals that give the interval two
- * significant digits, so that the value shows no more than it knows:
- * "0.2599 +- 0.0023". */
-void wb_report_pm(double value, double ci95, char *buf, size_t size);
+/* --by layout|veins and --metric NAME of compare and plot compare;
+ * print and return -EINVAL for another value. */
+int wb_opt_by(const char *arg, int *ret_by);
+int wb_opt_metric(const char *arg, int *ret_metric);
 
 /* --format table|csv|json of the listing commands. */
 enum wb_format { WB_FORMAT_TABLE, WB_FORMAT_CSV, WB_FORMAT_JSON };
 
 /* Parses a --format value; prints and returns -EINVAL for another. */
 int wb_opt_format(const char *arg, enum wb_format *ret_format);
+
+struct wb_filter_override;
+
+/* The filter options of analyse, replay and plot: opt is "--order",
+ * "--atten", "--cutoff-mult" or "--cutoff-hz"; the value is recorded as
+ * given (lib/params.h). Prints and returns -EINVAL when it is not a
+ * number. */
+int wb_opt_filter(struct wb_filter_override *o, const char *opt, const char *arg);
+
+struct wb_store;
+
+/*
+ * Opens the results database of --db (or the daemon's, lib/paths.h) with
+ * lib/store.h's flags; on failure prints why and returns NULL with *ret_rc
+ * the exit status.
+ */
+struct wb_store *wb_cmd_open_store(const struct wb_globals *g, unsigned flags, int *ret_rc);
+
+/* ---- what analyse and replay print (tools/report.c) ------------------- */
+
+struct wb_result;
+struct wb_filter_settings;
+
+/* The results as a table a technician reads: the metrics, then one line a
+ * repetition named files[i] (file_rate may be NULL: not known). */
+void wb_report_table(const struct wb_result *r, const struct wb_filter_settings *fs,
+                     const char *const *files, const double *file_rate);
+
+/* The filtered ensemble-averaged lift to path (lib/basic/atomicfile.h:
+ * whole or not at all), one value a line under the header lift_n. Prints
+ * what failed; returns an exit status. */
+int wb_report_trace(const char *path, const double *x, size_t n);
+
+/* Writes the JSON document j to stdout (lib/json.h, indented); prints
+ * what failed. Returns an exit status. Does not take j. */
+typedef struct json_t json_t;
+int wb_report_json(const json_t *j);
+
+/* A number for CSV output, shortest round trip; nothing when not finite. */
+void wb_report_csv_number(double x);
+
+/* "value +- ci95", both to the decimals that give the interval two
+ * significant digits, so that the value shows no more than it knows:
+ * "0.2599 +- 0.0023". */
+void wb_report_pm(double value, double ci95, char *buf, size_t size);

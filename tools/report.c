@@ -1,58 +1,46 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* What analyse and replay print: the results table and the lift trace. */
+/* What analyse and replay print: the results table, the lift trace, JSON. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
-#include <jansson.h>
-
-#include "analysis.h"
+#include "atomicfile.h"
 #include "commands.h"
-#include "csv.h"
+#include "json.h"
+#include "number.h"
+#include "result.h"
 
-/* Writes the trace to a temporary file beside path, then renames it: a
- * failure leaves no half-written file. */
 int wb_report_trace(const char *path, const double *x, size_t n)
 {
-	char tmp[4096], buf[WB_CSV_DOUBLE_MAX];
-	FILE *f;
-	int fd;
+	char buf[WB_NUMBER_MAX];
+	wb_atomic_file *f;
+	wb_error e;
+	FILE *out;
 
-	if (snprintf(tmp, sizeof(tmp), "%s.XXXXXX", path) >= (int)sizeof(tmp))
-		return -ENAMETOOLONG;
-	fd = mkstemp(tmp);
-	if (fd < 0)
-		return -errno;
-	/* mkstemp makes it 0600; the trace is an ordinary output file. */
-	mode_t mask = umask(0);
-	umask(mask);
-	(void)fchmod(fd, 0666 & ~mask);
-	f = fdopen(fd, "w");
-	if (!f) {
-		close(fd);
-		unlink(tmp);
-		return -errno;
-	}
-	fputs("lift_n\n", f);
+	f = wb_atomic_file_open(path, 0, &e);
+	if (!f)
+		return wb_fail(&e);
+	out = wb_atomic_file_stream(f);
+	fputs("lift_n\n", out);
 	for (size_t i = 0; i < n; i++) {
-		wb_csv_format_double(x[i], buf, sizeof(buf));
-		fputs(buf, f);
-		fputc('\n', f);
+		/* The analysis refuses what is not finite: never reached. */
+		if (wb_number_format(x[i], buf, sizeof(buf)) < 0) {
+			wb_atomic_file_abort(f);
+			wb_errorf("%s: lift sample %zu is not a finite number", path, i + 1);
+			return WB_EXIT_FAILURE;
+		}
+		fputs(buf, out);
+		fputc('\n', out);
 	}
-	if (ferror(f) | fclose(f) || rename(tmp, path) < 0) {
-		int e = errno ? errno : EIO;
-		unlink(tmp);
-		return -e;
-	}
-	return 0;
+	if (wb_atomic_file_commit(f, &e) < 0)
+		return wb_fail(&e);
+	return WB_EXIT_OK;
 }
 
 void wb_report_table(const struct wb_result *r, const struct wb_filter_settings *fs,
-                     const char *const *files, const size_t *saturated, const double *file_rate)
+                     const char *const *files, const double *file_rate)
 {
 	int dof = (int)r->reps - 1;
 
@@ -82,58 +70,29 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 		const char *base = strrchr(files[i], '/');
 		printf("%3zu  %-24s %12.6f %7zu %10.4f %10g %9zu\n", i + 1, base ? base + 1 : files[i],
 		       r->rep_mean_lift_n[i], r->rep[i].cycles, r->rep[i].freq_hz,
-		       file_rate ? file_rate[i] : (double)NAN, saturated ? saturated[i] : 0);
+		       file_rate ? file_rate[i] : (double)NAN, r->rep[i].saturated_samples);
 	}
 }
 
-
-int wb_filter_opts_set(struct wb_filter_opts *o, const char *opt, const char *arg)
+int wb_report_json(const json_t *j)
 {
-	if (strcmp(opt, "--order") == 0)
-		return wb_opt_unsigned(opt, arg, &o->order);
-	if (strcmp(opt, "--atten") == 0)
-		return wb_opt_double(opt, arg, &o->atten_db);
-	if (strcmp(opt, "--cutoff-mult") == 0)
-		return wb_opt_double(opt, arg, &o->cutoff_mult);
-	return wb_opt_double(opt, arg, &o->cutoff_hz);
-}
-
-int wb_filter_opts_apply(const char *cmd, const struct wb_filter_opts *o,
-                         struct wb_filter_settings *fs)
-{
-	if (o->cutoff_mult != 0 && o->cutoff_hz != 0) {
-		wb_error("%s: --cutoff-mult and --cutoff-hz exclude each other", cmd);
-		return -EINVAL;
+	if (!j) {
+		wb_errorf("cannot make the JSON document: %s", strerror(ENOMEM));
+		return WB_EXIT_FAILURE;
 	}
-	if ((o->cutoff_mult != 0 && !(o->cutoff_mult > 0)) ||
-	    (o->cutoff_hz != 0 && !(o->cutoff_hz > 0)) || (o->atten_db != 0 && !(o->atten_db > 0))) {
-		wb_error("%s: --atten, --cutoff-mult and --cutoff-hz must be above 0", cmd);
-		return -EINVAL;
+	if (wb_json_write(stdout, j, WB_JSON_PRETTY) < 0 || fflush(stdout) != 0) {
+		wb_errorf("standard output: %s", strerror(errno ? errno : EIO));
+		return WB_EXIT_FAILURE;
 	}
-	if (o->order)
-		fs->order = o->order;
-	if (o->atten_db > 0)
-		fs->atten_db = o->atten_db;
-	if (o->cutoff_mult > 0) {
-		fs->cutoff_mult = o->cutoff_mult;
-		fs->cutoff_hz = 0;
-	}
-	if (o->cutoff_hz > 0)
-		fs->cutoff_hz = o->cutoff_hz;
-	return 0;
+	return WB_EXIT_OK;
 }
 
 void wb_report_csv_number(double x)
 {
-	char buf[WB_CSV_DOUBLE_MAX];
+	char buf[WB_NUMBER_MAX];
 
-	if (wb_csv_format_double(x, buf, sizeof(buf)) > 0)
+	if (wb_number_format(x, buf, sizeof(buf)) > 0)
 		fputs(buf, stdout);
-}
-
-json_t *wb_report_json_real(double x)
-{
-	return isfinite(x) ? json_real(x) : json_null();
 }
 
 void wb_report_pm(double value, double ci95, char *buf, size_t size)
@@ -142,17 +101,4 @@ void wb_report_pm(double value, double ci95, char *buf, size_t size)
 
 	decimals = decimals < 0 ? 0 : decimals > 15 ? 15 : decimals;
 	snprintf(buf, size, "%.*f +- %.*f", decimals, value, decimals, ci95);
-}
-
-int wb_opt_format(const char *arg, enum wb_format *ret_format)
-{
-	static const char *const names[] = { "table", "csv", "json" };
-
-	for (int i = 0; i < 3; i++)
-		if (strcmp(arg, names[i]) == 0) {
-			*ret_format = (enum wb_format)i;
-			return 0;
-		}
-	wb_error("--format: expected table, csv or json, got \"%s\"", arg);
-	return -EINVAL;
 }

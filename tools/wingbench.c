@@ -14,8 +14,6 @@
 
 #include "commands.h"
 #include "config.h"
-#include "csv.h"
-#include "store.h"
 
 typedef int (*command_fn)(int argc, char **argv, const struct wb_globals *g);
 
@@ -38,103 +36,6 @@ static const struct command {
 };
 
 #define N_COMMANDS (sizeof(commands) / sizeof(commands[0]))
-
-void wb_error(const char *fmt, ...)
-{
-	va_list ap;
-
-	fputs("wingbench: ", stderr);
-	va_start(ap, fmt);
-	vfprintf(stderr, fmt, ap);
-	va_end(ap);
-	fputc('\n', stderr);
-}
-
-int wb_opt_unsigned(const char *opt, const char *arg, unsigned *ret_value)
-{
-	unsigned long v = 0;
-	const char *p = arg;
-
-	/* strtoul() would take spaces, a sign and 0x: digits only. */
-	if (*p == '\0')
-		goto fail;
-	for (; *p; p++) {
-		if (*p < '0' || *p > '9')
-			goto fail;
-		if (v <= UINT_MAX)
-			v = v * 10 + (unsigned long)(*p - '0');
-	}
-	*ret_value = v > UINT_MAX ? UINT_MAX : (unsigned)v;
-	return 0;
-fail:
-	wb_error("%s: expected a whole number, got \"%s\"", opt, arg);
-	return -EINVAL;
-}
-
-int wb_opt_double(const char *opt, const char *arg, double *ret_value)
-{
-	double v;
-
-	switch (wb_csv_parse_number(arg, strlen(arg), &v)) {
-	case 0:
-		*ret_value = v;
-		return 0;
-	case -EDOM:
-		wb_error("%s: expected a finite number, got \"%s\"", opt, arg);
-		return -EINVAL;
-	case -ERANGE:
-		wb_error("%s: number out of range, got \"%s\"", opt, arg);
-		return -EINVAL;
-	default:
-		wb_error("%s: expected a number, got \"%s\"", opt, arg);
-		return -EINVAL;
-	}
-}
-
-struct wb_store *wb_cmd_open_store(const struct wb_globals *g, unsigned flags)
-{
-	const char *path = g && g->db_path ? g->db_path : WB_DEFAULT_DB;
-	char *why = NULL;
-	wb_store *s = wb_store_open(path, flags, &why);
-
-	if (!s) {
-		wb_error("%s", why ? why : strerror(errno));
-		free(why);
-	}
-	return s;
-}
-
-int wb_opt_veins(const char *opt, const char *arg, double *ret_inner_mm, double *ret_outer_mm)
-{
-	const char *comma = strchr(arg, ',');
-	double in, out;
-
-	if (!comma || wb_csv_parse_number(arg, (size_t)(comma - arg), &in) < 0 ||
-	    wb_csv_parse_number(comma + 1, strlen(comma + 1), &out) < 0 || !(in > 0) ||
-	    !(out > 0)) {
-		wb_error("%s: expected two diameters above 0 mm as IN,OUT, got \"%s\"", opt, arg);
-		return -EINVAL;
-	}
-	*ret_inner_mm = in;
-	*ret_outer_mm = out;
-	return 0;
-}
-
-int wb_opt_failed(const char *cmd, int c, char **argv)
-{
-	const char *arg = optind > 0 ? argv[optind - 1] : "?";
-	char shortopt[3] = { '-', (char)optopt, '\0' };
-	const char *name = strncmp(arg, "--", 2) == 0 || optopt == 0 ? arg : shortopt;
-	char help[64];
-
-	snprintf(help, sizeof(help), "wingbench%s%s --help", cmd ? " " : "",
-	         cmd ? cmd : "");
-	if (c == ':')
-		wb_error("%s: missing value (see %s)", name, help);
-	else
-		wb_error("%s: unknown option (see %s)", name, help);
-	return WB_EXIT_BAD_INPUT;
-}
 
 static void usage(FILE *f)
 {
@@ -212,7 +113,7 @@ int main(int argc, char **argv)
 	const char *name = argv[optind];
 	const struct command *cmd = find_command(name);
 	if (!cmd) {
-		wb_error("%s: unknown command (see wingbench --help)", name);
+		wb_errorf("%s: unknown command (see wingbench --help)", name);
 		return WB_EXIT_BAD_INPUT;
 	}
 	int sub_argc = argc - optind;

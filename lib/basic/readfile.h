@@ -4,20 +4,44 @@
 /*
  * A whole file in memory: what every reader of outside files here starts
  * with (CSV repetitions, calibration files, rig files, trace files).
+ *
+ * Outside files are refused before they can block or exhaust memory: a
+ * path that is not a regular file (a FIFO, a device such as /dev/zero, a
+ * socket, a folder) is refused without waiting for a writer, and a file
+ * larger than the caller's bound is refused from its size before a byte is
+ * read. A pipe the caller chose to read (standard input) is read up to the
+ * bound.
  */
 
 #include <stddef.h>
 
+#include "error.h"
+
 /*
  * Reads fd to its end into a buffer the caller frees. A regular file's size
- * sizes the buffer at once; a pipe grows it. Returns 0, -EISDIR for a
- * folder, -EFBIG when there are more than max bytes, -ENOMEM, or what
- * read() said; *ret_buf and *ret_len are untouched on failure.
+ * sizes the buffer at once; a pipe grows it. name is how errors name the
+ * input. Returns 0, or a negative errno with *ret_err filled: -EFBIG (bad
+ * input) when there are more than max bytes, -EISDIR for a folder,
+ * -ENOMEM, or what read() said; *ret_buf and *ret_len are untouched on
+ * failure. Any kind of descriptor is read (the caller opened it).
  */
-int wb_read_fd(int fd, size_t max, char **ret_buf, size_t *ret_len);
+int wb_read_fd(int fd, const char *name, size_t max, char **ret_buf, size_t *ret_len,
+               wb_error *ret_err);
 
-/* The same for the file at path. */
-int wb_read_file(const char *path, size_t max, char **ret_buf, size_t *ret_len);
+/*
+ * The same for the regular file at path (a symbolic link to one is fine).
+ * Anything else is refused as bad input with -EINVAL ("not a regular file:
+ * a FIFO"), a folder with -EISDIR; a missing file is -ENOENT.
+ */
+int wb_read_file(const char *path, size_t max, char **ret_buf, size_t *ret_len,
+                 wb_error *ret_err);
+
+/*
+ * Opens path for reading as wb_read_file() would (O_CLOEXEC, never
+ * blocking on a FIFO, refusing what is not a regular file) and returns the
+ * descriptor, or a negative errno with *ret_err filled.
+ */
+int wb_open_regular(const char *path, wb_error *ret_err);
 
 /*
  * Memory for a whole trace; free() releases it. Fresh memory is paid for

@@ -28,6 +28,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "error.h"
 #include "sha256.h"
 #include "store.h"
 
@@ -67,10 +68,15 @@ static double uniform(double lo, double hi)
 	return lo + (hi - lo) * (double)(z >> 11) * 0x1p-53;
 }
 
-static void die(wb_store *s, const char *what, int r)
+/* The error of the store's last failing call here. */
+static wb_error err;
+
+static void die(const char *what, int r)
 {
-	fprintf(stderr, "bench-compare: %s: %s (%s)\n", what, s ? wb_store_error(s) : "",
-	        strerror(-r));
+	char line[1024];
+
+	wb_error_format(&err, line, sizeof(line));
+	fprintf(stderr, "bench-compare: %s: %s (%s)\n", what, line, strerror(-r));
 	exit(1);
 }
 
@@ -124,23 +130,20 @@ static double run_job(wb_store *s, const struct job *j, size_t counts[2])
 
 	counts[0] = counts[1] = 0;
 	r = wb_store_compare(s, j->by, j->metric, &f, j->nfreqs ? freqs : NULL, j->nfreqs,
-	                     count_rows, counts);
+	                     count_rows, counts, &err);
 	if (r < 0)
-		die(s, "compare", r);
+		die("compare", r);
 	return now_s() - t0;
 }
 
 /* The child of the whole-process timing: open, compare, close. */
 static int once(const char *path, size_t k)
 {
-	char *err = NULL;
 	size_t counts[2];
 	wb_store *s = wb_store_open(path, 0, &err);
 
-	if (!s) {
-		fprintf(stderr, "bench-compare: %s\n", err);
-		return 1;
-	}
+	if (!s)
+		die("open", -errno);
 	run_job(s, &jobs[k], counts);
 	wb_store_close(s);
 	return counts[0] > 0 ? 0 : 1;
@@ -172,15 +175,15 @@ static void fill(wb_store *s, unsigned per_cell, size_t *ret_runs, size_t *ret_a
 
 	for (int i = 0; i < 6; i++)
 		cal.matrix[i][i] = 1;
-	r = wb_store_calibration_get_or_add(s, &cal, &cal_id);
+	r = wb_store_calibration_get_or_add(s, &cal, &cal_id, &err);
 	if (r == 0)
-		r = wb_store_rig_get_or_add(s, "[daq]\nsource = sim\n", &rig_id);
+		r = wb_store_rig_get_or_add(s, "[daq]\nsource = sim\n", &rig_id, &err);
 	for (int l = 0; r == 0 && l < NL; l++)
 		for (int v = 0; r == 0 && v < NV; v++)
 			r = wb_store_wing_get_or_add(s, layouts[l], veins[v][0], veins[v][1],
-			                             1.3 + 0.05 * v, &wings[l][v]);
+			                             1.3 + 0.05 * v, &wings[l][v], &err);
 	if (r < 0)
-		die(s, "wings", r);
+		die("wings", r);
 
 	/* Runs go in round after round (all cells, then all again), as a
 	 * lab's sweeps would, so a cell's runs are spread over the ids. */
@@ -195,14 +198,15 @@ static void fill(wb_store *s, unsigned per_cell, size_t *ret_runs, size_t *ret_a
 		};
 		struct wb_store_analysis a = {
 			.is_default = true, .filter_kind = "cheby2-zero-phase-cyclic",
-			.filter_order = 4, .atten_db = 40, .cutoff_mult = 8,
-			.stopband_hz = 8.0 * (5 + f), .padding = "cyclic",
+			.filter = { .order = 4, .atten_db = 40, .cutoff_mult = 8 },
+			.padding = "cyclic",
 		};
 		double lift = uniform(0.05, 0.3), means[REPS];
-		struct wb_store_result res = {
+		struct wb_result res = {
 			.mean_lift_n = lift, .peak_lift_n = 2 * lift, .min_lift_n = -lift,
 			.rep_sd_n = 0.01, .ci95_n = 0.007, .mean_power_w = uniform(1, 2),
-			.cycles = 300, .samples_per_cycle = 100,
+			.cycles = 300, .samples_per_cycle = 100, .reps = REPS,
+			.stopband_hz = 8.0 * (5 + f), .rep_mean_lift_n = means,
 		};
 		int64_t id, aid;
 
@@ -212,11 +216,11 @@ static void fill(wb_store *s, unsigned per_cell, size_t *ret_runs, size_t *ret_a
 		for (int k = 0; k < REPS; k++)
 			means[k] = lift + uniform(-0.01, 0.01);
 
-		if (i % 1000 == 0 && (r = wb_store_begin(s)) < 0)
-			die(s, "begin", r);
-		r = wb_store_run_add(s, &run, &id);
+		if (i % 1000 == 0 && (r = wb_store_begin(s, &err)) < 0)
+			die("begin", r);
+		r = wb_store_run_add(s, &run, &id, &err);
 		if (r < 0)
-			die(s, "run", r);
+			die("run", r);
 		for (unsigned k = 1; k <= REPS; k++) {
 			struct wb_store_rep rep = { .rep = k, .samples = 64000, .measured_freq_hz =
 			                            run.freq_hz };
@@ -229,34 +233,35 @@ static void fill(wb_store *s, unsigned per_cell, size_t *ret_runs, size_t *ret_a
 			rep.trace_path = rel;
 			wb_sha256_digest(rel, strlen(rel), d);
 			wb_sha256_to_hex(d, rep.sha256_hex);
-			r = wb_store_rep_add(s, id, &rep);
+			r = wb_store_rep_add(s, id, &rep, &err);
 			if (r < 0)
-				die(s, "repetition", r);
+				die("repetition", r);
 		}
-		r = wb_store_analysis_add(s, id, &a, &res, means, REPS, &aid);
+		r = wb_store_analysis_add(s, id, &a, &res, &aid, &err);
 		analyses++;
 		if (r == 0 && i % 3 == 0) {
 			/* A replay with other settings, kept beside. */
 			struct wb_store_analysis b = a;
+			struct wb_result replay = res;
 			b.is_default = false;
-			b.cutoff_mult = 0;
-			b.cutoff_hz = 100;
-			b.stopband_hz = 100;
-			res.mean_lift_n *= 1.01;
-			r = wb_store_analysis_add(s, id, &b, &res, means, REPS, &aid);
+			b.filter.cutoff_mult = 0;
+			b.filter.cutoff_hz = 100;
+			replay.stopband_hz = 100;
+			replay.mean_lift_n *= 1.01;
+			r = wb_store_analysis_add(s, id, &b, &replay, &aid, &err);
 			analyses++;
 		}
 		if (r == 0 && i % 10 == 0) {
 			/* A second default analysis (a newer wingbench). */
 			res.mean_lift_n = lift * 1.001;
-			r = wb_store_analysis_add(s, id, &a, &res, means, REPS, &aid);
+			r = wb_store_analysis_add(s, id, &a, &res, &aid, &err);
 			analyses++;
 		}
 		if (r < 0)
-			die(s, "analysis", r);
+			die("analysis", r);
 		runs++;
-		if ((i % 1000 == 999 || i + 1 == total) && (r = wb_store_commit(s)) < 0)
-			die(s, "commit", r);
+		if ((i % 1000 == 999 || i + 1 == total) && (r = wb_store_commit(s, &err)) < 0)
+			die("commit", r);
 	}
 	*ret_runs = runs;
 	*ret_analyses = analyses;
@@ -267,7 +272,6 @@ int main(int argc, char **argv)
 	char dir[] = "/tmp/wb-bench-compare-XXXXXX", path[128], self[4096];
 	unsigned per_cell = 5;
 	size_t runs, analyses;
-	char *err = NULL;
 	struct stat st;
 	wb_store *s;
 	double t;
@@ -287,10 +291,8 @@ int main(int argc, char **argv)
 	}
 	snprintf(path, sizeof(path), "%s/wingbench.db", dir);
 	s = wb_store_open(path, WB_STORE_CREATE, &err);
-	if (!s) {
-		fprintf(stderr, "bench-compare: %s\n", err);
-		return 1;
-	}
+	if (!s)
+		die("open", -errno);
 
 	t = now_s();
 	fill(s, per_cell, &runs, &analyses);
@@ -305,10 +307,8 @@ int main(int argc, char **argv)
 
 	/* In this process: a fresh connection, as the command has. */
 	s = wb_store_open(path, 0, &err);
-	if (!s) {
-		fprintf(stderr, "bench-compare: %s\n", err);
-		return 1;
-	}
+	if (!s)
+		die("open", -errno);
 	printf("\nwb_store_compare(), best and median of %d calls (the first on a fresh "
 	       "connection):\n", TRIES);
 	for (size_t k = 0; k < sizeof(jobs) / sizeof(jobs[0]); k++) {

@@ -24,27 +24,16 @@
 #include <unistd.h>
 
 #include "atical.h"
+#include "fuzz-check.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static void check_error(const wb_atical_error *err, int e)
+static void check_error(const wb_error *err, int e)
 {
-	char buf[1024];
+	static const int codes[] = { EBADMSG, ERANGE, ENOMEM };
 
-	if (e != err->error)
-		abort();
-	if (err->error != EBADMSG && err->error != ERANGE && err->error != ENOMEM)
-		abort();
-	if (!memchr(err->message, '\0', sizeof(err->message)) || err->message[0] == '\0' ||
-	    !memchr(err->element, '\0', sizeof(err->element)))
-		abort();
-	for (const char *c = err->element; *c; c++)
-		if ((unsigned char)*c < 0x20 || (unsigned char)*c >= 0x7f)
-			abort();
-	if (err->error == ERANGE && err->line != 0)
-		abort();
-	wb_atical_error_format(err, "fuzz.cal", buf, sizeof(buf));
-	if (strncmp(buf, "fuzz.cal", 8) != 0)
+	fuzz_check_error(err, e, "fuzz.cal", codes, 3);
+	if (err->code == ERANGE && err->line != 0)
 		abort();
 }
 
@@ -121,10 +110,10 @@ static void check_cal(wb_atical *cal, unsigned index)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	for (unsigned index = 0; index < 2; index++) {
-		wb_atical_error err;
+		wb_error err;
 		memset(&err, 0, sizeof(err));
 		errno = 0;
-		wb_atical *cal = wb_atical_parse(data, size, index, &err);
+		wb_atical *cal = wb_atical_parse(data, size, index, "fuzz.cal", &err);
 		if (!cal) {
 			check_error(&err, errno);
 			continue;

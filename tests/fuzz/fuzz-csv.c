@@ -22,25 +22,25 @@
 #include <unistd.h>
 
 #include "csv.h"
+#include "fuzz-check.h"
+#include "number.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-	wb_csv_error err;
+	static const int codes[] = { EBADMSG, ENOMEM };
+	wb_error err;
 	wb_csv *t;
 
 	memset(&err, 0, sizeof(err));
-	t = wb_csv_parse(data, size, &err);
+	errno = 0;
+	t = wb_csv_parse(data, size, "fuzz.csv", &err);
 	if (!t) {
-		char buf[512];
-		if (err.error == 0 || err.message[0] == '\0' ||
-		    strlen(err.message) >= sizeof(err.message) ||
-		    strlen(err.column_name) >= sizeof(err.column_name))
+		fuzz_check_error(&err, errno, "fuzz.csv", codes, 2);
+		/* A column is named only with a line. */
+		if (err.line == 0 && err.field[0])
 			abort();
-		if (err.line == 0 && err.column != 0)
-			abort();
-		wb_csv_error_format(&err, "fuzz.csv", buf, sizeof(buf));
 		return 0;
 	}
 
@@ -54,12 +54,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			abort();
 		const double *v = wb_csv_column(t, c);
 		for (size_t r = 0; r < nrows; r++) {
-			char num[WB_CSV_DOUBLE_MAX];
+			char num[WB_NUMBER_MAX];
 			double back;
 			if (!isfinite(v[r]))
 				abort();
-			int n = wb_csv_format_double(v[r], num, sizeof(num));
-			if (n <= 0 || wb_csv_parse_number(num, (size_t)n, &back) != 0 ||
+			int n = wb_number_format(v[r], num, sizeof(num));
+			if (n <= 0 || wb_number_parse(num, (size_t)n, &back) != 0 ||
 			    memcmp(&back, &v[r], sizeof(back)) != 0)
 				abort();
 		}
@@ -68,7 +68,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
 	/* The number parser alone, over the same bytes. */
 	double v;
-	int r = wb_csv_parse_number((const char *)data, size, &v);
+	int r = wb_number_parse((const char *)data, size, &v);
 	if (r != 0 && r != -EINVAL && r != -EDOM && r != -ERANGE && r != -ENOMEM)
 		abort();
 	if (r == 0 && !isfinite(v))

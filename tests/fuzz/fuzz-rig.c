@@ -23,6 +23,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "fuzz-check.h"
 #include "rig.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -115,10 +116,12 @@ static void check_rig(const wb_rig *r, const uint8_t *data, size_t size)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-	wb_rig_error err;
+	static const int codes[] = { EBADMSG, ENOMEM };
+	wb_error err;
 	wb_rig *r;
 
 	memset(&err, 0, sizeof(err));
+	errno = 0;
 	r = wb_rig_parse(data, size, "fuzz/rig.ini", &err);
 	if (r) {
 		check_rig(r, data, size);
@@ -129,17 +132,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	size_t lines = 1;
 	for (size_t i = 0; i < size; i++)
 		lines += data[i] == '\n';
-	if ((err.error != EBADMSG && err.error != ENOMEM) || errno != err.error ||
-	    err.message[0] == '\0' || err.line > lines ||
-	    strcmp(err.file, "fuzz/rig.ini") != 0 ||
-	    strlen(err.message) >= sizeof(err.message) ||
-	    strlen(err.key) >= sizeof(err.key))
-		abort();
-	for (const char *c = err.key; *c; c++)
-		if ((unsigned char)*c < 0x20 || *c == 0x7f)
-			abort();
-	char buf[WB_RIG_ERROR_FILE_MAX + WB_RIG_ERROR_KEY_MAX + WB_RIG_ERROR_MESSAGE_MAX + 32];
-	if (wb_rig_error_format(&err, buf, sizeof(buf)) <= 0)
+	fuzz_check_error(&err, errno, "fuzz/rig.ini", codes, 2);
+	if (err.line > lines)
 		abort();
 	return 0;
 }

@@ -21,6 +21,7 @@
  */
 #include <dirent.h>
 #include <errno.h>
+#include <inttypes.h>
 #include <fcntl.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -30,26 +31,27 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "fuzz-check.h"
 #include "sha256.h"
 #include "trace.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static void check_error(const wb_trace_error *e)
+/* The block and byte offset of a block error's field; false for another. */
+static bool block_place(const wb_error *e, uint64_t *ret_block, uint64_t *ret_offset)
 {
-	char buf[512];
+	return sscanf(e->field, "block %" SCNu64 " at byte %" SCNu64, ret_block, ret_offset) == 2;
+}
 
-	if (e->error <= 0 || e->message[0] == '\0' ||
-	    strnlen(e->message, sizeof(e->message)) >= sizeof(e->message))
+static void check_error(const wb_error *e, int e_errno)
+{
+	static const int codes[] = { EBADMSG, EPROTONOSUPPORT, ENOMEM, EINVAL };
+	uint64_t block, offset;
+
+	fuzz_check_error(e, e_errno, "fuzz.wbt", codes, 4);
+	/* the whole file, the header, or a block */
+	if (e->field[0] && strcmp(e->field, "header") != 0 && !block_place(e, &block, &offset))
 		abort();
-	if (e->error != EBADMSG && e->error != EPROTONOSUPPORT && e->error != ENOMEM &&
-	    e->error != EINVAL)
-		abort();
-	if (e->place == WB_TRACE_PLACE_FILE && (e->block != 0 || e->offset != 0))
-		abort();
-	if (e->place == WB_TRACE_PLACE_HEADER && e->block != 0)
-		abort();
-	wb_trace_error_format(e, "fuzz.wbt", buf, sizeof(buf));
 }
 
 static void check_trace(const wb_trace *t, const uint8_t *data, size_t size)
@@ -189,24 +191,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
 static int one_input(const uint8_t *data, size_t size)
 {
-	wb_trace_error e;
+	wb_error e;
 	wb_trace *t, *s;
+	uint64_t block = 0, offset = 0;
 
 	memset(&e, 0, sizeof(e));
-	t = wb_trace_parse(data, size, 0, &e);
-	s = wb_trace_parse(data, size, WB_TRACE_SALVAGE, NULL);
+	errno = 0;
+	t = wb_trace_parse(data, size, 0, "fuzz.wbt", &e);
+	int e_errno = errno;
+	s = wb_trace_parse(data, size, WB_TRACE_SALVAGE, "fuzz.wbt", NULL);
 	if (!t) {
-		check_error(&e);
+		check_error(&e, e_errno);
 		/* salvage rescues exactly the damage after the header */
-		if ((e.place == WB_TRACE_PLACE_BLOCK) != (s != NULL) && e.error != ENOMEM)
+		if (block_place(&e, &block, &offset) != (s != NULL) && e.code != ENOMEM)
 			abort();
 		if (s) {
 			struct wb_trace_status st;
-			const wb_trace_error *d = wb_trace_damage(s);
+			const wb_error *d = wb_trace_damage(s);
 			wb_trace_get_status(s, &st);
-			if (st.tail != WB_TRACE_TAIL_DAMAGED || !d || d->block != e.block ||
-			    d->offset != e.offset || strcmp(d->message, e.message) != 0 ||
-			    st.valid_bytes != e.offset || st.blocks != e.block)
+			if (st.tail != WB_TRACE_TAIL_DAMAGED || !d || strcmp(d->field, e.field) != 0 ||
+			    strcmp(d->message, e.message) != 0 || st.valid_bytes != offset ||
+			    st.blocks != block)
 				abort();
 			check_trace(s, data, size);
 		}
@@ -226,7 +231,7 @@ static int one_input(const uint8_t *data, size_t size)
 	/* the valid bytes alone read the same frames */
 	struct wb_trace_status st;
 	wb_trace_get_status(t, &st);
-	s = wb_trace_parse(data, (size_t)st.valid_bytes, 0, NULL);
+	s = wb_trace_parse(data, (size_t)st.valid_bytes, 0, NULL, NULL);
 	if (!s)
 		abort();
 	check_same(t, s);

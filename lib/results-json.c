@@ -1,0 +1,155 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "results-json.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include <time.h>
+
+#include "json.h"
+#include "params.h"
+
+/* What steps 1-5 gave each repetition. */
+static json_t *reps_json(const struct wb_result *r)
+{
+	json_t *reps = json_array();
+
+	for (size_t i = 0; reps && i < r->reps; i++) {
+		const struct wb_rep_result *p = &r->rep[i];
+		json_t *bias = json_array();
+		for (int g = 0; g < WB_GAUGES; g++)
+			json_array_append_new(bias, wb_json_real(p->bias_v[g]));
+		if (json_array_append_new(reps, json_pack("{s:i, s:o, s:I, s:I, s:o, s:o, s:I}",
+		                                          "index", (int)i + 1, "bias_v", bias,
+		                                          "edges", (json_int_t)p->edges,
+		                                          "cycles", (json_int_t)p->cycles,
+		                                          "freq_hz", wb_json_real(p->freq_hz),
+		                                          "mean_lift_n", wb_json_real(p->mean_lift_n),
+		                                          "saturated_samples",
+		                                          (json_int_t)p->saturated_samples)) < 0) {
+			json_decref(reps);
+			return NULL;
+		}
+	}
+	return reps;
+}
+
+json_t *wb_result_json(const struct wb_result *r)
+{
+	static const struct {
+		const char *name;
+		size_t offset;
+	} metrics[] = {
+		{ "mean_lift_n", offsetof(struct wb_result, mean_lift_n) },
+		{ "peak_lift_n", offsetof(struct wb_result, peak_lift_n) },
+		{ "min_lift_n", offsetof(struct wb_result, min_lift_n) },
+		{ "rep_sd_n", offsetof(struct wb_result, rep_sd_n) },
+		{ "ci95_n", offsetof(struct wb_result, ci95_n) },
+		{ "mean_power_w", offsetof(struct wb_result, mean_power_w) },
+		{ "energy_per_cycle_j", offsetof(struct wb_result, energy_per_cycle_j) },
+		{ "lift_per_watt", offsetof(struct wb_result, lift_per_watt) },
+		{ "power_loading_g_per_w", offsetof(struct wb_result, power_loading_g_per_w) },
+		{ "peak_lift_ci95_n", offsetof(struct wb_result, peak_lift_ci95_n) },
+		{ "lift_per_watt_ci95", offsetof(struct wb_result, lift_per_watt_ci95) },
+		{ "power_loading_ci95_g_per_w",
+		  offsetof(struct wb_result, power_loading_ci95_g_per_w) },
+	};
+	json_t *o = json_object(), *means = json_array();
+	int bad = o && means ? 0 : -1;
+
+	for (size_t i = 0; means && i < r->reps; i++)
+		bad |= json_array_append_new(means, wb_json_real(r->rep_mean_lift_n[i]));
+	for (size_t i = 0; o && i < sizeof(metrics) / sizeof(metrics[0]); i++) {
+		double x;
+		memcpy(&x, (const char *)r + metrics[i].offset, sizeof(x));
+		bad |= json_object_set_new(o, metrics[i].name, wb_json_real(x));
+		/* DESIGN.md's order: the repetitions' means after min_lift_n. */
+		if (i == 2)
+			bad |= json_object_set_new(o, "rep_mean_lift_n", json_incref(means));
+	}
+	json_decref(means);
+	bad |= json_object_set_new(o, "cycles", json_integer((json_int_t)r->cycles));
+	bad |= json_object_set_new(o, "samples_per_cycle",
+	                          json_integer((json_int_t)r->samples_per_cycle));
+	bad |= json_object_set_new(o, "freq_hz", wb_json_real(r->freq_hz));
+	bad |= json_object_set_new(o, "filter",
+	                          json_pack("{s:s, s:i, s:o, s:o, s:o}", "kind",
+	                                    "cheby2-zero-phase-cyclic", "order", (int)r->order,
+	                                    "atten_db", wb_json_real(r->atten_db),
+	                                    "stopband_hz", wb_json_real(r->stopband_hz),
+	                                    "rate_hz", wb_json_real(r->ensemble_rate_hz)));
+	if (r->rep)
+		bad |= json_object_set_new(o, "repetitions", reps_json(r));
+	if (bad) {
+		json_decref(o);
+		return NULL;
+	}
+	return o;
+}
+
+json_t *wb_json_time(int64_t ns)
+{
+	time_t t = (time_t)(ns / 1000000000);
+	struct tm tm;
+	char buf[32];
+
+	if (ns == 0 || !gmtime_r(&t, &tm))
+		return json_null();
+	strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
+	return json_string(buf);
+}
+
+int wb_json_add_wing(json_t *o, const struct wb_store_run *run)
+{
+	int r = 0;
+
+	r |= json_object_set_new(o, "wing", wb_json_text(run->layout));
+	r |= json_object_set_new(o, "veins_mm", json_pack("[f,f]", run->inner_mm, run->outer_mm));
+	r |= json_object_set_new(o, "wing_mass_g", wb_json_real(run->mass_g));
+	r |= json_object_set_new(o, "amplitude_deg", wb_json_real(run->amplitude_deg));
+	r |= json_object_set_new(o, "k", wb_json_real(run->k));
+	return r ? -ENOMEM : 0;
+}
+
+json_t *wb_run_json(const struct wb_store_run *run)
+{
+	json_t *o = json_object();
+	int r = o ? 0 : -1;
+
+	r |= json_object_set_new(o, "id", json_integer((json_int_t)run->id));
+	r |= json_object_set_new(o, "state", json_string(wb_store_run_state_name(run->state)));
+	r |= wb_json_add_wing(o, run);
+	r |= json_object_set_new(o, "freq_hz", wb_json_real(run->freq_hz));
+	r |= json_object_set_new(o, "reps_recorded", json_integer((json_int_t)run->reps_recorded));
+	r |= json_object_set_new(o, "reps_planned", json_integer((json_int_t)run->reps_planned));
+	r |= json_object_set_new(o, "operator", wb_json_text(run->operator_name));
+	r |= json_object_set_new(o, "queued_at", wb_json_time(run->queued_at_ns));
+	r |= json_object_set_new(o, "started_at", wb_json_time(run->started_at_ns));
+	r |= json_object_set_new(o, "ended_at", wb_json_time(run->ended_at_ns));
+	r |= json_object_set_new(o, "state_reason", wb_json_text(run->state_reason));
+	if (r) {
+		json_decref(o);
+		return NULL;
+	}
+	return o;
+}
+
+json_t *wb_run_params_json(const struct wb_run_params *p)
+{
+	json_t *o = json_object();
+	int bad = o ? 0 : -1;
+
+	bad |= json_object_set_new(o, "wing", wb_json_text(p->wing));
+	bad |= json_object_set_new(o, "veins_mm", json_pack("[f,f]", p->inner_mm, p->outer_mm));
+	bad |= json_object_set_new(o, "wing_mass_g", wb_json_real(p->mass_g));
+	bad |= json_object_set_new(o, "freq_hz", wb_json_real(p->freq_hz));
+	bad |= json_object_set_new(o, "amplitude_deg", wb_json_real(p->amplitude_deg));
+	bad |= json_object_set_new(o, "k", wb_json_real(p->k));
+	bad |= json_object_set_new(o, "operator", wb_json_text(p->operator_name));
+	if (bad) {
+		json_decref(o);
+		return NULL;
+	}
+	return o;
+}

@@ -1,0 +1,48 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#pragma once
+
+/*
+ * The project's objects as JSON values (jansson; lib/json.h writes them):
+ * results, runs, the parameters of a run. The commands' --json output and
+ * the daemon's control protocol are made of these, with DESIGN.md's field
+ * names and units. Every function returns a new reference the caller owns,
+ * or NULL when out of memory; undefined values (NaN) are null.
+ */
+
+#include <jansson.h>
+#include <stdint.h>
+
+#include "result.h"
+#include "store.h"
+
+/*
+ * The results: mean_lift_n, peak_lift_n, min_lift_n, rep_mean_lift_n
+ * (array), rep_sd_n, ci95_n, mean_power_w, energy_per_cycle_j,
+ * lift_per_watt, power_loading_g_per_w, the intervals of the other
+ * metrics, cycles, samples_per_cycle, freq_hz, filter {kind, order,
+ * atten_db, stopband_hz, rate_hz} and, when r->rep is there, repetitions
+ * [{index, bias_v, edges, cycles, freq_hz, mean_lift_n,
+ * saturated_samples}].
+ */
+json_t *wb_result_json(const struct wb_result *r);
+
+/* A time as JSON: "2025-03-14T09:26:53Z" (UTC, ns since the epoch), null
+ * for 0 (not known). */
+json_t *wb_json_time(int64_t ns);
+
+/*
+ * A run as the database holds it: id, state, wing, veins_mm [inner,
+ * outer], wing_mass_g, freq_hz, amplitude_deg, k, reps_recorded,
+ * reps_planned, operator, queued_at, started_at, ended_at, state_reason.
+ */
+json_t *wb_run_json(const struct wb_store_run *run);
+
+/* Adds the run's wing and mechanism to object o: wing, veins_mm,
+ * wing_mass_g, amplitude_deg, k. 0 or -ENOMEM. */
+int wb_json_add_wing(json_t *o, const struct wb_store_run *run);
+
+struct wb_run_params;
+
+/* A run's parameters as they are asked for: wing, veins_mm, wing_mass_g,
+ * freq_hz, amplitude_deg, k, operator. */
+json_t *wb_run_params_json(const struct wb_run_params *p);
