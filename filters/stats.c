@@ -275,8 +275,8 @@ static double t_guess_ln(double q, double df, double lnb) {
 
 int wb_stats_t_quantile(double p, double df, double *ret_t) {
         const double s_max = log(DBL_MAX);
-        double q, target, lnb, s, lo = -INFINITY, hi = INFINITY;
-        double step_prev = INFINITY;
+        double q, target, lnb, s, lo = -HUGE_VAL, hi = HUGE_VAL;
+        double step_prev = HUGE_VAL;
         bool central;
 
         if (!ret_t || !(p > 0.0 && p < 1.0) || !df_valid(df))
@@ -408,8 +408,8 @@ int wb_stats_cycle_metrics(const double *ens, const double *filtered,
         }
 
         if (n_reps < 2) {
-                m.rep_sd = NAN;
-                m.ci95 = NAN;
+                m.rep_sd = (double)NAN;
+                m.ci95 = (double)NAN;
         } else {
                 r = wb_stats_sd(rep_means, n_reps, &m.rep_sd);
                 if (r < 0)

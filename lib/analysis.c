@@ -376,7 +376,7 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 		}
 		if (R < 2 || wb_stats_ci95(per, R, &cis[0]) < 0 || wb_stats_ci95(pw, R, &cis[1]) < 0 ||
 		    wb_stats_ci95(pl, R, &cis[2]) < 0)
-			cis[0] = cis[1] = cis[2] = NAN;
+			cis[0] = cis[1] = cis[2] = (double)NAN;
 	}
 
 	memset(ret, 0, sizeof(*ret));

@@ -30,6 +30,7 @@
 
 #define LBF_N 4.4482216152605
 #define IN_MM 25.4
+#define LBF_IN_NMM (LBF_N * IN_MM)
 #define G0_MS2 9.80665
 
 struct unit {
@@ -52,14 +53,14 @@ static const struct unit force_units[] = {
 };
 
 static const struct unit torque_units[] = {
-	{ "lbf-in", LBF_N * IN_MM },
-	{ "lb-in", LBF_N * IN_MM },
-	{ "in-lb", LBF_N * IN_MM },
-	{ "in-lbf", LBF_N * IN_MM },
-	{ "lbf-ft", LBF_N * IN_MM * 12 },
-	{ "lb-ft", LBF_N * IN_MM * 12 },
-	{ "ft-lb", LBF_N * IN_MM * 12 },
-	{ "ft-lbf", LBF_N * IN_MM * 12 },
+	{ "lbf-in", LBF_IN_NMM },
+	{ "lb-in", LBF_IN_NMM },
+	{ "in-lb", LBF_IN_NMM },
+	{ "in-lbf", LBF_IN_NMM },
+	{ "lbf-ft", LBF_IN_NMM * 12 },
+	{ "lb-ft", LBF_IN_NMM * 12 },
+	{ "ft-lb", LBF_IN_NMM * 12 },
+	{ "ft-lbf", LBF_IN_NMM * 12 },
 	{ "N-m", 1000 },
 	{ "Nm", 1000 },
 	{ "N-mm", 1 },
@@ -309,9 +310,10 @@ static void stop(struct parser *p)
 	XML_StopParser(p->xp, XML_FALSE);
 }
 
-__attribute__((format(printf, 4, 5)))
-static void fail(struct parser *p, unsigned long line, const char *element,
-                 const char *fmt, ...)
+static void fail(struct parser *p, unsigned long line, const char *element, const char *fmt,
+                 ...) __attribute__((format(printf, 4, 5)));
+
+static void fail(struct parser *p, unsigned long line, const char *element, const char *fmt, ...)
 {
 	char shown[WB_ERROR_FIELD_MAX];
 	va_list ap;

@@ -211,19 +211,6 @@ struct parser {
 	int sys_error;         /* ENOMEM from the handler */
 };
 
-static void set_error(wb_error *err, const char *name, size_t line, const char *key,
-                      const char *fmt, va_list ap) __attribute__((format(printf, 5, 0)));
-
-static void set_error(wb_error *err, const char *name, size_t line, const char *key,
-                      const char *fmt, va_list ap)
-{
-	wb_error_setv(err, EBADMSG, name, line, key, fmt, ap);
-	/* a key is printed as it is: no control bytes in it */
-	for (char *c = err->field; *c; c++)
-		if ((unsigned char)*c < 0x20 || *c == 0x7f)
-			*c = '?';
-}
-
 /* Records the first error only: lines come in order, so it is the
  * earliest; the checks across keys come in no order of lines, so there the
  * earliest line wins. key: "section.name" or NULL. */
@@ -238,7 +225,7 @@ static void parse_error(struct parser *ps, size_t line, const char *key,
 		return;
 	ps->failed = true;
 	va_start(ap, fmt);
-	set_error(ps->err, ps->name, line, key, fmt, ap);
+	wb_error_setv(ps->err, EBADMSG, ps->name, line, key, fmt, ap);
 	va_end(ap);
 }
 

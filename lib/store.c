@@ -98,7 +98,9 @@ static int code_of(int r)
 }
 
 /* The one place s->error is filled. */
-__attribute__((format(printf, 4, 0)))
+static int set_error(wb_store *s, int err, const char *file, const char *fmt, va_list ap)
+	__attribute__((format(printf, 4, 0)));
+
 static int set_error(wb_store *s, int err, const char *file, const char *fmt, va_list ap)
 {
 	/* The kind is the code's: a row or a file that does not exist

@@ -611,7 +611,9 @@ struct wb_trace {
  * block of sequence number seq that starts at byte offset. */
 enum place { PLACE_FILE, PLACE_HEADER, PLACE_BLOCK };
 
-__attribute__((format(printf, 6, 7)))
+static int set_error(wb_error *e, int error, enum place place, uint64_t seq, uint64_t offset,
+                     const char *fmt, ...) __attribute__((format(printf, 6, 7)));
+
 static int set_error(wb_error *e, int error, enum place place, uint64_t seq, uint64_t offset,
                      const char *fmt, ...)
 {

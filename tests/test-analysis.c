@@ -246,7 +246,7 @@ static void test_known_runs(void **state)
 		/* The filtered ensemble is each harmonic times |H|^2, in phase. */
 		wb_cheby2 *f = wb_cheby2_new(fs.order, fs.atten_db, fs.cutoff_mult * t.freq_hz,
 		                             M * t.freq_hz);
-		double peak = -INFINITY, lo = INFINITY, e = 0;
+		double peak = -HUGE_VAL, lo = HUGE_VAL, e = 0;
 		for (size_t k = 0; k < res.cycles * M; k++) {
 			/* Point k is at phase (k mod M) / M after its edge, which the
 			 * trigger ramp puts one sample after phase 0. */
@@ -312,7 +312,7 @@ static void test_bad_input(void **state)
 	b[3].lift_axis = 6;
 	b[4].lift_sign = 0.5;
 	b[5].shunt_ohm = 0;
-	b[6].cal[2][3] = NAN;
+	b[6].cal[2][3] = (double)NAN;
 	for (int i = 0; i < 7; i++) {
 		memset(&e, 0, sizeof(e));
 		errno = 0;
@@ -348,7 +348,7 @@ static void test_bad_input(void **state)
 
 	/* A NaN sample. */
 	make_rep(&t, 0.5, 3, 0, &g);
-	g.ch[3][100] = NAN;
+	g.ch[3][100] = (double)NAN;
 	rp = rep_of(&g);
 	assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
 	assert_non_null(strstr(e.message, "channel 3"));

@@ -30,13 +30,13 @@ static void test_invalid(void **state)
 	} bad[] = {
 		{ 0, 40, 100, 2000, WB_CHEBY2_ORDER },     { 17, 40, 100, 2000, WB_CHEBY2_ORDER },
 		{ 4, 0, 100, 2000, WB_CHEBY2_ATTEN },      { 4, -3, 100, 2000, WB_CHEBY2_ATTEN },
-		{ 4, NAN, 100, 2000, WB_CHEBY2_ATTEN },    { 4, INFINITY, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, (double)NAN, 100, 2000, WB_CHEBY2_ATTEN },    { 4, HUGE_VAL, 100, 2000, WB_CHEBY2_ATTEN },
 		{ 4, 40, 0, 2000, WB_CHEBY2_STOPBAND },    { 4, 40, -5, 2000, WB_CHEBY2_STOPBAND },
 		{ 4, 40, 1000, 2000, WB_CHEBY2_STOPBAND }, { 4, 40, 1500, 2000, WB_CHEBY2_STOPBAND },
-		{ 4, 40, NAN, 2000, WB_CHEBY2_STOPBAND },  { 4, 40, 100, 0, WB_CHEBY2_RATE },
-		{ 4, 40, 100, -2000, WB_CHEBY2_RATE },     { 4, 40, 100, INFINITY, WB_CHEBY2_RATE },
+		{ 4, 40, (double)NAN, 2000, WB_CHEBY2_STOPBAND },  { 4, 40, 100, 0, WB_CHEBY2_RATE },
+		{ 4, 40, 100, -2000, WB_CHEBY2_RATE },     { 4, 40, 100, HUGE_VAL, WB_CHEBY2_RATE },
 		{ 4, 5000, 100, 2000, WB_CHEBY2_ATTEN },   { 0, 0, 0, 0, WB_CHEBY2_ORDER },
-		{ 4, 0, 100, NAN, WB_CHEBY2_ATTEN },       { 4, 40, NAN, NAN, WB_CHEBY2_RATE },
+		{ 4, 0, 100, (double)NAN, WB_CHEBY2_ATTEN },       { 4, 40, (double)NAN, (double)NAN, WB_CHEBY2_RATE },
 	};
 	for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
 		enum wb_cheby2_param param = 0;
@@ -171,7 +171,7 @@ static void test_liquid_bad_frequency(void **state)
 	wb_cheby2 *f = wb_cheby2_new(4, 40, 160, 2000);
 	double hz = 1001, db;
 	assert_int_equal(wb_live_liquid_response_db(f, &hz, &db, 1), -EINVAL);
-	hz = NAN;
+	hz = (double)NAN;
 	assert_int_equal(wb_live_liquid_response_db(f, &hz, &db, 1), -EINVAL);
 	wb_cheby2_free(f);
 }

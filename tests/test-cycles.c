@@ -119,7 +119,7 @@ static void test_sine_phase(void **state) {
                         /* Neighbouring cycles: the samples used may lie
                          * in them (the first and last extend outside). */
                         size_t jl = j > 0 ? j - 1 : 0, jh = j + 1 < nc ? j + 1 : j;
-                        double lmin = INFINITY, kink = 0.0, bound;
+                        double lmin = HUGE_VAL, kink = 0.0, bound;
 
                         for (size_t q = jl; q <= jh; q++)
                                 lmin = fmin(lmin, e[q + 1] - e[q]);
@@ -238,13 +238,13 @@ static void test_normalise_cases(void **state) {
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), -EINVAL);
         e[1] = 0.5;
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), -EINVAL);
-        e[1] = NAN;
+        e[1] = (double)NAN;
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), -EINVAL);
         e[1] = 4.0, e[0] = -0.1;
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), -EINVAL);
         e[0] = 1.0, e[2] = 11.01;
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), -EINVAL);
-        e[2] = NAN;
+        e[2] = (double)NAN;
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), -EINVAL);
         e[2] = 8.0;
         assert_int_equal(wb_cycles_normalise(NULL, 12, e, 3, 4, y), -EINVAL);
@@ -261,7 +261,7 @@ static void test_normalise_cases(void **state) {
 
         /* A NaN sample spreads to the points that use it only (at an
          * integer position, the sample after it is used with weight 0). */
-        x[5] = NAN;
+        x[5] = (double)NAN;
         e[0] = 0.0, e[1] = 4.0, e[2] = 8.0;
         assert_int_equal(wb_cycles_normalise(x, 12, e, 3, 4, y), 0);
         for (size_t k = 0; k < 8; k++)

@@ -185,10 +185,10 @@ static void test_start(void **state) {
                 make_trigger(x, &n, e, 2.5, 0.7, 0.0, 5.0);
                 assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, NULL, 0,
                                                &n_all), 0);
-                assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, -INFINITY, NULL,
+                assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, -HUGE_VAL, NULL,
                                                0, &got), 0);
                 assert_int_equal(got, n_all);
-                assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, INFINITY, NULL,
+                assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, HUGE_VAL, NULL,
                                                0, &got), 0);
                 assert_int_equal(got, 0);
         }
@@ -306,10 +306,10 @@ static void test_invalid(void **state) {
         double pos[2] = { -1.0, -1.0 };
         size_t got = 42;
 
-        x[2] = NAN;
+        x[2] = (double)NAN;
         assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, pos, 2, &got),
                          -EINVAL);
-        x[2] = INFINITY;
+        x[2] = HUGE_VAL;
         assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, pos, 2, &got),
                          -EINVAL);
         x[2] = 0.0;
@@ -317,15 +317,15 @@ static void test_invalid(void **state) {
         assert_true(pos[0] == -1.0);
         assert_int_equal(got, 42);
 
-        assert_int_equal(wb_edges_find(x, 4, NAN, 0.0, 0.0, pos, 2, &got), -EINVAL);
-        assert_int_equal(wb_edges_find(x, 4, INFINITY, 0.0, 0.0, pos, 2, &got),
+        assert_int_equal(wb_edges_find(x, 4, (double)NAN, 0.0, 0.0, pos, 2, &got), -EINVAL);
+        assert_int_equal(wb_edges_find(x, 4, HUGE_VAL, 0.0, 0.0, pos, 2, &got),
                          -EINVAL);
         assert_int_equal(wb_edges_find(x, 4, 2.5, -0.1, 0.0, pos, 2, &got),
                          -EINVAL);
-        assert_int_equal(wb_edges_find(x, 4, 2.5, NAN, 0.0, pos, 2, &got), -EINVAL);
-        assert_int_equal(wb_edges_find(x, 4, 2.5, INFINITY, 0.0, pos, 2, &got),
+        assert_int_equal(wb_edges_find(x, 4, 2.5, (double)NAN, 0.0, pos, 2, &got), -EINVAL);
+        assert_int_equal(wb_edges_find(x, 4, 2.5, HUGE_VAL, 0.0, pos, 2, &got),
                          -EINVAL);
-        assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, NAN, pos, 2, &got), -EINVAL);
+        assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, (double)NAN, pos, 2, &got), -EINVAL);
         assert_int_equal(wb_edges_find(NULL, 4, 2.5, 0.0, 0.0, pos, 2, &got),
                          -EINVAL);
         assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, NULL, 2, &got),

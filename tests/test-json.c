@@ -32,8 +32,8 @@ static void test_numbers(void **state)
 	char *s;
 
 	(void)state;
-	json_array_append_new(a, wb_json_real(NAN));
-	json_array_append_new(a, wb_json_real(INFINITY));
+	json_array_append_new(a, wb_json_real((double)NAN));
+	json_array_append_new(a, wb_json_real(HUGE_VAL));
 	json_array_append_new(a, json_real(1.0)); /* jansson's own real */
 	s = encode(a, 0);
 	assert_string_equal(s, "[0.8,0.30000000000000004,-0,1e-300,42,2.5e+21,null,null,1]");

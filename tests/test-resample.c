@@ -501,8 +501,8 @@ static void test_invalid(void **state)
 {
         static const double bad[][2] = {
                 { 0, 2000 }, { 2000, 0 }, { -5000, 2000 }, { 5000, -2000 },
-                { NAN, 2000 }, { 2000, NAN }, { INFINITY, 2000 },
-                { 2000, INFINITY }, { 2000, 1.999 }, { 1.999, 2000 },
+                { (double)NAN, 2000 }, { 2000, (double)NAN }, { HUGE_VAL, 2000 },
+                { 2000, HUGE_VAL }, { 2000, 1.999 }, { 1.999, 2000 },
                 { 1e-300, 1e300 },
         };
         double x[4] = { 1, 2, 3, 4 }, y[64];

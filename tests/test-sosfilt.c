@@ -57,8 +57,8 @@ static void direct_form(const wb_cheby2 *f, const double *x, double *y, size_t n
 		long double nb[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 0 }, na[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 0 };
 		for (unsigned i = 0; i < len; i++)
 			for (unsigned k = 0; k < 3; k++) {
-				nb[i + k] += b[i] * sos[6 * s + k];
-				na[i + k] += a[i] * sos[6 * s + 3 + k];
+				nb[i + k] += b[i] * (long double)sos[6 * s + k];
+				na[i + k] += a[i] * (long double)sos[6 * s + 3 + k];
 			}
 		len += 2;
 		memcpy(b, nb, sizeof(b));
@@ -67,7 +67,7 @@ static void direct_form(const wb_cheby2 *f, const double *x, double *y, size_t n
 	for (size_t i = 0; i < n; i++) {
 		long double acc = 0;
 		for (unsigned k = 0; k < len && k <= i; k++)
-			acc += b[k] * x[i - k] - (k ? a[k] * y[i - k] : 0);
+			acc += b[k] * (long double)x[i - k] - (k ? a[k] * (long double)y[i - k] : 0);
 		y[i] = (double)acc;
 	}
 }

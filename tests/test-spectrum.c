@@ -56,7 +56,7 @@ static void fill(double *x, size_t n, double c)
 static void test_new(void **state)
 {
         static const size_t bad_n[] = { 0, 1, 2, 3, WB_SPECTRUM_MAX_N + 1 };
-        static const double bad_rate[] = { 0, -2000, NAN, INFINITY, -INFINITY };
+        static const double bad_rate[] = { 0, -2000, (double)NAN, HUGE_VAL, -HUGE_VAL };
         wb_spectrum *s;
 
         (void)state;
@@ -264,7 +264,7 @@ static void test_peak_tone(void **state)
                 assert_non_null(s);
                 for (int t = 0; t < 100; t++) {
                         double f_hz = tu_uniform(bands[b].lo_hz, bands[b].hi_hz);
-                        double got = NAN, err;
+                        double got = (double)NAN, err;
 
                         fill(x, n, tu_uniform(-100, 100));
                         add_sine(x, n, rate_hz, tu_uniform(0.01, 100), f_hz,
@@ -287,7 +287,7 @@ static void test_peak_grid(void **state)
 {
         size_t n = 8000;
         wb_spectrum *s = wb_spectrum_new(n, 2000);
-        double *x = xmalloc(n), got = NAN;
+        double *x = xmalloc(n), got = (double)NAN;
 
         (void)state;
         assert_non_null(s);
@@ -321,7 +321,7 @@ static void test_peak_two_tones(void **state)
         (void)state;
         assert_non_null(s);
         for (int t = 0; t < 100; t++) {
-                double f1 = tu_uniform(5, 25), f2, a2 = tu_uniform(0.2, 0.7), got = NAN;
+                double f1 = tu_uniform(5, 25), f2, a2 = tu_uniform(0.2, 0.7), got = (double)NAN;
 
                 do
                         f2 = tu_uniform(5, 25);
@@ -334,7 +334,7 @@ static void test_peak_two_tones(void **state)
                 CHECK(fabs(got - f1) < 0.01 * df,
                       "%g Hz (1) and %g Hz (%g): estimated %.9g Hz", f1, f2, a2, got);
 
-                got = NAN;
+                got = (double)NAN;
                 assert_int_equal(wb_spectrum_peak_hz(s, x, f2 - 3 * df, f2 + 3 * df,
                                                      &got), 0);
                 CHECK(fabs(got - f2) < 0.01 * df,
@@ -371,7 +371,7 @@ static void test_peak_noise(void **state)
                 int trials = 200;
 
                 for (int t = 0; t < trials; t++) {
-                        double f_hz = tu_uniform(5, 25), got = NAN, err;
+                        double f_hz = tu_uniform(5, 25), got = (double)NAN, err;
 
                         for (size_t i = 0; i < n; i++)
                                 x[i] = sigma * tu_gauss();
@@ -410,9 +410,9 @@ static void test_peak_errors(void **state)
         assert_int_equal(wb_spectrum_peak_hz(s, x, 20, 10, &got), -EINVAL);
         assert_int_equal(wb_spectrum_peak_hz(s, x, -1, 10, &got), -EINVAL);
         assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 1000.5, &got), -EINVAL);
-        assert_int_equal(wb_spectrum_peak_hz(s, x, NAN, 10, &got), -EINVAL);
-        assert_int_equal(wb_spectrum_peak_hz(s, x, 1, NAN, &got), -EINVAL);
-        assert_int_equal(wb_spectrum_peak_hz(s, x, 1, INFINITY, &got), -EINVAL);
+        assert_int_equal(wb_spectrum_peak_hz(s, x, (double)NAN, 10, &got), -EINVAL);
+        assert_int_equal(wb_spectrum_peak_hz(s, x, 1, (double)NAN, &got), -EINVAL);
+        assert_int_equal(wb_spectrum_peak_hz(s, x, 1, HUGE_VAL, &got), -EINVAL);
         assert_int_equal(wb_spectrum_peak_hz(NULL, x, 1, 10, &got), -EINVAL);
         assert_int_equal(wb_spectrum_peak_hz(s, NULL, 1, 10, &got), -EINVAL);
         assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 10, NULL), -EINVAL);
@@ -436,9 +436,9 @@ static void test_peak_errors(void **state)
         assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 100, &got), -ENODATA);
 
         /* input that cannot be summed */
-        x[17] = NAN;
+        x[17] = (double)NAN;
         assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 100, &got), -EINVAL);
-        x[17] = INFINITY;
+        x[17] = HUGE_VAL;
         assert_int_equal(wb_spectrum_peak_hz(s, x, 1, 100, &got), -EINVAL);
         assert_true(got == 42);
 
@@ -477,7 +477,7 @@ static void test_power_edges(void **state)
                 assert_true(p[k] == 0);
 
         /* NaN input is refused, and p kept */
-        x[2] = NAN;
+        x[2] = (double)NAN;
         p[0] = 42;
         assert_int_equal(wb_spectrum_power(s, x, p, 3), -EINVAL);
         assert_true(p[0] == 42);

@@ -52,14 +52,14 @@ static bool close_rel(double got, double want, double rel) {
 }
 
 static double quantile(double p, double df) {
-        double t = NAN;
+        double t = (double)NAN;
 
         assert_int_equal(wb_stats_t_quantile(p, df, &t), 0);
         return t;
 }
 
 static double cdf(double t, double df) {
-        double p = NAN;
+        double p = (double)NAN;
 
         assert_int_equal(wb_stats_t_cdf(t, df, &p), 0);
         return p;
@@ -332,8 +332,8 @@ static void test_t_cdf_table(void **state) {
         }
         for (double df = 1.0; df < 1e7; df *= 3.7) {
                 assert_true(cdf(0.0, df) == 0.5);
-                assert_true(cdf(INFINITY, df) == 1.0);
-                assert_true(cdf(-INFINITY, df) == 0.0);
+                assert_true(cdf(HUGE_VAL, df) == 1.0);
+                assert_true(cdf(-HUGE_VAL, df) == 0.0);
         }
 }
 
@@ -404,7 +404,7 @@ static void test_t_monotone(void **state) {
         for (int i = 0; i < 20; i++) {
                 double df = pow(10.0, tu_uniform(0.0, 8.0));
 
-                prev = -INFINITY;
+                prev = -HUGE_VAL;
                 for (double lp = -300.0; lp < -0.302; lp += 0.5) {
                         double t = quantile(pow(10.0, lp), df);
 
@@ -420,7 +420,7 @@ static void test_t_monotone(void **state) {
                 }
         }
         /* Heavier tails at fewer degrees of freedom, down to the normal. */
-        prev = INFINITY;
+        prev = HUGE_VAL;
         for (double df = 1.0; df < 1e13; df *= 1.5) {
                 double t = quantile(0.975, df);
 
@@ -431,8 +431,8 @@ static void test_t_monotone(void **state) {
 
 static void test_t_invalid(void **state) {
         double t = 42.0;
-        const double bad_p[] = { 0.0, 1.0, -0.1, 1.1, NAN, INFINITY };
-        const double bad_df[] = { 0.0, 0.5, 0.999, -1.0, NAN, INFINITY };
+        const double bad_p[] = { 0.0, 1.0, -0.1, 1.1, (double)NAN, HUGE_VAL };
+        const double bad_df[] = { 0.0, 0.5, 0.999, -1.0, (double)NAN, HUGE_VAL };
 
         for (size_t i = 0; i < sizeof(bad_p) / sizeof(bad_p[0]); i++)
                 assert_int_equal(wb_stats_t_quantile(bad_p[i], 5.0, &t), -EINVAL);
@@ -440,7 +440,7 @@ static void test_t_invalid(void **state) {
                 assert_int_equal(wb_stats_t_quantile(0.9, bad_df[i], &t), -EINVAL);
                 assert_int_equal(wb_stats_t_cdf(1.0, bad_df[i], &t), -EINVAL);
         }
-        assert_int_equal(wb_stats_t_cdf(NAN, 5.0, &t), -EINVAL);
+        assert_int_equal(wb_stats_t_cdf((double)NAN, 5.0, &t), -EINVAL);
         assert_int_equal(wb_stats_t_quantile(0.9, 5.0, NULL), -EINVAL);
         assert_int_equal(wb_stats_t_cdf(1.0, 5.0, NULL), -EINVAL);
         /* Beyond the largest double: 1 / (pi 1e-310) at df = 1. */
@@ -527,7 +527,7 @@ static void test_mean_sd(void **state) {
         assert_true(m == 1.0 && s == 42.0);
 
         /* NaN propagates. */
-        x[3] = NAN;
+        x[3] = (double)NAN;
         assert_int_equal(wb_stats_mean(x, 10, &m), 0);
         assert_int_equal(wb_stats_sd(x, 10, &s), 0);
         assert_true(isnan(m) && isnan(s));
@@ -590,7 +590,7 @@ static void test_cycle_metrics(void **state) {
         tu_reseed();
         for (int c = 0; c < 30; c++) {
                 size_t n = tu_int(1, 2000), r = tu_int(2, 10);
-                double hi = -INFINITY, lo = INFINITY;
+                double hi = -HUGE_VAL, lo = HUGE_VAL;
 
                 for (size_t i = 0; i < n; i++) {
                         ens[i] = tu_uniform(-0.1, 0.6);
@@ -616,10 +616,10 @@ static void test_cycle_metrics(void **state) {
         assert_true(isnan(m.rep_sd) && isnan(m.ci95));
 
         /* A NaN in the filtered ensemble is not skipped. */
-        filt[5] = NAN;
+        filt[5] = (double)NAN;
         assert_int_equal(wb_stats_cycle_metrics(ens, filt, 10, reps, 3, &m), 0);
         assert_true(isnan(m.peak) && isnan(m.min));
-        filt[0] = NAN;
+        filt[0] = (double)NAN;
         assert_int_equal(wb_stats_cycle_metrics(ens, filt, 10, reps, 3, &m), 0);
         assert_true(isnan(m.peak) && isnan(m.min));
 

@@ -58,8 +58,8 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
-	struct wb_run_params rp = { .mass_g = NAN, .inner_mm = NAN, .freq_hz = NAN,
-	                            .amplitude_deg = NAN, .k = NAN };
+	struct wb_run_params rp = { .mass_g = (double)NAN, .inner_mm = (double)NAN, .freq_hz = (double)NAN,
+	                            .amplitude_deg = (double)NAN, .k = (double)NAN };
 	const char *rig_path = NULL;
 	bool json = false;
 	wb_rig *rig = NULL;

@@ -131,7 +131,7 @@ static int cmp_double(const void *a, const void *b)
 static void script_compare(FILE *f, const struct wb_plot_output *o, const struct collect *c,
                            enum wb_store_metric metric, const struct wb_store_run_filter *flt)
 {
-	double ticks[MAX_FREQS], gap = INFINITY, dodge = 0;
+	double ticks[MAX_FREQS], gap = HUGE_VAL, dodge = 0;
 	size_t nticks = 0;
 	bool any_ci = false;
 	char a[32], b[32];

@@ -51,6 +51,11 @@ int wb_error_setv(wb_error *e, int code, const char *file, size_t line, const ch
 		copy_cut(e->file, sizeof(e->file), file);
 		e->line = line;
 		copy_cut(e->field, sizeof(e->field), field);
+		/* A field comes from the input (a column's name, a key): no
+		 * control byte of it may reach a terminal or a log. */
+		for (char *c = e->field; *c; c++)
+			if ((unsigned char)*c < 0x20 || *c == 0x7f)
+				*c = '?';
 		int n = vsnprintf(e->message, sizeof(e->message), fmt, ap);
 		if (n >= (int)sizeof(e->message))
 			memcpy(e->message + sizeof(e->message) - 4, "...", 4);

@@ -53,7 +53,8 @@ typedef struct wb_error {
 	/* 1-based line in it; 0 when the error is not about a line. */
 	size_t line;
 	/* What in it: "run.tare_s", "column 5 (sg3)", "Axis Fz",
-	 * "block 12 at byte 49216", "--freq"; "" when none. */
+	 * "block 12 at byte 49216", "--freq"; "" when none. Control bytes
+	 * (from a name in the input) are shown as '?'. */
 	char field[WB_ERROR_FIELD_MAX];
 	/* Why, without the place, no final period: "expected a number above
 	 * 0 s, got \"-1\"", "No such file or directory". */

@@ -129,7 +129,9 @@ static void compress(uint32_t h[8], const uint8_t m[BLOCK_SIZE])
  * sha256msg1/msg2 extend the message schedule four words at a time:
  * W_j = msg2(msg1(W_j-4, W_j-3) + (W_j-2, W_j-1 shifted by a word), W_j-1).
  */
-__attribute__((target("sha,sse4.1,ssse3")))
+static void compress_ni(uint32_t h[8], const uint8_t *p, size_t blocks)
+	__attribute__((target("sha,sse4.1,ssse3")));
+
 static void compress_ni(uint32_t h[8], const uint8_t *p, size_t blocks)
 {
 	const __m128i swap = _mm_set_epi64x(0x0c0d0e0f08090a0bLL, 0x0405060700010203LL);

@@ -46,7 +46,7 @@ int main(int argc, char **argv)
 	char in[] = "/tmp/wb-bench-XXXXXX", out[64], cmd[1024];
 	wb_cheby2 *f;
 	wb_filtfilt *z;
-	double best = INFINITY, scipy_s;
+	double best = HUGE_VAL, scipy_s;
 	FILE *p;
 	int fd;
 
@@ -71,7 +71,7 @@ int main(int argc, char **argv)
 		return 1;
 	}
 	/* One thread, then every processor. */
-	double best1 = INFINITY;
+	double best1 = HUGE_VAL;
 	for (int pass = 0; pass < 2; pass++) {
 		wb_filtfilt_set_threads(z, pass ? threads : 1);
 		for (int r = 0; r < 3; r++) {
