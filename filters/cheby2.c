@@ -38,8 +38,8 @@ struct wb_cheby2 {
 	double max_pole_radius;
 };
 
-static int invalid(enum wb_cheby2_param param, const char *why,
-                   enum wb_cheby2_param *ret_param, const char **ret_why)
+static int invalid(enum wb_cheby2_param param, const char *why, enum wb_cheby2_param *ret_param,
+                   const char **ret_why)
 {
 	if (ret_param)
 		*ret_param = param;
@@ -196,8 +196,7 @@ static void poly2(double complex r1, double complex r2, double g, double out[3])
 	out[2] = g * creal(r1 * r2);
 }
 
-static int zpk2sos(struct roots *z, struct roots *p, double k,
-                   double sos[][6], unsigned nsec)
+static int zpk2sos(struct roots *z, struct roots *p, double k, double sos[][6], unsigned nsec)
 {
 	double complex zs[WB_CHEBY2_MAX_SECTIONS][2], ps[WB_CHEBY2_MAX_SECTIONS][2];
 	int r;
@@ -242,7 +241,8 @@ static int zpk2sos(struct roots *z, struct roots *p, double k,
 				int j = -1;
 				for (unsigned i = 0; i < p->n; i++)
 					if (is_real(p->v[i]) &&
-					    (j < 0 || fabs(cabs(p->v[i]) - 1) < fabs(cabs(p->v[j]) - 1)))
+					    (j < 0 ||
+					     fabs(cabs(p->v[i]) - 1) < fabs(cabs(p->v[j]) - 1)))
 						j = (int)i;
 				if (j < 0)
 					return -EDOM;
@@ -281,8 +281,7 @@ static int zpk2sos(struct roots *z, struct roots *p, double k,
 	return 0;
 }
 
-wb_cheby2 *wb_cheby2_new(unsigned order, double atten_db, double stopband_hz,
-                         double rate_hz)
+wb_cheby2 *wb_cheby2_new(unsigned order, double atten_db, double stopband_hz, double rate_hz)
 {
 	struct roots z = { .n = 0 }, p = { .n = 0 };
 	wb_cheby2 *f;
@@ -393,8 +392,7 @@ const double *wb_cheby2_sos(const wb_cheby2 *f)
 	return &f->sos[0][0];
 }
 
-double wb_sos_response_db(const double *sos, unsigned nsec, double freq_hz,
-                          double rate_hz)
+double wb_sos_response_db(const double *sos, unsigned nsec, double freq_hz, double rate_hz)
 {
 	double w = 2 * M_PI * freq_hz / rate_hz;
 	double complex e1 = cexp(CMPLX(0.0, -w)), e2 = e1 * e1;

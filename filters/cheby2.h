@@ -44,8 +44,7 @@ const char *wb_cheby2_param_name(enum wb_cheby2_param param);
 
 /* Designs the filter. NULL with errno EINVAL for invalid parameters,
  * ENOMEM when out of memory. */
-wb_cheby2 *wb_cheby2_new(unsigned order, double atten_db, double stopband_hz,
-                         double rate_hz);
+wb_cheby2 *wb_cheby2_new(unsigned order, double atten_db, double stopband_hz, double rate_hz);
 wb_cheby2 *wb_cheby2_free(wb_cheby2 *f);
 
 unsigned wb_cheby2_order(const wb_cheby2 *f);
@@ -64,8 +63,7 @@ const double *wb_cheby2_sos(const wb_cheby2 *f);
 double wb_cheby2_response_db(const wb_cheby2 *f, double freq_hz);
 
 /* The same for any nsec sections in the layout of wb_cheby2_sos(). */
-double wb_sos_response_db(const double *sos, unsigned nsec, double freq_hz,
-                          double rate_hz);
+double wb_sos_response_db(const double *sos, unsigned nsec, double freq_hz, double rate_hz);
 
 /*
  * Samples after which the impulse response has decayed below rel (e.g.

@@ -30,8 +30,8 @@
  * [0, n - 1]; -EOVERFLOW when (n_edges - 1) * m does not fit a size_t.
  * Nothing is written on failure.
  */
-int wb_cycles_normalise(const double *x, size_t n, const double *e,
-                        size_t n_edges, size_t m, double *y);
+int wb_cycles_normalise(const double *x, size_t n, const double *e, size_t n_edges, size_t m,
+                        double *y);
 
 /*
  * The same for nch channels of one repetition that share the trigger
@@ -41,9 +41,8 @@ int wb_cycles_normalise(const double *x, size_t n, const double *e,
  * nch = 0 does nothing. Errors as wb_cycles_normalise, and -EINVAL when
  * one of the x[c] or y[c] is NULL.
  */
-int wb_cycles_normalise_multi(const double *const *x, size_t nch, size_t n,
-                              const double *e, size_t n_edges, size_t m,
-                              double *const *y);
+int wb_cycles_normalise_multi(const double *const *x, size_t nch, size_t n, const double *e,
+                              size_t n_edges, size_t m, double *const *y);
 
 /*
  * Ensemble average over n_reps repetitions: reps[r] holds at least nc
@@ -57,13 +56,12 @@ int wb_cycles_normalise_multi(const double *const *x, size_t nch, size_t n,
  * repetition without one whole cycle has nothing to average) or m = 0;
  * -EOVERFLOW when nc * m does not fit a size_t.
  */
-int wb_cycles_ensemble(const double *const *reps, size_t n_reps, size_t nc,
-                       size_t m, double *ens);
+int wb_cycles_ensemble(const double *const *reps, size_t n_reps, size_t nc, size_t m, double *ens);
 
 /*
  * Per-repetition mean over its first nc cycles of m points (rep_mean_lift):
  * means[r] = mean of reps[r][0 .. nc * m), computed as wb_stats_mean does.
  * Errors as wb_cycles_ensemble; nothing is written on failure.
  */
-int wb_cycles_rep_means(const double *const *reps, size_t n_reps, size_t nc,
-                        size_t m, double *means);
+int wb_cycles_rep_means(const double *const *reps, size_t n_reps, size_t nc, size_t m,
+                        double *means);

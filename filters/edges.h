@@ -47,5 +47,5 @@
  * cap > 0, or ret_n is NULL. A NaN in a trigger trace means a broken
  * recording: no guess about where its edges were is safe.
  */
-int wb_edges_find(const double *x, size_t n, double thr_v, double hyst_v,
-                  double start_smp, double *pos, size_t cap, size_t *ret_n);
+int wb_edges_find(const double *x, size_t n, double thr_v, double hyst_v, double start_smp,
+                  double *pos, size_t cap, size_t *ret_n);

@@ -75,8 +75,7 @@ void wb_live_run(wb_live *l, const float *x, float *y, size_t n)
 	}
 }
 
-int wb_live_liquid_response_db(const wb_cheby2 *f, const double *freq_hz,
-                               double *ret_db, size_t n)
+int wb_live_liquid_response_db(const wb_cheby2 *f, const double *freq_hz, double *ret_db, size_t n)
 {
 	float b[3 * WB_CHEBY2_MAX_SECTIONS], a[3 * WB_CHEBY2_MAX_SECTIONS];
 	double sos[6 * WB_CHEBY2_MAX_SECTIONS];
@@ -88,8 +87,8 @@ int wb_live_liquid_response_db(const wb_cheby2 *f, const double *freq_hz,
 			return -EINVAL;
 	/* The parameters were validated when f was made; the pass-band
 	 * ripple argument is unused by a Chebyshev II design. */
-	if (liquid_iirdes(LIQUID_IIRDES_CHEBY2, LIQUID_IIRDES_LOWPASS, LIQUID_IIRDES_SOS,
-	                  order, (float)(wb_cheby2_stopband_hz(f) / rate), 0.0f, 1.0f,
+	if (liquid_iirdes(LIQUID_IIRDES_CHEBY2, LIQUID_IIRDES_LOWPASS, LIQUID_IIRDES_SOS, order,
+	                  (float)(wb_cheby2_stopband_hz(f) / rate), 0.0f, 1.0f,
 	                  (float)wb_cheby2_atten_db(f), b, a) != LIQUID_OK)
 		return -EIO;
 	for (unsigned s = 0; s < nsec; s++)

@@ -34,5 +34,4 @@ void wb_live_run(wb_live *l, const float *x, float *y, size_t n);
  * Returns 0, or -EINVAL for a frequency outside 0 .. rate / 2, -EIO when
  * liquid-dsp refuses the design.
  */
-int wb_live_liquid_response_db(const wb_cheby2 *f, const double *freq_hz,
-                               double *ret_db, size_t n);
+int wb_live_liquid_response_db(const wb_cheby2 *f, const double *freq_hz, double *ret_db, size_t n);

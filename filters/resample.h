@@ -31,9 +31,9 @@
 #include <stddef.h>
 
 enum wb_resample_quality {
-        WB_RESAMPLE_DEFAULT = 0, /* WB_RESAMPLE_VHQ */
-        WB_RESAMPLE_HQ,          /* soxr SOXR_HQ: 20 bits, ~120 dB */
-        WB_RESAMPLE_VHQ,         /* soxr SOXR_VHQ: 28 bits, ~169 dB */
+	WB_RESAMPLE_DEFAULT = 0, /* WB_RESAMPLE_VHQ */
+	WB_RESAMPLE_HQ,          /* soxr SOXR_HQ: 20 bits, ~120 dB */
+	WB_RESAMPLE_VHQ,         /* soxr SOXR_VHQ: 28 bits, ~169 dB */
 };
 
 /* Largest ratio either way (out/in or in/out). */
@@ -53,8 +53,7 @@ enum wb_resample_quality {
  * Returns 0, -EINVAL for invalid rates or a NULL ret_len, -EOVERFLOW when
  * the result would not fit.
  */
-int wb_resample_len(double in_rate_hz, double out_rate_hz, size_t n,
-                    size_t *ret_len);
+int wb_resample_len(double in_rate_hz, double out_rate_hz, size_t n, size_t *ret_len);
 
 /*
  * Converts the whole trace x[0 .. n) to y, which must hold
@@ -69,10 +68,8 @@ int wb_resample_len(double in_rate_hz, double out_rate_hz, size_t n,
  * or NULL pointers, -ENOBUFS when y_cap is too small, -EOVERFLOW, -ENOMEM,
  * -EIO when soxr fails. y is undefined after a failure.
  */
-int wb_resample_trace(double in_rate_hz, double out_rate_hz,
-                      enum wb_resample_quality quality,
-                      const double *x, size_t n,
-                      double *y, size_t y_cap, size_t *ret_n);
+int wb_resample_trace(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
+                      const double *x, size_t n, double *y, size_t y_cap, size_t *ret_n);
 
 typedef struct wb_resample wb_resample;
 
@@ -85,8 +82,7 @@ typedef struct wb_resample wb_resample;
  * NULL with errno EINVAL for invalid parameters, ENOMEM.
  */
 wb_resample *wb_resample_new(double in_rate_hz, double out_rate_hz,
-                             enum wb_resample_quality quality,
-                             size_t max_block);
+                             enum wb_resample_quality quality, size_t max_block);
 wb_resample *wb_resample_free(wb_resample *r);
 
 /*
@@ -107,8 +103,8 @@ size_t wb_resample_max_out(const wb_resample *r);
  * Returns 0; -EINVAL for NULL pointers, n > max_block, or after a flush
  * (reset first); -EIO when soxr fails.
  */
-int wb_resample_process(wb_resample *r, const double *x, size_t n,
-                        double *y, size_t y_cap, size_t *ret_n);
+int wb_resample_process(wb_resample *r, const double *x, size_t n, double *y, size_t y_cap,
+                        size_t *ret_n);
 
 /*
  * Ends the input and writes at most y_cap of the remaining samples; call

@@ -15,8 +15,8 @@
 
 #include "sosfilt.h"
 
-#define LANES 4     /* channels filtered side by side in the zero-phase kernel */
-#define TILE 1024   /* samples a tile: all sections run over it while in cache */
+#define LANES 4   /* channels filtered side by side in the zero-phase kernel */
+#define TILE 1024 /* samples a tile: all sections run over it while in cache */
 
 typedef double v4 __attribute__((vector_size(LANES * sizeof(double))));
 
@@ -122,8 +122,8 @@ struct wb_filtfilt {
 	size_t max_n;
 	size_t padlen;
 	size_t settle;
-	size_t cap;     /* doubles in work */
-	double *work;   /* LANES-interleaved extension, or one cyclic signal */
+	size_t cap;   /* doubles in work */
+	double *work; /* LANES-interleaved extension, or one cyclic signal */
 	/* More workers for wb_filtfilt_run_multi, each with its own buffer of
 	 * lanes_len doubles. */
 	unsigned threads;
@@ -213,9 +213,9 @@ size_t wb_filtfilt_padlen(const wb_filtfilt *z)
  * and each chain carries LANES channels. nsec is a constant once inlined:
  * the states stay in registers.
  */
-static inline __attribute__((always_inline)) void
-run_block(const double (*c)[6], unsigned nsec, v4 *w, size_t lo, size_t hi, v4 (*z)[2],
-          bool backward)
+static inline __attribute__((always_inline)) void run_block(const double (*c)[6], unsigned nsec,
+                                                            v4 *w, size_t lo, size_t hi, v4 (*z)[2],
+                                                            bool backward)
 {
 	v4 z0[WB_CHEBY2_MAX_SECTIONS], z1[WB_CHEBY2_MAX_SECTIONS];
 
@@ -246,15 +246,15 @@ run_block(const double (*c)[6], unsigned nsec, v4 *w, size_t lo, size_t hi, v4 (
 __attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 #endif
-static void run_sections(const struct sections *s, v4 *w, size_t lo, size_t hi, v4 z[][2],
-                         bool backward)
+static void
+run_sections(const struct sections *s, v4 *w, size_t lo, size_t hi, v4 z[][2], bool backward)
 {
 	switch (s->n) {
 #define CASE(k) \
 	case k: \
 		run_block(s->c, k, w, lo, hi, z, backward); \
 		break;
-	CASE(1) CASE(2) CASE(3) CASE(4) CASE(5) CASE(6) CASE(7) CASE(8)
+		CASE(1) CASE(2) CASE(3) CASE(4) CASE(5) CASE(6) CASE(7) CASE(8)
 #undef CASE
 	}
 }
@@ -271,8 +271,8 @@ static void steady_lanes(const struct sections *s, const v4 *x, v4 z[][2])
  * Samples lo..hi-1 of one channel's odd extension (SciPy's odd_ext) by pad
  * samples, into lane l of the interleaved buffer wd.
  */
-static void fill_lane(double *wd, size_t l, const double *x, size_t n, size_t pad,
-                      size_t lo, size_t hi)
+static void fill_lane(double *wd, size_t l, const double *x, size_t n, size_t pad, size_t lo,
+                      size_t hi)
 {
 	double x0 = 2 * x[0], xn = 2 * x[n - 1];
 	size_t i = lo;
@@ -335,8 +335,8 @@ static void *run_groups(void *p)
 	return NULL;
 }
 
-int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
-                          double *const *y, size_t nch, size_t n)
+int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x, double *const *y, size_t nch,
+                          size_t n)
 {
 	struct worker k[WB_FILTFILT_MAX_THREADS];
 	pthread_t tid[WB_FILTFILT_MAX_THREADS];
@@ -376,8 +376,7 @@ int wb_filtfilt_run(wb_filtfilt *z, const double *x, double *y, size_t n)
 	return wb_filtfilt_run_multi(z, &x, &y, 1, n);
 }
 
-int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y,
-                           size_t n, size_t period)
+int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y, size_t n, size_t period)
 {
 	wb_sosfilt s = { .sec = z->sec };
 	size_t ext, len;

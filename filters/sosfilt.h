@@ -71,8 +71,8 @@ int wb_filtfilt_run(wb_filtfilt *z, const double *x, double *y, size_t n);
  */
 int wb_filtfilt_set_threads(wb_filtfilt *z, unsigned threads);
 
-int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
-                          double *const *y, size_t nch, size_t n);
+int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x, double *const *y, size_t nch,
+                          size_t n);
 
 /*
  * Forward-backward over a cycle-locked signal of n = cycles * period
@@ -81,5 +81,4 @@ int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x,
  * are no edge transients. Returns 0, or -EINVAL when period is 0, n is 0,
  * not a multiple of period or exceeds max_n.
  */
-int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y,
-                           size_t n, size_t period);
+int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y, size_t n, size_t period);

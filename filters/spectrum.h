@@ -62,8 +62,7 @@ double wb_spectrum_bin_hz(const wb_spectrum *s);
  * Returns 0; -EINVAL for NULL pointers or a non-finite sum of x, -ENOBUFS
  * when power_len < bins. power is untouched on failure.
  */
-int wb_spectrum_power(wb_spectrum *s, const double *x, double *power,
-                      size_t power_len);
+int wb_spectrum_power(wb_spectrum *s, const double *x, double *power, size_t power_len);
 
 /*
  * The dominant frequency of x[0 .. n) within [fmin_hz, fmax_hz], in Hz.
@@ -76,5 +75,5 @@ int wb_spectrum_power(wb_spectrum *s, const double *x, double *power,
  * no peak in it (a constant signal, or a spectrum that only falls away
  * from a peak outside the range).
  */
-int wb_spectrum_peak_hz(wb_spectrum *s, const double *x, double fmin_hz,
-                        double fmax_hz, double *ret_freq_hz);
+int wb_spectrum_peak_hz(wb_spectrum *s, const double *x, double fmin_hz, double fmax_hz,
+                        double *ret_freq_hz);

@@ -51,11 +51,11 @@ int wb_stats_ci95(const double *x, size_t n, double *ret_ci95);
 
 /* Metrics of one channel of a run (lift in N or power in W, say). */
 typedef struct wb_cycle_metrics {
-        double mean;   /* mean of the unfiltered ensemble */
-        double peak;   /* maximum of the filtered ensemble */
-        double min;    /* minimum of the filtered ensemble */
-        double rep_sd; /* sample sd of the per-repetition means */
-        double ci95;   /* 95 % half-width of the mean of those */
+	double mean;   /* mean of the unfiltered ensemble */
+	double peak;   /* maximum of the filtered ensemble */
+	double min;    /* minimum of the filtered ensemble */
+	double rep_sd; /* sample sd of the per-repetition means */
+	double ci95;   /* 95 % half-width of the mean of those */
 } wb_cycle_metrics;
 
 /*
@@ -67,6 +67,5 @@ typedef struct wb_cycle_metrics {
  * computed, so that a single-repetition run still has its figures.
  * Returns 0, or -EINVAL when n = 0, n_reps = 0 or a pointer is NULL.
  */
-int wb_stats_cycle_metrics(const double *ens, const double *filtered,
-                           size_t n, const double *rep_means, size_t n_reps,
-                           wb_cycle_metrics *ret);
+int wb_stats_cycle_metrics(const double *ens, const double *filtered, size_t n,
+                           const double *rep_means, size_t n_reps, wb_cycle_metrics *ret);

@@ -39,31 +39,38 @@ int wb_analysis_setup_check(const struct wb_analysis_setup *s, wb_error *ret_err
 	if (!s)
 		return wb_error_invalid(ret_err, NULL, "no setup");
 	if (!isfinite(s->rate_hz) || s->rate_hz <= 0)
-		return wb_error_invalid(ret_err, "rate_hz", "sample rate must be a finite frequency above 0 Hz");
+		return wb_error_invalid(ret_err, "rate_hz",
+		                        "sample rate must be a finite frequency above 0 Hz");
 	if (!isfinite(s->freq_hz) || s->freq_hz <= 0 || s->freq_hz > s->rate_hz / 4)
-		return wb_error_invalid(ret_err, "freq_hz", "flapping frequency %g Hz: it must be above 0 Hz "
-		            "and at most a quarter of the sample rate (%g Hz)", s->freq_hz,
-		            s->rate_hz / 4);
+		return wb_error_invalid(ret_err, "freq_hz",
+		                        "flapping frequency %g Hz: it must be above 0 Hz "
+		                        "and at most a quarter of the sample rate (%g Hz)",
+		                        s->freq_hz, s->rate_hz / 4);
 	if (!isfinite(s->tare_s) || s->tare_s <= 0 || !(s->tare_s * s->rate_hz >= 1))
-		return wb_error_invalid(ret_err, "tare_s", "tare window must be at least one sample long");
+		return wb_error_invalid(ret_err, "tare_s",
+		                        "tare window must be at least one sample long");
 	if (!isfinite(s->settle_s) || s->settle_s < 0)
 		return wb_error_invalid(ret_err, "settle_s", "settle time must be 0 s or more");
 	for (int i = 0; i < 6; i++)
 		for (int j = 0; j < WB_GAUGES; j++)
 			if (!isfinite(s->cal[i][j]))
-				return wb_error_invalid(ret_err, "cal", "calibration matrix must be finite");
+				return wb_error_invalid(ret_err, "cal",
+				                        "calibration matrix must be finite");
 	if (s->lift_axis > 5)
-		return wb_error_invalid(ret_err, "lift_axis", "lift axis must be one of Fx Fy Fz Tx Ty Tz");
+		return wb_error_invalid(ret_err, "lift_axis",
+		                        "lift axis must be one of Fx Fy Fz Tx Ty Tz");
 	if (s->lift_sign != 1 && s->lift_sign != -1)
 		return wb_error_invalid(ret_err, "lift_sign", "lift sign must be 1 or -1");
 	if (!isfinite(s->shunt_ohm) || s->shunt_ohm <= 0)
-		return wb_error_invalid(ret_err, "shunt_ohm", "shunt resistance must be above 0 ohm");
+		return wb_error_invalid(ret_err, "shunt_ohm",
+		                        "shunt resistance must be above 0 ohm");
 	if (!isfinite(s->shunt_gain) || s->shunt_gain <= 0)
 		return wb_error_invalid(ret_err, "shunt_gain", "shunt gain must be above 0");
 	if (!isfinite(s->threshold_v))
 		return wb_error_invalid(ret_err, "threshold_v", "trigger threshold must be finite");
 	if (!isfinite(s->hysteresis_v) || s->hysteresis_v < 0)
-		return wb_error_invalid(ret_err, "hysteresis_v", "trigger hysteresis must be 0 V or more");
+		return wb_error_invalid(ret_err, "hysteresis_v",
+		                        "trigger hysteresis must be 0 V or more");
 	return 0;
 }
 
@@ -147,17 +154,18 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 	ch[8] = rep->trigger;
 	for (int c = 0; c < 9; c++) {
 		if (!ch[c])
-			return wb_error_invalid(ret_err, NULL, "repetition %zu: channel %d missing", idx, c);
+			return wb_error_invalid(ret_err, NULL, "repetition %zu: channel %d missing",
+			                        idx, c);
 		if (!all_finite(ch[c], n))
 			return wb_error_invalid(ret_err, NULL,
-			            "repetition %zu: channel %d has a sample that is not a finite number",
-			            idx, c);
+			                        "repetition %zu: channel %d has a sample that is not a finite number",
+			                        idx, c);
 	}
 	ntare = (size_t)llround(s->tare_s * s->rate_hz);
 	if (n < ntare + 2)
 		return wb_error_invalid(ret_err, NULL,
-		            "repetition %zu: %zu samples, shorter than its tare window (%zu)", idx, n,
-		            ntare);
+		                        "repetition %zu: %zu samples, shorter than its tare window (%zu)",
+		                        idx, n, ntare);
 
 	/* Step 1: tare. */
 	for (int g = 0; g < WB_GAUGES; g++) {
@@ -198,9 +206,10 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 	if (ret < 0)
 		goto fail;
 	if (nedges < 2) {
-		ret = wb_error_invalid(ret_err, NULL, "repetition %zu: %zu crank trigger edge%s after tare and "
-		           "settle, no whole cycle (threshold %g V)",
-		           idx, nedges, nedges == 1 ? "" : "s", s->threshold_v);
+		ret = wb_error_invalid(ret_err, NULL,
+		                       "repetition %zu: %zu crank trigger edge%s after tare and "
+		                       "settle, no whole cycle (threshold %g V)",
+		                       idx, nedges, nedges == 1 ? "" : "s", s->threshold_v);
 		goto fail;
 	}
 	ncyc = nedges - 1;
@@ -250,8 +259,8 @@ fail:
 	return ret;
 }
 
-int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
-                    struct wb_result *ret, wb_error *ret_err)
+int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter, struct wb_result *ret,
+                    wb_error *ret_err)
 {
 	const struct wb_analysis_setup *s = &a->s;
 	size_t R = a->nreps, m = a->m, nc, len;
@@ -275,17 +284,21 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 	else if (isfinite(filter->cutoff_mult) && filter->cutoff_mult > 0)
 		stop_hz = filter->cutoff_mult * s->freq_hz;
 	else
-		return wb_error_invalid(ret_err, cut_field, "cut-off must be given in Hz or as a multiple of "
-		            "the flapping frequency above 0");
+		return wb_error_invalid(ret_err, cut_field,
+		                        "cut-off must be given in Hz or as a multiple of "
+		                        "the flapping frequency above 0");
 	ens_rate = (double)m * s->freq_hz;
 	if (!isfinite(stop_hz) || stop_hz >= ens_rate / 2)
-		return wb_error_invalid(ret_err, cut_field, "cut-off %g Hz must lie below half the ensemble rate "
-		            "(%g Hz, %zu samples a cycle at %g Hz)",
-		            stop_hz, ens_rate / 2, m, s->freq_hz);
+		return wb_error_invalid(ret_err, cut_field,
+		                        "cut-off %g Hz must lie below half the ensemble rate "
+		                        "(%g Hz, %zu samples a cycle at %g Hz)",
+		                        stop_hz, ens_rate / 2, m, s->freq_hz);
 	if (wb_cheby2_check(filter->order, filter->atten_db, stop_hz, ens_rate, &param, &why) < 0)
-		return wb_error_invalid(ret_err, param == WB_CHEBY2_ORDER ? "order" :
-		                     param == WB_CHEBY2_ATTEN ? "atten_db" : cut_field,
-		            "filter: %s", why);
+		return wb_error_invalid(ret_err,
+		                        param == WB_CHEBY2_ORDER   ? "order"
+		                        : param == WB_CHEBY2_ATTEN ? "atten_db"
+		                                                   : cut_field,
+		                        "filter: %s", why);
 
 	/* Step 6: the first Nc cycles of every repetition. */
 	nc = a->reps[0].r.cycles;
@@ -374,8 +387,8 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
 			pl[i] = pw[i] * 1000 / G0;
 			per[i] = a->rep_results[i].peak_lift_n;
 		}
-		if (R < 2 || wb_stats_ci95(per, R, &cis[0]) < 0 || wb_stats_ci95(pw, R, &cis[1]) < 0 ||
-		    wb_stats_ci95(pl, R, &cis[2]) < 0)
+		if (R < 2 || wb_stats_ci95(per, R, &cis[0]) < 0 ||
+		    wb_stats_ci95(pw, R, &cis[1]) < 0 || wb_stats_ci95(pl, R, &cis[2]) < 0)
 			cis[0] = cis[1] = cis[2] = (double)NAN;
 	}
 

@@ -20,17 +20,17 @@
 /* What the rig and the calibration say; plain data, copied by
  * wb_analysis_new(). */
 struct wb_analysis_setup {
-	double rate_hz;          /* sample rate of the repetitions, > 0 */
-	double freq_hz;          /* nominal flapping frequency, > 0, < rate / 4 */
-	double tare_s;           /* tare window at the start of each repetition, > 0 */
-	double settle_s;         /* then settling, >= 0: cycles count from tare + settle */
-	double cal[6][WB_GAUGES];/* working matrix: N (rows Fx Fy Fz) and N·mm (Tx Ty Tz) per volt */
-	unsigned lift_axis;      /* 0..5 = Fx Fy Fz Tx Ty Tz */
-	double lift_sign;        /* +1 or -1 */
-	double shunt_ohm;        /* > 0 */
-	double shunt_gain;       /* shunt amplifier gain, > 0 */
-	double threshold_v;      /* crank trigger threshold */
-	double hysteresis_v;     /* >= 0, 0 = none */
+	double rate_hz;           /* sample rate of the repetitions, > 0 */
+	double freq_hz;           /* nominal flapping frequency, > 0, < rate / 4 */
+	double tare_s;            /* tare window at the start of each repetition, > 0 */
+	double settle_s;          /* then settling, >= 0: cycles count from tare + settle */
+	double cal[6][WB_GAUGES]; /* working matrix: N (rows Fx Fy Fz) and N·mm (Tx Ty Tz) per volt */
+	unsigned lift_axis;       /* 0..5 = Fx Fy Fz Tx Ty Tz */
+	double lift_sign;         /* +1 or -1 */
+	double shunt_ohm;         /* > 0 */
+	double shunt_gain;        /* shunt amplifier gain, > 0 */
+	double threshold_v;       /* crank trigger threshold */
+	double hysteresis_v;      /* >= 0, 0 = none */
 };
 
 /* One repetition: the channels in volts, n samples at the setup's rate. */
@@ -79,5 +79,5 @@ const struct wb_rep_result *wb_analysis_rep(const wb_analysis *a, size_t i);
  * above half the ensemble rate: *ret_err says which, naming the setting as
  * its field: "order", "atten_db", "cutoff_mult", "cutoff_hz"), -ENOMEM.
  */
-int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter,
-                    struct wb_result *ret, wb_error *ret_err);
+int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter, struct wb_result *ret,
+                    wb_error *ret_err);

@@ -38,6 +38,8 @@ struct unit {
 	double factor; /* to N, N·mm, mm or degrees */
 };
 
+/* One unit a line. */
+/* clang-format off */
 static const struct unit force_units[] = {
 	{ "lbf", LBF_N },
 	{ "lb", LBF_N },
@@ -91,6 +93,7 @@ static const struct unit angle_units[] = {
 	{ "rad", 180 / M_PI },
 	{ NULL, 0 },
 };
+/* clang-format on */
 
 /* ASCII only: the locale must not matter. */
 static int lower(int c)
@@ -310,8 +313,8 @@ static void stop(struct parser *p)
 	XML_StopParser(p->xp, XML_FALSE);
 }
 
-static void fail(struct parser *p, unsigned long line, const char *element, const char *fmt,
-                 ...) __attribute__((format(printf, 4, 5)));
+static void fail(struct parser *p, unsigned long line, const char *element, const char *fmt, ...)
+	__attribute__((format(printf, 4, 5)));
 
 static void fail(struct parser *p, unsigned long line, const char *element, const char *fmt, ...)
 {
@@ -344,9 +347,8 @@ static const char *find_att(const XML_Char **atts, const char *name)
 }
 
 /* The attribute, or NULL after failing with "missing attribute". */
-static const char *need_att(struct parser *p, const XML_Char **atts,
-                            const char *name, unsigned long line,
-                            const char *element)
+static const char *need_att(struct parser *p, const XML_Char **atts, const char *name,
+                            unsigned long line, const char *element)
 {
 	const char *v = find_att(atts, name);
 	if (!v)
@@ -439,9 +441,8 @@ static double half_ulp(const char *s, size_t len)
 }
 
 /* The six numbers of a values attribute. false after failing. */
-static bool parse_values(struct parser *p, const char *s, unsigned long line,
-                         const char *element, double ret_v[6],
-                         double ret_half_ulp[6])
+static bool parse_values(struct parser *p, const char *s, unsigned long line, const char *element,
+                         double ret_v[6], double ret_half_ulp[6])
 {
 	unsigned count = 0;
 	double v[6], h[6];
@@ -474,8 +475,8 @@ static bool parse_values(struct parser *p, const char *s, unsigned long line,
 			char tok[40], q[40];
 			snprintf(tok, sizeof(tok), "%.*s", (int)(len < 30 ? len : 30), start);
 			printable(q, sizeof(q), tok, 24);
-			fail(p, line, element, "value %u (G%u) %s: \"%s\"", count + 1,
-			     count, number_problem(r), q);
+			fail(p, line, element, "value %u (G%u) %s: \"%s\"", count + 1, count,
+			     number_problem(r), q);
 			return false;
 		}
 		h[count] = half_ulp(start, len);
@@ -502,8 +503,8 @@ static void start_root(struct parser *p, const char *name, const XML_Char **atts
 	if (strcmp(name, "FTSensor") != 0) {
 		char q[32];
 		printable(q, sizeof(q), name, 24);
-		fail(p, line, q, "root element is <%s>, expected <FTSensor>: not an ATI calibration file",
-		     q);
+		fail(p, line, q,
+		     "root element is <%s>, expected <FTSensor>: not an ATI calibration file", q);
 		return;
 	}
 	for (size_t i = 0; i < sizeof(strings) / sizeof(strings[0]); i++) {
@@ -525,10 +526,11 @@ static void start_root(struct parser *p, const char *name, const XML_Char **atts
 
 /* A units attribute of the Calibration: its factor, or 0 after failing. */
 static double units_att(struct parser *p, const XML_Char **atts, const char *name,
-                        const struct unit *table, const char *fallback,
-                        int which, unsigned long line)
+                        const struct unit *table, const char *fallback, int which,
+                        unsigned long line)
 {
-	const char *v = fallback ? find_att(atts, name) : need_att(p, atts, name, line, "Calibration");
+	const char *v = fallback ? find_att(atts, name)
+	                         : need_att(p, atts, name, line, "Calibration");
 	if (!v && !fallback)
 		return 0;
 	if (!v)
@@ -549,8 +551,7 @@ static double units_att(struct parser *p, const XML_Char **atts, const char *nam
 	return f;
 }
 
-static void start_calibration(struct parser *p, const XML_Char **atts,
-                              unsigned long line)
+static void start_calibration(struct parser *p, const XML_Char **atts, unsigned long line)
 {
 	const char *v;
 
@@ -561,19 +562,16 @@ static void start_calibration(struct parser *p, const XML_Char **atts,
 	if (!(v = need_att(p, atts, "CalDate", line, "Calibration")) ||
 	    !keep_string(p, S_CAL_DATE, v))
 		return;
-	if (!(p->f_force = units_att(p, atts, "ForceUnits", force_units, NULL,
-	                             S_FORCE_UNITS, line)) ||
-	    !(p->f_torque = units_att(p, atts, "TorqueUnits", torque_units, NULL,
-	                              S_TORQUE_UNITS, line)) ||
-	    !(p->f_dist = units_att(p, atts, "DistUnits", dist_units, NULL,
-	                            S_DIST_UNITS, line)))
+	if (!(p->f_force = units_att(p, atts, "ForceUnits", force_units, NULL, S_FORCE_UNITS,
+	                             line)) ||
+	    !(p->f_torque = units_att(p, atts, "TorqueUnits", torque_units, NULL, S_TORQUE_UNITS,
+	                              line)) ||
+	    !(p->f_dist = units_att(p, atts, "DistUnits", dist_units, NULL, S_DIST_UNITS, line)))
 		return;
-	p->f_angle = units_att(p, atts, "AngleUnits", angle_units, "degrees",
-	                       S_ANGLE_UNITS, line);
+	p->f_angle = units_att(p, atts, "AngleUnits", angle_units, "degrees", S_ANGLE_UNITS, line);
 }
 
-static void start_axis(struct parser *p, bool user, const XML_Char **atts,
-                       unsigned long line)
+static void start_axis(struct parser *p, bool user, const XML_Char **atts, unsigned long line)
 {
 	const char *tag = user ? "UserAxis" : "Axis";
 	char element[WB_ERROR_FIELD_MAX];
@@ -593,8 +591,8 @@ static void start_axis(struct parser *p, bool user, const XML_Char **atts,
 	}
 	struct row *r = user ? &p->user[a] : &p->axis[a];
 	if (r->have) {
-		fail(p, line, element, "second %s %s; the first is on line %lu", tag,
-		     axis_names[a], r->line);
+		fail(p, line, element, "second %s %s; the first is on line %lu", tag, axis_names[a],
+		     r->line);
 		return;
 	}
 	const char *values = need_att(p, atts, "values", line, element);
@@ -767,9 +765,8 @@ static void XMLCALL on_end(void *ud, const XML_Char *name)
 /* Entity declarations are refused: ATI's files have none, and entities
  * are what expansion bombs are made of. */
 static void XMLCALL on_entity_decl(void *ud, const XML_Char *name, int is_param,
-                                   const XML_Char *value, int value_length,
-                                   const XML_Char *base, const XML_Char *system_id,
-                                   const XML_Char *public_id,
+                                   const XML_Char *value, int value_length, const XML_Char *base,
+                                   const XML_Char *system_id, const XML_Char *public_id,
                                    const XML_Char *notation)
 {
 	struct parser *p = ud;
@@ -800,8 +797,7 @@ static void xml_error(struct parser *p)
 	default:
 		break;
 	}
-	fail(p, line, "", "invalid XML: %s at column %lu%s", what ? what : "error",
-	     col, hint);
+	fail(p, line, "", "invalid XML: %s at column %lu%s", what ? what : "error", col, hint);
 }
 
 wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index, const char *name,
@@ -825,8 +821,8 @@ wb_atical *wb_atical_parse(const void *buf, size_t len, unsigned index, const ch
 		goto fail_parsed;
 	}
 	if (len > WB_ATICAL_MAX_BYTES) {
-		fail(p, 0, "", "%zu bytes: too large for a calibration file (at most %u)",
-		     len, WB_ATICAL_MAX_BYTES);
+		fail(p, 0, "", "%zu bytes: too large for a calibration file (at most %u)", len,
+		     WB_ATICAL_MAX_BYTES);
 		goto fail_parsed;
 	}
 	p->xp = XML_ParserCreate(NULL);
@@ -938,14 +934,12 @@ void wb_atical_rated(const wb_atical *cal, double ret_n_nmm[6])
 	memcpy(ret_n_nmm, cal->rated, sizeof(cal->rated));
 }
 
-void wb_atical_basic_transform(const wb_atical *cal,
-                               wb_atical_transform *ret_transform)
+void wb_atical_basic_transform(const wb_atical *cal, wb_atical_transform *ret_transform)
 {
 	*ret_transform = cal->basic_t;
 }
 
-void wb_atical_tool_transform(const wb_atical *cal,
-                              wb_atical_transform *ret_transform)
+void wb_atical_tool_transform(const wb_atical *cal, wb_atical_transform *ret_transform)
 {
 	*ret_transform = cal->tool_t;
 }
@@ -976,12 +970,11 @@ int wb_atical_set_tool_transform(wb_atical *cal, const wb_atical_transform *tool
 /* The same sum, in the same order, for one sample and for arrays. */
 static inline double row_dot(const double r[6], const double d[6])
 {
-	return r[0] * d[0] + r[1] * d[1] + r[2] * d[2] + r[3] * d[3] + r[4] * d[4] +
-	       r[5] * d[5];
+	return r[0] * d[0] + r[1] * d[1] + r[2] * d[2] + r[3] * d[3] + r[4] * d[4] + r[5] * d[5];
 }
 
-void wb_atical_apply(const wb_atical *cal, const double gauge_v[6],
-                     const double bias_v[6], double ret_ft[6])
+void wb_atical_apply(const wb_atical *cal, const double gauge_v[6], const double bias_v[6],
+                     double ret_ft[6])
 {
 	double d[6], out[6];
 
@@ -1008,12 +1001,11 @@ static void diff_block(const double *const gauge_v[6], size_t start, size_t len,
 	}
 }
 
-static void row_block(const double r[6], double d[6][BLOCK], size_t len,
-                      double *out)
+static void row_block(const double r[6], double d[6][BLOCK], size_t len, double *out)
 {
 	for (size_t i = 0; i < len; i++)
-		out[i] = r[0] * d[0][i] + r[1] * d[1][i] + r[2] * d[2][i] +
-		         r[3] * d[3][i] + r[4] * d[4][i] + r[5] * d[5][i];
+		out[i] = r[0] * d[0][i] + r[1] * d[1][i] + r[2] * d[2][i] + r[3] * d[3][i] +
+		         r[4] * d[4][i] + r[5] * d[5][i];
 }
 
 static bool gauges_ok(const double *const gauge_v[6], size_t n)
@@ -1028,9 +1020,8 @@ static bool gauges_ok(const double *const gauge_v[6], size_t n)
 	return true;
 }
 
-int wb_atical_apply_array(const wb_atical *cal, const double *const gauge_v[6],
-                          size_t n, const double bias_v[6],
-                          double *const ret_ft[6])
+int wb_atical_apply_array(const wb_atical *cal, const double *const gauge_v[6], size_t n,
+                          const double bias_v[6], double *const ret_ft[6])
 {
 	double d[6][BLOCK];
 
@@ -1041,15 +1032,13 @@ int wb_atical_apply_array(const wb_atical *cal, const double *const gauge_v[6],
 		diff_block(gauge_v, start, len, bias_v, d);
 		for (int a = 0; a < 6; a++)
 			if (ret_ft[a])
-				row_block(cal->working[a], d, len,
-				          ret_ft[a] + start);
+				row_block(cal->working[a], d, len, ret_ft[a] + start);
 	}
 	return 0;
 }
 
-int wb_atical_apply_axis(const wb_atical *cal, unsigned axis,
-                         const double *const gauge_v[6], size_t n,
-                         const double bias_v[6], double *ret_out)
+int wb_atical_apply_axis(const wb_atical *cal, unsigned axis, const double *const gauge_v[6],
+                         size_t n, const double bias_v[6], double *ret_out)
 {
 	double *out[6] = { NULL };
 
@@ -1059,18 +1048,16 @@ int wb_atical_apply_axis(const wb_atical *cal, unsigned axis,
 	return wb_atical_apply_array(cal, gauge_v, n, bias_v, out);
 }
 
-int wb_atical_saturation_count(const wb_atical *cal,
-                               const double *const gauge_v[6], size_t n,
-                               const double bias_v[6], double rail_lo_v,
-                               double rail_hi_v,
+int wb_atical_saturation_count(const wb_atical *cal, const double *const gauge_v[6], size_t n,
+                               const double bias_v[6], double rail_lo_v, double rail_hi_v,
                                wb_atical_saturation *ret_saturation)
 {
 	wb_atical_saturation s = { 0 };
 	double d[6][BLOCK], ft[BLOCK];
 	unsigned char flags[BLOCK];
 
-	if (!cal || !ret_saturation || !gauges_ok(gauge_v, n) ||
-	    !isfinite(rail_lo_v) || !isfinite(rail_hi_v) || !(rail_lo_v < rail_hi_v))
+	if (!cal || !ret_saturation || !gauges_ok(gauge_v, n) || !isfinite(rail_lo_v) ||
+	    !isfinite(rail_hi_v) || !(rail_lo_v < rail_hi_v))
 		return -EINVAL;
 	for (size_t start = 0; start < n; start += BLOCK) {
 		size_t len = n - start < BLOCK ? n - start : BLOCK;

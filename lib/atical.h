@@ -112,9 +112,9 @@ typedef struct wb_atical_info {
 	const char *force_units;  /* the file's units, as it spells them */
 	const char *torque_units;
 	const char *dist_units;
-	const char *angle_units;  /* "degrees" when the file names none */
-	unsigned index;           /* the Calibration chosen, 0-based */
-	unsigned calibrations;    /* how many the file holds, >= 1 */
+	const char *angle_units; /* "degrees" when the file names none */
+	unsigned index;          /* the Calibration chosen, 0-based */
+	unsigned calibrations;   /* how many the file holds, >= 1 */
 	/* Whether UserAxis rows were there and agreed with Basic · B, and
 	 * the largest |difference| / tolerance over their 36 values (0..1;
 	 * 0 when not checked). */
@@ -172,13 +172,11 @@ void wb_atical_basic_matrix(const wb_atical *cal, double ret_per_v[6][6]);
 void wb_atical_rated(const wb_atical *cal, double ret_n_nmm[6]);
 
 /* The file's BasicTransform, converted to mm and degrees. */
-void wb_atical_basic_transform(const wb_atical *cal,
-                               wb_atical_transform *ret_transform);
+void wb_atical_basic_transform(const wb_atical *cal, wb_atical_transform *ret_transform);
 
 /* The tool transform set with wb_atical_set_tool_transform (all zero
  * when none). */
-void wb_atical_tool_transform(const wb_atical *cal,
-                              wb_atical_transform *ret_transform);
+void wb_atical_tool_transform(const wb_atical *cal, wb_atical_transform *ret_transform);
 
 /*
  * Sets the tool transform (mm, degrees; from the rig file), replacing any
@@ -186,8 +184,7 @@ void wb_atical_tool_transform(const wb_atical *cal,
  * it when tool is NULL. It applies on top of the BasicTransform. Returns
  * 0, or -EINVAL when a value is not finite (cal is then unchanged).
  */
-int wb_atical_set_tool_transform(wb_atical *cal,
-                                 const wb_atical_transform *tool);
+int wb_atical_set_tool_transform(wb_atical *cal, const wb_atical_transform *tool);
 
 /*
  * The 6x6 matrix of transform t, [Aᵀ 0; Aᵀ·S Aᵀ] (above), acting on
@@ -195,16 +192,15 @@ int wb_atical_set_tool_transform(wb_atical *cal,
  * 90° give exact zeros and ones. 0, or -EINVAL when a value is not finite
  * (ret_m untouched).
  */
-int wb_atical_transform_matrix(const wb_atical_transform *t,
-                               double ret_m[6][6]);
+int wb_atical_transform_matrix(const wb_atical_transform *t, double ret_m[6][6]);
 
 /*
  * One sample: ret_ft = C (gauge_v − bias_v). gauge_v six volts; bias_v six
  * volts or NULL for none; ret_ft Fx Fy Fz in N, Tx Ty Tz in N·mm. ret_ft
  * may be gauge_v.
  */
-void wb_atical_apply(const wb_atical *cal, const double gauge_v[6],
-                     const double bias_v[6], double ret_ft[6]);
+void wb_atical_apply(const wb_atical *cal, const double gauge_v[6], const double bias_v[6],
+                     double ret_ft[6]);
 
 /*
  * n samples: gauge_v[g] points to n volts of gauge g (six separate
@@ -214,15 +210,13 @@ void wb_atical_apply(const wb_atical *cal, const double gauge_v[6],
  * of the inputs (in place). Returns 0, or -EINVAL when n > 0 and a gauge
  * pointer is NULL (nothing written).
  */
-int wb_atical_apply_array(const wb_atical *cal, const double *const gauge_v[6],
-                          size_t n, const double bias_v[6],
-                          double *const ret_ft[6]);
+int wb_atical_apply_array(const wb_atical *cal, const double *const gauge_v[6], size_t n,
+                          const double bias_v[6], double *const ret_ft[6]);
 
 /* The same for one axis (0..5, WB_ATICAL_FX..TZ) into ret_out (n values).
  * -EINVAL also for an axis >= 6 or a NULL ret_out with n > 0. */
-int wb_atical_apply_axis(const wb_atical *cal, unsigned axis,
-                         const double *const gauge_v[6], size_t n,
-                         const double bias_v[6], double *ret_out);
+int wb_atical_apply_axis(const wb_atical *cal, unsigned axis, const double *const gauge_v[6],
+                         size_t n, const double bias_v[6], double *ret_out);
 
 /* Saturation counts over n samples (wb_atical_saturation). */
 typedef struct wb_atical_saturation {
@@ -243,8 +237,6 @@ typedef struct wb_atical_saturation {
  * or -EINVAL when the rails are not finite with rail_lo_v < rail_hi_v or
  * a pointer is NULL (ret untouched).
  */
-int wb_atical_saturation_count(const wb_atical *cal,
-                               const double *const gauge_v[6], size_t n,
-                               const double bias_v[6], double rail_lo_v,
-                               double rail_hi_v,
+int wb_atical_saturation_count(const wb_atical *cal, const double *const gauge_v[6], size_t n,
+                               const double bias_v[6], double rail_lo_v, double rail_hi_v,
                                wb_atical_saturation *ret_saturation);

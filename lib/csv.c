@@ -23,9 +23,9 @@
 struct wb_csv {
 	size_t ncols;
 	size_t nrows;
-	char **names;   /* ncols pointers into one block */
-	double **cols;  /* ncols pointers into data */
-	double *data;   /* ncols * capacity doubles */
+	char **names;  /* ncols pointers into one block */
+	double **cols; /* ncols pointers into data */
+	double *data;  /* ncols * capacity doubles */
 };
 
 /* ---- errors -------------------------------------------------------- */
@@ -145,8 +145,7 @@ const double *wb_csv_column_by_name(const wb_csv *csv, const char *name)
 
 static bool is_line_end(const char *p, const char *end)
 {
-	return p == end || *p == '\n' ||
-	       (*p == '\r' && (p + 1 == end || p[1] == '\n'));
+	return p == end || *p == '\n' || (*p == '\r' && (p + 1 == end || p[1] == '\n'));
 }
 
 /* Skips the line end at p ("\n", "\r\n", a final "\r" or the end). */
@@ -186,8 +185,7 @@ static int cmp_name_ref(const void *a, const void *b)
  * Parses the header line at *pp into csv->names and csv->ncols and leaves
  * *pp at the start of the next line. 0 or -EBADMSG / -ENOMEM.
  */
-static int parse_header(wb_csv *csv, const char **pp, const char *end,
-                        wb_error *err)
+static int parse_header(wb_csv *csv, const char **pp, const char *end, wb_error *err)
 {
 	const char *p = *pp;
 	const char *line_end = p;
@@ -211,8 +209,7 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end,
 		size_t col = 1;
 		for (const char *q = p; q < nul; q++)
 			col += *q == ',';
-		set_error(err, 1, col, NULL,
-		          "column name contains a NUL byte");
+		set_error(err, 1, col, NULL, "column name contains a NUL byte");
 		return -EBADMSG;
 	}
 
@@ -280,8 +277,8 @@ fail:
 }
 
 /* The message for a field that is not a number. */
-static void field_error(const wb_csv *csv, const char *f, const char *end,
-                        size_t line, size_t col, int r, wb_error *err)
+static void field_error(const wb_csv *csv, const char *f, const char *end, size_t line, size_t col,
+                        int r, wb_error *err)
 {
 	const char *fe = field_end(f, end);
 	size_t n = (size_t)(fe - f);
@@ -293,21 +290,19 @@ static void field_error(const wb_csv *csv, const char *f, const char *end,
 		return;
 	}
 	if (n == 0) {
-		set_error(err, line, col + 1, csv->names[col],
-		          "empty field");
+		set_error(err, line, col + 1, csv->names[col], "empty field");
 		return;
 	}
 	quote_field(f, n, quoted, sizeof(quoted));
 	r = wb_number_parse(f, n, &v);
 	if (r == -EDOM)
-		set_error(err, line, col + 1, csv->names[col],
-		          "expected a finite number, got %s", quoted);
+		set_error(err, line, col + 1, csv->names[col], "expected a finite number, got %s",
+		          quoted);
 	else if (r == -ERANGE)
-		set_error(err, line, col + 1, csv->names[col],
-		          "number out of range, got %s", quoted);
+		set_error(err, line, col + 1, csv->names[col], "number out of range, got %s",
+		          quoted);
 	else
-		set_error(err, line, col + 1, csv->names[col],
-		          "expected a number, got %s", quoted);
+		set_error(err, line, col + 1, csv->names[col], "expected a number, got %s", quoted);
 }
 
 static const char *plural_fields(size_t n)
@@ -315,8 +310,7 @@ static const char *plural_fields(size_t n)
 	return n == 1 ? "field" : "fields";
 }
 
-static int parse_rows(wb_csv *csv, const char *p, const char *end,
-                      size_t capacity, wb_error *err)
+static int parse_rows(wb_csv *csv, const char *p, const char *end, size_t capacity, wb_error *err)
 {
 	const size_t ncols = csv->ncols;
 	double **cols = csv->cols;
@@ -351,8 +345,8 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 				continue;
 			}
 			set_error(err, line, c + 2, csv->names[c + 1],
-			          "missing field: row has %zu %s, header has %zu",
-			          c + 1, plural_fields(c + 1), ncols);
+			          "missing field: row has %zu %s, header has %zu", c + 1,
+			          plural_fields(c + 1), ncols);
 			return -EBADMSG;
 		}
 		if (p < end && *p == ',') {
@@ -360,16 +354,15 @@ static int parse_rows(wb_csv *csv, const char *p, const char *end,
 			for (; p < end && !is_line_end(p, end); p++)
 				if (*p == ',')
 					n++;
-			set_error(err, line, 0, NULL,
-			          "row has %zu fields, header has %zu", n, ncols);
+			set_error(err, line, 0, NULL, "row has %zu fields, header has %zu", n,
+			          ncols);
 			return -EBADMSG;
 		}
 		p = skip_line_end(p, end);
 		row++;
 	}
 	if (row == 0) {
-		set_error(err, 0, 0, NULL,
-		          "no data rows (header only)");
+		set_error(err, 0, 0, NULL, "no data rows (header only)");
 		return -EBADMSG;
 	}
 	csv->nrows = row;

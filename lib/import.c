@@ -128,8 +128,8 @@ static int import_rep(struct import *im, size_t i, const char *path, wb_error *r
 }
 
 /* The rows of the run and of what it refers to (wing, calibration, rig). */
-static int add_run(struct import *im, const wb_rig *rig, const struct wb_run_params *p,
-                   size_t n, wb_error *ret_err)
+static int add_run(struct import *im, const wb_rig *rig, const struct wb_run_params *p, size_t n,
+                   wb_error *ret_err)
 {
 	const wb_atical_info *ci = wb_atical_get_info(wb_pipeline_calibration(im->p));
 	struct wb_store_calibration scal = {

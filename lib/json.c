@@ -73,7 +73,7 @@ static void write_value(FILE *f, const json_t *j, unsigned flags, unsigned depth
 		}
 		fputc('{', f);
 		/* jansson keeps the order keys were set in. */
-		json_object_foreach((json_t *)j, key, v) {
+		json_object_foreach ((json_t *)j, key, v) {
 			if (i++)
 				fputc(',', f);
 			indent(f, flags, depth + 1);
@@ -92,7 +92,7 @@ static void write_value(FILE *f, const json_t *j, unsigned flags, unsigned depth
 			break;
 		}
 		fputc('[', f);
-		json_array_foreach(j, i, v) {
+		json_array_foreach (j, i, v) {
 			if (i)
 				fputc(',', f);
 			indent(f, flags, depth + 1);

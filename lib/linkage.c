@@ -66,8 +66,8 @@ double wb_linkage_k(double theta_deg)
  * error, -EDOM, described with what (e.g. "rocker angle at the extended
  * dead centre").
  */
-static int triangle_angle(double x, double y, double z, const char *what,
-                          double *ret_rad, wb_error *err)
+static int triangle_angle(double x, double y, double z, const char *what, double *ret_rad,
+                          wb_error *err)
 {
 	double p = x > y ? x : y, q = x > y ? y : x; /* p >= q */
 	double tol = FLAT_TOL * (x + y + z);
@@ -76,7 +76,8 @@ static int triangle_angle(double x, double y, double z, const char *what,
 		if (z - (p + q) > tol)
 			return set_error(err, EDOM,
 			                 "%s: sides %.9g and %.9g mm cannot reach %.9g mm "
-			                 "(arccos argument below -1)", what, x, y, z);
+			                 "(arccos argument below -1)",
+			                 what, x, y, z);
 		*ret_rad = M_PI;
 		return 0;
 	}
@@ -84,7 +85,8 @@ static int triangle_angle(double x, double y, double z, const char *what,
 		if ((p - q) - z > tol)
 			return set_error(err, EDOM,
 			                 "%s: sides %.9g and %.9g mm cannot close on %.9g mm "
-			                 "(arccos argument above 1)", what, x, y, z);
+			                 "(arccos argument above 1)",
+			                 what, x, y, z);
 		*ret_rad = 0;
 		return 0;
 	}
@@ -139,8 +141,7 @@ int wb_linkage_check(const struct wb_linkage *l, wb_error *ret_err)
 	return 0;
 }
 
-int wb_linkage_analyse(const struct wb_linkage *l,
-                       struct wb_linkage_kinematics *ret_kin,
+int wb_linkage_analyse(const struct wb_linkage *l, struct wb_linkage_kinematics *ret_kin,
                        wb_error *ret_err)
 {
 	struct wb_linkage_kinematics kin;
@@ -153,27 +154,28 @@ int wb_linkage_analyse(const struct wb_linkage *l,
 	if (!ret_kin)
 		return set_error(ret_err, EINVAL, "nowhere to put the result");
 
-	const double a = l->crank_mm, b = l->coupler_mm, c = l->rocker_mm,
-	             d = l->frame_mm;
+	const double a = l->crank_mm, b = l->coupler_mm, c = l->rocker_mm, d = l->frame_mm;
 
 	/* Eqs. 1, 3: the rocker at the dead centres, from the triangles
 	 * O1 O2 B with |O1B| = b + a and b - a. */
-	if ((r = triangle_angle(d, c, b + a, "rocker angle at the extended dead centre",
-	                        &be, ret_err)) < 0 ||
-	    (r = triangle_angle(d, c, b - a, "rocker angle at the folded dead centre",
-	                        &bf, ret_err)) < 0)
+	if ((r = triangle_angle(d, c, b + a, "rocker angle at the extended dead centre", &be,
+	                        ret_err)) < 0 ||
+	    (r = triangle_angle(d, c, b - a, "rocker angle at the folded dead centre", &bf,
+	                        ret_err)) < 0)
 		return r;
 	/* Eqs. 2, 4: the crank. */
-	if ((r = triangle_angle(d, b + a, c, "crank angle at the extended dead centre",
-	                        &ae, ret_err)) < 0 ||
-	    (r = triangle_angle(d, b - a, c, "crank angle at the folded dead centre",
-	                        &af, ret_err)) < 0)
+	if ((r = triangle_angle(d, b + a, c, "crank angle at the extended dead centre", &ae,
+	                        ret_err)) < 0 ||
+	    (r = triangle_angle(d, b - a, c, "crank angle at the folded dead centre", &af,
+	                        ret_err)) < 0)
 		return r;
 	/* Eqs. 6, 7. */
-	if ((r = triangle_angle(b, c, d - a, "transmission angle gamma (crank towards the rocker pivot)",
-	                        &g, ret_err)) < 0 ||
-	    (r = triangle_angle(b, c, d + a, "transmission angle gamma' (crank away from the rocker pivot)",
-	                        &gp, ret_err)) < 0)
+	if ((r = triangle_angle(b, c, d - a,
+	                        "transmission angle gamma (crank towards the rocker pivot)", &g,
+	                        ret_err)) < 0 ||
+	    (r = triangle_angle(b, c, d + a,
+	                        "transmission angle gamma' (crank away from the rocker pivot)", &gp,
+	                        ret_err)) < 0)
 		return r;
 
 	/* Counter-clockwise from the extended dead centre (crank at ae) to
@@ -210,9 +212,8 @@ static bool close_to(double x, double want)
 	return fabs(x - want) <= DESIGN_TOL * fmax(1.0, fabs(want));
 }
 
-int wb_linkage_design(double crank_mm, double rocker_mm, double k,
-                      double swing_deg, enum wb_linkage_branch branch,
-                      struct wb_linkage *ret_linkage,
+int wb_linkage_design(double crank_mm, double rocker_mm, double k, double swing_deg,
+                      enum wb_linkage_branch branch, struct wb_linkage *ret_linkage,
                       wb_error *ret_err)
 {
 	const double a = crank_mm, c = rocker_mm;
@@ -229,7 +230,8 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
 	if (!isfinite(k) || k < 1)
 		return set_error(ret_err, EINVAL,
 		                 "k: expected a finite quick-return ratio above 1 (the slower "
-		                 "stroke over the faster), got %.9g", k);
+		                 "stroke over the faster), got %.9g",
+		                 k);
 	if (k == 1)
 		return set_error(ret_err, EINVAL,
 		                 "k: 1 (no quick return) leaves the coupler free: the rocker "
@@ -246,7 +248,8 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
 	if (!(a < c))
 		return set_error(ret_err, EDOM,
 		                 "not a crank-rocker: the crank (%.9g mm) must be shorter "
-		                 "than the rocker (%.9g mm)", a, c);
+		                 "than the rocker (%.9g mm)",
+		                 a, c);
 
 	const double theta = wb_linkage_theta_deg(k) * RAD;
 	const double h = swing_deg * RAD / 2;
@@ -259,7 +262,8 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
 		                 "no crank-rocker: a swing of %.9g deg moves the tip of a "
 		                 "%.9g mm rocker %.9g mm, which must be more than the crank's "
 		                 "diameter, %.9g mm; give a longer rocker, a larger swing or a "
-		                 "shorter crank", swing_deg, c, 2 * c * sh, 2 * a);
+		                 "shorter crank",
+		                 swing_deg, c, 2 * c * sh, 2 * a);
 
 	/* Eq. 18 in the form without cancellation at small theta: the law
 	 * of cosines in O1B1B2, 4c^2 sin^2(psi/2) = 2b^2 (1 - cos theta)
@@ -307,35 +311,33 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
 		return set_error(ret_err, EDOM,
 		                 "no crank-rocker with crank %.9g mm, rocker %.9g mm, k %.9g "
 		                 "and swing %.9g deg: the solution (coupler %.9g mm, frame "
-		                 "%.9g mm) is %s", a, c, k, swing_deg, l.coupler_mm,
-		                 l.frame_mm, sub.message);
-	if (!close_to(kin.k, k) || !close_to(kin.swing_deg, swing_deg) ||
-	    kin.branch != branch)
+		                 "%.9g mm) is %s",
+		                 a, c, k, swing_deg, l.coupler_mm, l.frame_mm, sub.message);
+	if (!close_to(kin.k, k) || !close_to(kin.swing_deg, swing_deg) || kin.branch != branch)
 		return set_error(ret_err, EDOM,
 		                 "no crank-rocker with crank %.9g mm, rocker %.9g mm, k %.9g "
 		                 "and swing %.9g deg on the %s branch: the solution "
 		                 "(coupler %.9g mm, frame %.9g mm) swings %.9g deg with "
-		                 "k %.9g", a, c, k, swing_deg,
-		                 branch == WB_LINKAGE_NEAR ? "near" : "far", l.coupler_mm,
-		                 l.frame_mm, kin.swing_deg, kin.k);
+		                 "k %.9g",
+		                 a, c, k, swing_deg, branch == WB_LINKAGE_NEAR ? "near" : "far",
+		                 l.coupler_mm, l.frame_mm, kin.swing_deg, kin.k);
 	*ret_linkage = l;
 	return 0;
 }
 
-int wb_linkage_pose(const struct wb_linkage *l, double crank_deg,
-                    struct wb_linkage_pose *ret_pose, wb_error *ret_err)
+int wb_linkage_pose(const struct wb_linkage *l, double crank_deg, struct wb_linkage_pose *ret_pose,
+                    wb_error *ret_err)
 {
 	int r = wb_linkage_check(l, ret_err);
 	if (r < 0)
 		return r;
 	if (!isfinite(crank_deg))
-		return set_error(ret_err, EINVAL,
-		                 "crank_deg: expected a finite angle, got %.9g", crank_deg);
+		return set_error(ret_err, EINVAL, "crank_deg: expected a finite angle, got %.9g",
+		                 crank_deg);
 	if (!ret_pose)
 		return set_error(ret_err, EINVAL, "nowhere to put the result");
 
-	const double a = l->crank_mm, b = l->coupler_mm, c = l->rocker_mm,
-	             d = l->frame_mm;
+	const double a = l->crank_mm, b = l->coupler_mm, c = l->rocker_mm, d = l->frame_mm;
 	const double phi = fmod(crank_deg, 360.0) * RAD;
 	/* Crank pin A; the rocker pivot seen from it. */
 	const double ax = a * cos(phi), ay = a * sin(phi);

@@ -133,8 +133,7 @@ int wb_linkage_check(const struct wb_linkage *l, wb_error *ret_err);
  * Returns 0 and fills *ret_kin, or a negative errno (*ret_kin untouched,
  * *ret_err, which may be NULL, filled).
  */
-int wb_linkage_analyse(const struct wb_linkage *l,
-                       struct wb_linkage_kinematics *ret_kin,
+int wb_linkage_analyse(const struct wb_linkage *l, struct wb_linkage_kinematics *ret_kin,
                        wb_error *ret_err);
 
 /*
@@ -164,9 +163,8 @@ int wb_linkage_analyse(const struct wb_linkage *l,
  * Returns 0 and fills *ret_linkage (all four lengths), or a negative
  * errno (*ret_linkage untouched, *ret_err, which may be NULL, filled).
  */
-int wb_linkage_design(double crank_mm, double rocker_mm, double k,
-                      double swing_deg, enum wb_linkage_branch branch,
-                      struct wb_linkage *ret_linkage,
+int wb_linkage_design(double crank_mm, double rocker_mm, double k, double swing_deg,
+                      enum wb_linkage_branch branch, struct wb_linkage *ret_linkage,
                       wb_error *ret_err);
 
 /*
@@ -176,6 +174,5 @@ int wb_linkage_design(double crank_mm, double rocker_mm, double k,
  * (the one wb_linkage_analyse() describes). Returns 0 and fills *ret_pose,
  * or a negative errno as wb_linkage_check().
  */
-int wb_linkage_pose(const struct wb_linkage *l, double crank_deg,
-                    struct wb_linkage_pose *ret_pose,
+int wb_linkage_pose(const struct wb_linkage *l, double crank_deg, struct wb_linkage_pose *ret_pose,
                     wb_error *ret_err);

@@ -18,13 +18,13 @@
 
 /* A run's parameters. Plain data; the strings are the caller's. */
 struct wb_run_params {
-	const char *wing;       /* layout, Wing<alpha><beta> (lib/store.h) */
-	double inner_mm;        /* vein diameters, finite, above 0 */
+	const char *wing; /* layout, Wing<alpha><beta> (lib/store.h) */
+	double inner_mm;  /* vein diameters, finite, above 0 */
 	double outer_mm;
-	double mass_g;          /* finite and above 0, or NaN: not weighed */
-	double freq_hz;         /* nominal flapping frequency, finite, above 0 */
-	double amplitude_deg;   /* nominal flapping amplitude, 0 < x < 180 */
-	double k;               /* quick-return ratio, finite, at least 1 */
+	double mass_g;             /* finite and above 0, or NaN: not weighed */
+	double freq_hz;            /* nominal flapping frequency, finite, above 0 */
+	double amplitude_deg;      /* nominal flapping amplitude, 0 < x < 180 */
+	double k;                  /* quick-return ratio, finite, at least 1 */
 	const char *operator_name; /* NULL: unknown */
 };
 
@@ -61,8 +61,8 @@ int wb_filter_override_check(const struct wb_filter_override *o, wb_error *ret_e
  * -EINVAL (*ret untouched).
  */
 int wb_filter_override_apply(const struct wb_filter_override *o,
-                             const struct wb_filter_settings *base,
-                             struct wb_filter_settings *ret, wb_error *ret_err);
+                             const struct wb_filter_settings *base, struct wb_filter_settings *ret,
+                             wb_error *ret_err);
 
 /* Whether a and b ask for the same filter (order, attenuation, and the
  * cut-off in the same form with the same value). */

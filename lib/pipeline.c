@@ -129,7 +129,8 @@ wb_pipeline *wb_pipeline_new_from_rig(const wb_rig *rig, double freq_hz, wb_erro
 			char msg[WB_ERROR_MESSAGE_MAX];
 			snprintf(msg, sizeof(msg), "%s", ret_err ? ret_err->message : "");
 			wb_error_set(ret_err, -r, rig->path, line > 0 ? (size_t)line : 0,
-			             "sensor.calibration", "%s: %s", rig->sensor.calibration_path, msg);
+			             "sensor.calibration", "%s: %s", rig->sensor.calibration_path,
+			             msg);
 			wb_error_kind_set(ret_err, WB_ERROR_INPUT);
 		}
 		errno = -r;
@@ -185,8 +186,7 @@ double wb_pipeline_rate_hz(const wb_pipeline *p)
 	return p->rig->daq.rate_hz;
 }
 
-int wb_pipeline_add(wb_pipeline *p, const struct wb_repfile *t, const char *name,
-                    wb_error *ret_err)
+int wb_pipeline_add(wb_pipeline *p, const struct wb_repfile *t, const char *name, wb_error *ret_err)
 {
 	struct wb_rep rep = wb_repfile_rep(t);
 	wb_atical_saturation sat = { 0 };

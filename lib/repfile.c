@@ -21,12 +21,11 @@ const char *const wb_repfile_header[WB_REPFILE_CHANNELS + 1] = {
 
 /* Bad input in file name, at line (0: none) and column (1-based, 0:
  * none) of the CSV header's column named column_name. */
-static int bad(wb_error *err, const char *name, size_t line, size_t column,
-               const char *column_name, const char *fmt, ...)
-	__attribute__((format(printf, 6, 7)));
+static int bad(wb_error *err, const char *name, size_t line, size_t column, const char *column_name,
+               const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
-static int bad(wb_error *err, const char *name, size_t line, size_t column,
-               const char *column_name, const char *fmt, ...)
+static int bad(wb_error *err, const char *name, size_t line, size_t column, const char *column_name,
+               const char *fmt, ...)
 {
 	char field[WB_ERROR_FIELD_MAX] = "";
 	va_list ap;
@@ -46,8 +45,7 @@ static int bad(wb_error *err, const char *name, size_t line, size_t column,
  * uniformly. One percent of a step is far above the rounding of a printed
  * time and far below a missing row.
  */
-static int file_rate(const double *t, size_t n, const char *name, double *ret_rate,
-                     wb_error *err)
+static int file_rate(const double *t, size_t n, const char *name, double *ret_rate, wb_error *err)
 {
 	double dt;
 
@@ -64,7 +62,8 @@ static int file_rate(const double *t, size_t n, const char *name, double *ret_ra
 		if (fabs(step - dt) > 0.01 * dt)
 			return bad(err, name, i + 2, 1, "t_s",
 			           "time step %g s where the file's rate gives %g s (a missing or "
-			           "repeated row?)", step, dt);
+			           "repeated row?)",
+			           step, dt);
 	}
 	*ret_rate = 1 / dt;
 	return 0;
@@ -102,8 +101,8 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 	}
 	r = wb_resample_len(frate, rate_hz, n, &t->n);
 	if (r < 0)
-		return bad(ret_err, name, 0, 0, NULL, "a rate of %g Hz cannot be converted to %g Hz",
-		           frate, rate_hz);
+		return bad(ret_err, name, 0, 0, NULL,
+		           "a rate of %g Hz cannot be converted to %g Hz", frate, rate_hz);
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
 		size_t got;
 		t->ch[c] = t->own[c] = malloc((t->n ? t->n : 1) * sizeof(double));
@@ -113,7 +112,8 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 		                      &got);
 		if (r < 0 || got != t->n)
 			return wb_error_set(ret_err, r < 0 ? -r : EIO, name, 0, NULL,
-			                    "resampling from %g Hz to %g Hz failed", frate, rate_hz);
+			                    "resampling from %g Hz to %g Hz failed", frate,
+			                    rate_hz);
 	}
 	return 0;
 }
@@ -137,7 +137,8 @@ int wb_repfile_from_csv(wb_csv *csv, double rate_hz, unsigned flags, const char 
 		if (strcmp(wb_csv_column_name(csv, c), wb_repfile_header[c]) != 0)
 			return bad(ret_err, name, 1, c + 1, wb_csv_column_name(csv, c),
 			           "expected column \"%s\" here (header t_s,sg0,sg1,sg2,sg3,sg4,sg5,"
-			           "v_motor,v_shunt,trigger)", wb_repfile_header[c]);
+			           "v_motor,v_shunt,trigger)",
+			           wb_repfile_header[c]);
 	r = file_rate(wb_csv_column(csv, 0), n, name, &frate, ret_err);
 	if (r < 0)
 		return r;
@@ -170,7 +171,8 @@ int wb_repfile_from_trace(wb_trace *tr, double rate_hz, unsigned flags, const ch
 		wb_trace_format_tail(tr, tail, sizeof(tail));
 		return bad(ret_err, name, 0, 0, NULL,
 		           "%s (cut short while recording; its whole blocks can be used on purpose, "
-		           "see --allow-truncated)", tail);
+		           "see --allow-truncated)",
+		           tail);
 	}
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
 		long i = wb_trace_find_channel(tr, wb_repfile_header[c + 1]);
@@ -180,7 +182,8 @@ int wb_repfile_from_trace(wb_trace *tr, double rate_hz, unsigned flags, const ch
 		src[c] = wb_trace_channel(tr, (size_t)i);
 	}
 	if (frames < 2)
-		return bad(ret_err, name, 0, 0, NULL, "%zu frames: a repetition needs more", frames);
+		return bad(ret_err, name, 0, 0, NULL, "%zu frames: a repetition needs more",
+		           frames);
 	memset(&t, 0, sizeof(t));
 	r = take_channels(&t, src, frames, frate, flags & WB_REPFILE_OWN_RATE ? frate : rate_hz,
 	                  name, ret_err);
@@ -232,8 +235,7 @@ int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_
 	return r;
 }
 
-int wb_repfile_write(FILE *f, double rate_hz, const double *const ch[WB_REPFILE_CHANNELS],
-                      size_t n)
+int wb_repfile_write(FILE *f, double rate_hz, const double *const ch[WB_REPFILE_CHANNELS], size_t n)
 {
 	char buf[WB_NUMBER_MAX];
 
@@ -383,7 +385,8 @@ void wb_repfile_trace_info(const struct wb_rig *rig, double rate_hz, uint32_t ov
 	daq[8] = rig->channels.trigger;
 	memset(ret_chans, 0, WB_REPFILE_CHANNELS * sizeof(*ret_chans));
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++) {
-		snprintf(ret_chans[c].name, sizeof(ret_chans[c].name), "%s", wb_repfile_header[c + 1]);
+		snprintf(ret_chans[c].name, sizeof(ret_chans[c].name), "%s",
+		         wb_repfile_header[c + 1]);
 		snprintf(ret_chans[c].unit, sizeof(ret_chans[c].unit), "V");
 		ret_chans[c].daq_channel = daq[c];
 	}

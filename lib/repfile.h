@@ -32,15 +32,15 @@ struct wb_rig;
 extern const char *const wb_repfile_header[WB_REPFILE_CHANNELS + 1];
 
 struct wb_repfile {
-	double file_rate_hz;  /* the rate the file was recorded at, from t_s */
-	double rate_hz;       /* the rate of ch[] */
-	bool resampled;       /* file_rate_hz differed from rate_hz */
-	size_t n;             /* samples a channel */
+	double file_rate_hz; /* the rate the file was recorded at, from t_s */
+	double rate_hz;      /* the rate of ch[] */
+	bool resampled;      /* file_rate_hz differed from rate_hz */
+	size_t n;            /* samples a channel */
 	/* sg0..sg5, v_motor, v_shunt, trigger: into the table as read, or
 	 * into own[] when converted. */
 	const double *ch[WB_REPFILE_CHANNELS];
 	wb_csv *csv;
-	wb_trace *trace;      /* a trace file's, with its header and SHA-256 */
+	wb_trace *trace; /* a trace file's, with its header and SHA-256 */
 	double *own[WB_REPFILE_CHANNELS];
 };
 
@@ -86,18 +86,16 @@ void wb_repfile_clear(struct wb_repfile *t);
  * fails.
  */
 int wb_repfile_write(FILE *f, double rate_hz, const double *const ch[WB_REPFILE_CHANNELS],
-                      size_t n);
+                     size_t n);
 
 /* Loads repetition i into *ret: 0, or a negative errno with *ret_err
  * filled. Called from the loader's threads, for different i at once. */
-typedef int (*wb_repfile_load_fn)(size_t i, struct wb_repfile *ret, wb_error *ret_err,
-                                  void *user);
+typedef int (*wb_repfile_load_fn)(size_t i, struct wb_repfile *ret, wb_error *ret_err, void *user);
 
 /* Takes repetition i (and owns it: clears it when done); 0 to go on, or a
  * negative errno with *ret_err filled to stop. Called in order, 0 to
  * n - 1, in the calling thread. */
-typedef int (*wb_repfile_take_fn)(size_t i, struct wb_repfile *t, wb_error *ret_err,
-                                  void *user);
+typedef int (*wb_repfile_take_fn)(size_t i, struct wb_repfile *t, wb_error *ret_err, void *user);
 
 /*
  * Loads n repetitions with load, up to `threads` threads (1..8) reading and

@@ -58,7 +58,7 @@ struct wb_result {
 	double ci95_n;
 	double mean_power_w;
 	double energy_per_cycle_j;
-	double lift_per_watt;     /* N/W */
+	double lift_per_watt; /* N/W */
 	double power_loading_g_per_w;
 	/* 95 % half-widths (Student t, R - 1 degrees of freedom) of the
 	 * repetitions' own peak lift, lift per watt (their mean lift over
@@ -78,7 +78,7 @@ struct wb_result {
 	double ensemble_rate_hz;
 	const double *rep_mean_lift_n;   /* R values */
 	const struct wb_rep_result *rep; /* R values; NULL when stored */
-	const double *lift_n;     /* filtered ensemble, Nc * M; NULL when stored */
+	const double *lift_n;            /* filtered ensemble, Nc * M; NULL when stored */
 	/* Per point, the standard deviation across repetitions of each
 	 * repetition's own filtered cycle-locked lift (its first Nc cycles,
 	 * the same filter): the +-1 sd band of a plot. NaN with one

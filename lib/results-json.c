@@ -22,10 +22,10 @@ static json_t *reps_json(const struct wb_result *r)
 			json_array_append_new(bias, wb_json_real(p->bias_v[g]));
 		if (json_array_append_new(reps, json_pack("{s:i, s:o, s:I, s:I, s:o, s:o, s:I}",
 		                                          "index", (int)i + 1, "bias_v", bias,
-		                                          "edges", (json_int_t)p->edges,
-		                                          "cycles", (json_int_t)p->cycles,
-		                                          "freq_hz", wb_json_real(p->freq_hz),
-		                                          "mean_lift_n", wb_json_real(p->mean_lift_n),
+		                                          "edges", (json_int_t)p->edges, "cycles",
+		                                          (json_int_t)p->cycles, "freq_hz",
+		                                          wb_json_real(p->freq_hz), "mean_lift_n",
+		                                          wb_json_real(p->mean_lift_n),
 		                                          "saturated_samples",
 		                                          (json_int_t)p->saturated_samples)) < 0) {
 			json_decref(reps);
@@ -71,14 +71,14 @@ json_t *wb_result_json(const struct wb_result *r)
 	json_decref(means);
 	bad |= json_object_set_new(o, "cycles", json_integer((json_int_t)r->cycles));
 	bad |= json_object_set_new(o, "samples_per_cycle",
-	                          json_integer((json_int_t)r->samples_per_cycle));
+	                           json_integer((json_int_t)r->samples_per_cycle));
 	bad |= json_object_set_new(o, "freq_hz", wb_json_real(r->freq_hz));
 	bad |= json_object_set_new(o, "filter",
-	                          json_pack("{s:s, s:i, s:o, s:o, s:o}", "kind",
-	                                    "cheby2-zero-phase-cyclic", "order", (int)r->order,
-	                                    "atten_db", wb_json_real(r->atten_db),
-	                                    "stopband_hz", wb_json_real(r->stopband_hz),
-	                                    "rate_hz", wb_json_real(r->ensemble_rate_hz)));
+	                           json_pack("{s:s, s:i, s:o, s:o, s:o}", "kind",
+	                                     "cheby2-zero-phase-cyclic", "order", (int)r->order,
+	                                     "atten_db", wb_json_real(r->atten_db), "stopband_hz",
+	                                     wb_json_real(r->stopband_hz), "rate_hz",
+	                                     wb_json_real(r->ensemble_rate_hz)));
 	if (r->rep)
 		bad |= json_object_set_new(o, "repetitions", reps_json(r));
 	if (bad) {

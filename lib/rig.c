@@ -66,10 +66,13 @@ struct key {
 };
 
 #define OFF(f) offsetof(wb_rig, f)
+/* clang-format takes the # of a macro's continued line for a directive. */
+/* clang-format off */
 #define DBL(sec, k, lo, lo_open, hi, hi_open, unit) \
 	{ #sec, #k, T_DOUBLE, OFF(sec.k), lo, hi, lo_open, hi_open, unit }
 #define UNS(sec, k, lo, hi) { #sec, #k, T_UINT, OFF(sec.k), lo, hi, false, false, "" }
 #define OTHER(sec, k, type) { #sec, #k, type, OFF(sec.k), 0, 0, false, false, "" }
+/* clang-format on */
 #define OPEN true
 #define CLOSED false
 
@@ -201,24 +204,23 @@ static const char *quote_str(const char *s, char buf[QUOTE_BUF])
 
 struct parser {
 	struct rig *rig;
-	const char *p, *end;   /* what the reader has not yet given inih */
-	size_t line;           /* line number of the line inih is at */
+	const char *p, *end; /* what the reader has not yet given inih */
+	size_t line;         /* line number of the line inih is at */
 	size_t section_line[N_SECTIONS];
-	const char *name;      /* the file, as errors name it */
-	wb_error *err;         /* the first error, when failed */
+	const char *name; /* the file, as errors name it */
+	wb_error *err;    /* the first error, when failed */
 	bool failed;
-	bool across;           /* in check_all(): keep the earliest line */
-	int sys_error;         /* ENOMEM from the handler */
+	bool across;   /* in check_all(): keep the earliest line */
+	int sys_error; /* ENOMEM from the handler */
 };
 
 /* Records the first error only: lines come in order, so it is the
  * earliest; the checks across keys come in no order of lines, so there the
  * earliest line wins. key: "section.name" or NULL. */
-static void parse_error(struct parser *ps, size_t line, const char *key,
-                        const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+static void parse_error(struct parser *ps, size_t line, const char *key, const char *fmt, ...)
+	__attribute__((format(printf, 4, 5)));
 
-static void parse_error(struct parser *ps, size_t line, const char *key,
-                        const char *fmt, ...)
+static void parse_error(struct parser *ps, size_t line, const char *key, const char *fmt, ...)
 {
 	va_list ap;
 	if (ps->failed && !(ps->across && line < ps->err->line))
@@ -269,13 +271,12 @@ static void range_text(const struct key *k, int which, char *buf, size_t size)
 		snprintf(buf, size, "%s %s%s%s", k->lo_open ? "above" : "at least", lo, sp,
 		         k->unit);
 	else if (which == 2)
-		snprintf(buf, size, "%s %s%s%s", k->hi_open ? "below" : "at most", hi, sp,
-		         k->unit);
+		snprintf(buf, size, "%s %s%s%s", k->hi_open ? "below" : "at most", hi, sp, k->unit);
 	else if (!k->lo_open && !k->hi_open)
 		snprintf(buf, size, "from %s to %s%s%s", lo, hi, sp, k->unit);
 	else
-		snprintf(buf, size, "%s %s and %s %s%s%s", k->lo_open ? "above" : "at least",
-		         lo, k->hi_open ? "below" : "at most", hi, sp, k->unit);
+		snprintf(buf, size, "%s %s and %s %s%s%s", k->lo_open ? "above" : "at least", lo,
+		         k->hi_open ? "below" : "at most", hi, sp, k->unit);
 }
 
 static bool parse_double(struct parser *ps, int ki, const char *value, double *ret)
@@ -351,8 +352,7 @@ static bool parse_uint(struct parser *ps, int ki, const char *value, unsigned *r
 	return true;
 }
 
-static bool parse_gauges(struct parser *ps, int ki, const char *value,
-                         unsigned ret[WB_RIG_GAUGES])
+static bool parse_gauges(struct parser *ps, int ki, const char *value, unsigned ret[WB_RIG_GAUGES])
 {
 	unsigned ch[WB_RIG_GAUGES];
 	const char *p = value;
@@ -380,7 +380,8 @@ static bool parse_gauges(struct parser *ps, int ki, const char *value,
 		for (size_t j = 0; j < i; j++)
 			if (ch[i] == ch[j]) {
 				key_error(ps, ps->line, ki,
-				          "channel %u is listed twice (SG%zu and SG%zu)", ch[i], j, i);
+				          "channel %u is listed twice (SG%zu and SG%zu)", ch[i], j,
+				          i);
 				return false;
 			}
 	memcpy(ret, ch, sizeof(ch));
@@ -388,7 +389,8 @@ static bool parse_gauges(struct parser *ps, int ki, const char *value,
 bad:
 	key_error(ps, ps->line, ki,
 	          "expected six channel numbers from 0 to 255 separated by commas "
-	          "(SG0 to SG5), got %s", quote_str(value, q));
+	          "(SG0 to SG5), got %s",
+	          quote_str(value, q));
 	return false;
 }
 
@@ -467,8 +469,7 @@ static bool parse_value(struct parser *ps, int ki, const char *value)
 }
 
 /* inih's handler: one "key = value" of the line the reader last gave. */
-static int handler(void *user, const char *section, const char *name,
-                   const char *value)
+static int handler(void *user, const char *section, const char *name, const char *value)
 {
 	struct parser *ps = user;
 	char key[WB_ERROR_FIELD_MAX], q[QUOTE_BUF];
@@ -500,13 +501,12 @@ static int handler(void *user, const char *section, const char *name,
 			if (strcmp(keys[i].section, section) == 0)
 				o += (size_t)snprintf(list + o, sizeof(list) - o, "%s%s",
 				                      o ? ", " : "", keys[i].name);
-		parse_error(ps, ps->line, key, "unknown key %s; [%s] has %s",
-		            quote_str(name, q), section, list);
+		parse_error(ps, ps->line, key, "unknown key %s; [%s] has %s", quote_str(name, q),
+		            section, list);
 		return 0;
 	}
 	if (ps->rig->line[ki]) {
-		key_error(ps, ps->line, ki, "given twice (first on line %zu)",
-		          ps->rig->line[ki]);
+		key_error(ps, ps->line, ki, "given twice (first on line %zu)", ps->rig->line[ki]);
 		return 0;
 	}
 	ps->rig->line[ki] = ps->line;
@@ -577,8 +577,7 @@ static char *reader(char *str, int num, void *stream)
 		parse_error(ps, ps->line, NULL, "NUL byte in the line");
 		n = 0;
 	} else if (raw > WB_RIG_LINE_MAX || n + 1 > (size_t)num) {
-		parse_error(ps, ps->line, NULL, "line longer than %d characters",
-		            WB_RIG_LINE_MAX);
+		parse_error(ps, ps->line, NULL, "line longer than %d characters", WB_RIG_LINE_MAX);
 		n = 0;
 	}
 	if (n == 0) {
@@ -664,7 +663,8 @@ static void check_channels(struct parser *ps)
 
 	for (int i = 0; i < WB_RIG_GAUGES; i++)
 		s[n++] = (struct slot){ r->channels.gauges[i], kg, i };
-	s[n++] = (struct slot){ r->channels.motor_voltage, key_index("channels", "motor_voltage"), -1 };
+	s[n++] = (struct slot){ r->channels.motor_voltage, key_index("channels", "motor_voltage"),
+		                -1 };
 	s[n++] = (struct slot){ r->channels.shunt, key_index("channels", "shunt"), -1 };
 	s[n++] = (struct slot){ r->channels.trigger, key_index("channels", "trigger"), -1 };
 
@@ -715,19 +715,20 @@ static void check_all(struct parser *ps)
 	check_channels(ps);
 
 	const int k_rate = key_index("daq", "rate_hz"), k_over = key_index("daq", "oversample"),
-	          k_range = key_index("daq", "range_v"), k_sub = key_index("daq", "subdevice");
+		  k_range = key_index("daq", "range_v"), k_sub = key_index("daq", "subdevice");
 	if (r->daq.rate_hz * r->daq.oversample > RATE_MAX_HZ)
 		cross_error(ps, k_rate, k_over,
 		            "daq.rate_hz * daq.oversample = %.15g Hz, above the most the "
-		            "acquisition runs at, %.15g Hz", r->daq.rate_hz * r->daq.oversample, RATE_MAX_HZ);
+		            "acquisition runs at, %.15g Hz",
+		            r->daq.rate_hz * r->daq.oversample, RATE_MAX_HZ);
 
 	const int k_thr = key_index("trigger", "threshold_v"),
-	          k_hyst = key_index("trigger", "hysteresis_v");
+		  k_hyst = key_index("trigger", "hysteresis_v");
 	if (!(fabs(r->trigger.threshold_v) < r->daq.range_v))
 		cross_error(ps, k_thr, k_range,
 		            "trigger.threshold_v = %.15g V must lie inside the ADC range, "
-		            "-%.15g to %.15g V (daq.range_v)", r->trigger.threshold_v, r->daq.range_v,
-		            r->daq.range_v);
+		            "-%.15g to %.15g V (daq.range_v)",
+		            r->trigger.threshold_v, r->daq.range_v, r->daq.range_v);
 	else if (!(r->trigger.threshold_v - r->trigger.hysteresis_v > -r->daq.range_v))
 		cross_error(ps, k_hyst, k_range,
 		            "trigger.threshold_v - trigger.hysteresis_v = %.15g V must lie "
@@ -742,20 +743,21 @@ static void check_all(struct parser *ps)
 		            r->run.tare_s, r->daq.rate_hz);
 
 	const int k_mult = key_index("filter", "cutoff_mult"),
-	          k_chz = key_index("filter", "cutoff_hz");
+		  k_chz = key_index("filter", "cutoff_hz");
 	if (rig->line[k_mult] && rig->line[k_chz]) {
 		int first = rig->line[k_mult] < rig->line[k_chz] ? k_mult : k_chz;
 		where(rig, first, w, sizeof(w));
 		cross_error(ps, k_mult, k_chz,
 		            "give filter.cutoff_mult or filter.cutoff_hz, not both "
-		            "(filter.%s is on %s)", keys[first].name, w);
+		            "(filter.%s is on %s)",
+		            keys[first].name, w);
 	} else if (rig->line[k_chz]) {
 		r->filter.cutoff_mult = 0;
 		if (!(r->filter.cutoff_hz < r->daq.rate_hz / 2))
 			cross_error(ps, k_chz, k_rate,
 			            "filter.cutoff_hz = %.15g Hz must lie below half the sample "
-			            "rate, daq.rate_hz / 2 = %.15g Hz", r->filter.cutoff_hz,
-			            r->daq.rate_hz / 2);
+			            "rate, daq.rate_hz / 2 = %.15g Hz",
+			            r->filter.cutoff_hz, r->daq.rate_hz / 2);
 	}
 
 	const int k_drive = key_index("motor", "drive_subdevice");
@@ -823,8 +825,7 @@ wb_rig *wb_rig_free(wb_rig *r)
 
 /* A rig with defaults, its text a copy of len bytes at buf, named name,
  * resolving against dir (both copied). NULL on ENOMEM. */
-static struct rig *rig_alloc(const void *buf, size_t len, const char *name,
-                             const char *dir)
+static struct rig *rig_alloc(const void *buf, size_t len, const char *name, const char *dir)
 {
 	struct rig *rig = calloc(1, sizeof(*rig));
 	if (!rig)

@@ -246,8 +246,7 @@ wb_rig *wb_rig_read_file(const char *path, wb_error *ret_err);
  * against "dir", "rig.ini" against "."; NULL means "<memory>" in "." .
  * buf is copied, not kept.
  */
-wb_rig *wb_rig_parse(const void *buf, size_t len, const char *name,
-                     wb_error *ret_err);
+wb_rig *wb_rig_parse(const void *buf, size_t len, const char *name, wb_error *ret_err);
 
 /* Frees rig and its strings; accepts NULL; returns NULL. */
 wb_rig *wb_rig_free(wb_rig *rig);

@@ -34,11 +34,11 @@ typedef struct wb_source wb_source;
 
 /* What a source is, once open. */
 struct wb_source_info {
-	const char *kind;       /* "comedi", "sim", "replay" */
-	double rate_hz;         /* of the frames handed on, exactly */
-	double rail_lo_v;       /* the ADC's range, for saturation */
+	const char *kind; /* "comedi", "sim", "replay" */
+	double rate_hz;   /* of the frames handed on, exactly */
+	double rail_lo_v; /* the ADC's range, for saturation */
 	double rail_hi_v;
-	bool has_drive;         /* the motor can be driven (set_drive) */
+	bool has_drive; /* the motor can be driven (set_drive) */
 };
 
 /* The operations each source provides. */

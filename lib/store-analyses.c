@@ -25,19 +25,24 @@ static int settings_check(wb_store *s, const struct wb_store_analysis *a,
 	bool mult = store_is_positive(f->cutoff_mult), hz = store_is_positive(f->cutoff_hz);
 
 	if (!store_nonempty(a->filter_kind) || !store_nonempty(a->padding))
-		return store_fail(s, -EINVAL, "analysis: filter kind and padding must not be empty");
+		return store_fail(s, -EINVAL,
+		                  "analysis: filter kind and padding must not be empty");
 	if (a->software_version && !*a->software_version)
 		return store_fail(s, -EINVAL, "analysis: empty software version");
 	if (f->order < 1 || f->order > 64)
 		return store_fail(s, -EINVAL, "analysis: filter order %u: expected 1 to 64",
 		                  f->order);
 	if (!store_is_positive(f->atten_db) || !store_is_positive(res->stopband_hz))
-		return store_fail(s, -EINVAL, "analysis: attenuation %g dB and stop-band edge %g Hz "
-		                  "must be finite and above 0", f->atten_db, res->stopband_hz);
+		return store_fail(s, -EINVAL,
+		                  "analysis: attenuation %g dB and stop-band edge %g Hz "
+		                  "must be finite and above 0",
+		                  f->atten_db, res->stopband_hz);
 	if (mult == hz || !(mult || f->cutoff_mult == 0 || isnan(f->cutoff_mult)) ||
 	    !(hz || f->cutoff_hz == 0 || isnan(f->cutoff_hz)))
-		return store_fail(s, -EINVAL, "analysis: expected either cutoff_mult or cutoff_hz "
-		                  "above 0, the other 0, got %g and %g", f->cutoff_mult, f->cutoff_hz);
+		return store_fail(s, -EINVAL,
+		                  "analysis: expected either cutoff_mult or cutoff_hz "
+		                  "above 0, the other 0, got %g and %g",
+		                  f->cutoff_mult, f->cutoff_hz);
 	return 0;
 }
 
@@ -45,19 +50,24 @@ static int result_check(wb_store *s, const struct wb_result *res)
 {
 	if (!isfinite(res->mean_lift_n) || !isfinite(res->peak_lift_n) ||
 	    !isfinite(res->min_lift_n))
-		return store_fail(s, -EINVAL, "analysis: mean, peak and minimum lift must be finite");
+		return store_fail(s, -EINVAL,
+		                  "analysis: mean, peak and minimum lift must be finite");
 	if (!is_nonneg_or_nan(res->rep_sd_n) || !is_nonneg_or_nan(res->ci95_n) ||
-	    !is_nonneg_or_nan(res->peak_lift_ci95_n) || !is_nonneg_or_nan(res->lift_per_watt_ci95) ||
+	    !is_nonneg_or_nan(res->peak_lift_ci95_n) ||
+	    !is_nonneg_or_nan(res->lift_per_watt_ci95) ||
 	    !is_nonneg_or_nan(res->power_loading_ci95_g_per_w))
-		return store_fail(s, -EINVAL, "analysis: rep_sd_n %g, ci95_n %g and the other ci95s "
-		                  "must be 0 or more (or undefined)", res->rep_sd_n, res->ci95_n);
+		return store_fail(s, -EINVAL,
+		                  "analysis: rep_sd_n %g, ci95_n %g and the other ci95s "
+		                  "must be 0 or more (or undefined)",
+		                  res->rep_sd_n, res->ci95_n);
 	if (!store_is_finite_or_nan(res->mean_power_w) ||
 	    !store_is_finite_or_nan(res->energy_per_cycle_j) ||
 	    !store_is_finite_or_nan(res->lift_per_watt) ||
 	    !store_is_finite_or_nan(res->power_loading_g_per_w))
-		return store_fail(s, -EINVAL, "analysis: power figures must be finite or undefined "
-		                  "(NaN), got %g W, %g J, %g N/W, %g g/W", res->mean_power_w,
-		                  res->energy_per_cycle_j, res->lift_per_watt,
+		return store_fail(s, -EINVAL,
+		                  "analysis: power figures must be finite or undefined "
+		                  "(NaN), got %g W, %g J, %g N/W, %g g/W",
+		                  res->mean_power_w, res->energy_per_cycle_j, res->lift_per_watt,
 		                  res->power_loading_g_per_w);
 	if (res->cycles < 1 || res->samples_per_cycle < 1 || res->cycles > INT32_MAX ||
 	    res->samples_per_cycle > INT32_MAX)
@@ -84,8 +94,10 @@ static int rep_indexes(wb_store *s, int64_t run_id, int64_t *reps, size_t nreps)
 		r = store_read_all(s, st, sc_i64(reps), nreps, &n, "run %" PRId64 ": repetitions",
 		                   run_id);
 	if (r == 0 && n != nreps)
-		r = store_fail(s, -EINVAL, "run %" PRId64 " has %zu repetitions recorded; the "
-		               "analysis gives %zu mean lifts", run_id, n, nreps);
+		r = store_fail(s, -EINVAL,
+		               "run %" PRId64 " has %zu repetitions recorded; the "
+		               "analysis gives %zu mean lifts",
+		               run_id, n, nreps);
 	return r;
 }
 
@@ -93,19 +105,24 @@ static int analysis_insert(wb_store *s, int64_t run_id, const struct wb_store_an
                            const struct wb_result *res, int64_t *ret_id)
 {
 	const struct wb_filter_settings *f = &a->filter;
-	int r = store_write(s, ST_ANALYSIS_ADD, VALUES(
-		sv_int(run_id), sv_int(a->is_default ? 1 : 0), sv_text(a->filter_kind),
-		sv_int(f->order), sv_real(f->atten_db), sv_opt(f->cutoff_mult),
-		sv_opt(f->cutoff_hz), sv_real(res->stopband_hz), sv_text(a->padding),
-		sv_text(a->software_version ? a->software_version : WB_VERSION),
-		sv_int(a->analysed_at_ns ? a->analysed_at_ns : store_now_ns()),
-		sv_real(res->mean_lift_n), sv_real(res->peak_lift_n), sv_real(res->min_lift_n),
-		sv_real(res->rep_sd_n), sv_real(res->ci95_n), sv_real(res->mean_power_w),
-		sv_real(res->energy_per_cycle_j), sv_real(res->lift_per_watt),
-		sv_real(res->power_loading_g_per_w), sv_int((int64_t)res->cycles),
-		sv_int((int64_t)res->samples_per_cycle), sv_int((int64_t)res->reps),
-		sv_real(res->peak_lift_ci95_n), sv_real(res->lift_per_watt_ci95),
-		sv_real(res->power_loading_ci95_g_per_w)), "adding an analysis");
+	int r = store_write(s, ST_ANALYSIS_ADD,
+	                    VALUES(sv_int(run_id), sv_int(a->is_default ? 1 : 0),
+	                           sv_text(a->filter_kind), sv_int(f->order), sv_real(f->atten_db),
+	                           sv_opt(f->cutoff_mult), sv_opt(f->cutoff_hz),
+	                           sv_real(res->stopband_hz), sv_text(a->padding),
+	                           sv_text(a->software_version ? a->software_version : WB_VERSION),
+	                           sv_int(a->analysed_at_ns ? a->analysed_at_ns : store_now_ns()),
+	                           sv_real(res->mean_lift_n), sv_real(res->peak_lift_n),
+	                           sv_real(res->min_lift_n), sv_real(res->rep_sd_n),
+	                           sv_real(res->ci95_n), sv_real(res->mean_power_w),
+	                           sv_real(res->energy_per_cycle_j), sv_real(res->lift_per_watt),
+	                           sv_real(res->power_loading_g_per_w),
+	                           sv_int((int64_t)res->cycles),
+	                           sv_int((int64_t)res->samples_per_cycle),
+	                           sv_int((int64_t)res->reps), sv_real(res->peak_lift_ci95_n),
+	                           sv_real(res->lift_per_watt_ci95),
+	                           sv_real(res->power_loading_ci95_g_per_w)),
+	                    "adding an analysis");
 
 	if (r == 0)
 		*ret_id = sqlite3_last_insert_rowid(s->db);
@@ -150,8 +167,7 @@ static int analysis_add(wb_store *s, int64_t run_id, const struct wb_store_analy
 }
 
 int wb_store_analysis_add(wb_store *s, int64_t run_id, const struct wb_store_analysis *a,
-                          const struct wb_result *res, int64_t *ret_analysis_id,
-                          wb_error *ret_err)
+                          const struct wb_result *res, int64_t *ret_analysis_id, wb_error *ret_err)
 {
 	return store_done(s, analysis_add(s, run_id, a, res, ret_analysis_id), ret_err);
 }
@@ -177,11 +193,13 @@ static int rep_means(wb_store *s, int64_t analysis_id, size_t nreps, double **re
 		return store_fail(s, -ENOMEM, "out of memory");
 	r = store_stmt(s, ST_ANALYSIS_REPS, VALUES(sv_int(analysis_id)), &st);
 	if (r == 0)
-		r = store_read_all(s, st, sc_real(means), nreps, &n, "analysis %" PRId64
-		                   ": repetitions", analysis_id);
+		r = store_read_all(s, st, sc_real(means), nreps, &n,
+		                   "analysis %" PRId64 ": repetitions", analysis_id);
 	if (r == 0 && n != nreps)
-		r = store_fail(s, -EBADMSG, "analysis %" PRId64 ": %zu repetition results, %zu "
-		               "expected", analysis_id, n, nreps);
+		r = store_fail(s, -EBADMSG,
+		               "analysis %" PRId64 ": %zu repetition results, %zu "
+		               "expected",
+		               analysis_id, n, nreps);
 	if (r < 0)
 		free(means);
 	else
@@ -200,19 +218,21 @@ static int analysis_from_row(wb_store *s, sqlite3_stmt *st, void *ret)
 	int64_t nreps = 0;
 	int r;
 
-	r = store_read(s, st, 0, COLUMNS(
-		sc_i64(&rec.id), sc_i64(&rec.run_id), sc_bool(&a->is_default),
-		sc_dup(&a->filter_kind), sc_uint(&a->filter.order), sc_real(&a->filter.atten_db),
-		sc_real0(&a->filter.cutoff_mult), sc_real0(&a->filter.cutoff_hz),
-		sc_real(&res->stopband_hz), sc_dup(&a->padding), sc_dup(&a->software_version),
-		sc_i64(&a->analysed_at_ns),
-		sc_real(&res->mean_lift_n), sc_real(&res->peak_lift_n), sc_real(&res->min_lift_n),
-		sc_real(&res->rep_sd_n), sc_real(&res->ci95_n), sc_real(&res->mean_power_w),
-		sc_real(&res->energy_per_cycle_j), sc_real(&res->lift_per_watt),
-		sc_real(&res->power_loading_g_per_w), sc_size(&res->cycles),
-		sc_size(&res->samples_per_cycle), sc_i64(&nreps), sc_real(&res->peak_lift_ci95_n),
-		sc_real(&res->lift_per_watt_ci95), sc_real(&res->power_loading_ci95_g_per_w),
-		sc_real(&res->freq_hz)));
+	r = store_read(s, st, 0,
+	               COLUMNS(sc_i64(&rec.id), sc_i64(&rec.run_id), sc_bool(&a->is_default),
+	                       sc_dup(&a->filter_kind), sc_uint(&a->filter.order),
+	                       sc_real(&a->filter.atten_db), sc_real0(&a->filter.cutoff_mult),
+	                       sc_real0(&a->filter.cutoff_hz), sc_real(&res->stopband_hz),
+	                       sc_dup(&a->padding), sc_dup(&a->software_version),
+	                       sc_i64(&a->analysed_at_ns), sc_real(&res->mean_lift_n),
+	                       sc_real(&res->peak_lift_n), sc_real(&res->min_lift_n),
+	                       sc_real(&res->rep_sd_n), sc_real(&res->ci95_n),
+	                       sc_real(&res->mean_power_w), sc_real(&res->energy_per_cycle_j),
+	                       sc_real(&res->lift_per_watt), sc_real(&res->power_loading_g_per_w),
+	                       sc_size(&res->cycles), sc_size(&res->samples_per_cycle),
+	                       sc_i64(&nreps), sc_real(&res->peak_lift_ci95_n),
+	                       sc_real(&res->lift_per_watt_ci95),
+	                       sc_real(&res->power_loading_ci95_g_per_w), sc_real(&res->freq_hz)));
 	sqlite3_reset(st);
 	if (r == 0 && (nreps < 1 || nreps > INT32_MAX))
 		r = store_fail(s, -EBADMSG, "analysis %" PRId64 ": %" PRId64 " repetitions", rec.id,
@@ -233,11 +253,13 @@ static int analysis_from_row(wb_store *s, sqlite3_stmt *st, void *ret)
 	return 0;
 }
 
-int wb_store_analysis_get(wb_store *s, int64_t analysis_id,
-                          struct wb_store_analysis_record *ret, wb_error *ret_err)
+int wb_store_analysis_get(wb_store *s, int64_t analysis_id, struct wb_store_analysis_record *ret,
+                          wb_error *ret_err)
 {
-	return store_done(s, store_get_by_id(s, ST_ANALYSIS_GET, analysis_id, "analysis",
-	                                     analysis_from_row, ret), ret_err);
+	return store_done(s,
+	                  store_get_by_id(s, ST_ANALYSIS_GET, analysis_id, "analysis",
+	                                  analysis_from_row, ret),
+	                  ret_err);
 }
 
 static int analysis_newest(wb_store *s, int64_t run_id, bool default_only,

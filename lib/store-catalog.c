@@ -53,15 +53,20 @@ static int wing_get_or_add(wb_store *s, const char *layout, double inner_mm, dou
 	int r;
 
 	if (wb_store_layout_parse(layout, &alpha, &beta) < 0)
-		return store_fail(s, -EINVAL, "wing layout \"%s\": expected Wing<alpha><beta>, two "
+		return store_fail(s, -EINVAL,
+		                  "wing layout \"%s\": expected Wing<alpha><beta>, two "
 		                  "angles of 1 to 89 degrees, two digits each (Wing8235), or Wing00",
 		                  layout ? layout : "(null)");
 	if (!store_is_positive(inner_mm) || !store_is_positive(outer_mm))
-		return store_fail(s, -EINVAL, "vein diameters: expected two finite values above 0 "
-		                  "mm, got %g, %g", inner_mm, outer_mm);
+		return store_fail(s, -EINVAL,
+		                  "vein diameters: expected two finite values above 0 "
+		                  "mm, got %g, %g",
+		                  inner_mm, outer_mm);
 	if (!isnan(mass_g) && !store_is_positive(mass_g))
-		return store_fail(s, -EINVAL, "wing mass: expected a finite value above 0 g (or "
-		                  "unknown), got %g", mass_g);
+		return store_fail(s, -EINVAL,
+		                  "wing mass: expected a finite value above 0 g (or "
+		                  "unknown), got %g",
+		                  mass_g);
 
 	r = store_op_begin(s);
 	if (r < 0)
@@ -71,17 +76,17 @@ static int wing_get_or_add(wb_store *s, const char *layout, double inner_mm, dou
 	                      &layout_id);
 	if (r == 0)
 		r = store_find_or_add(s, ST_WING_GET, 4, ST_WING_ADD,
-		                      VALUES(sv_int(layout_id), sv_real(inner_mm), sv_real(outer_mm),
-		                             sv_real(mass_g)), "wing", &id);
+		                      VALUES(sv_int(layout_id), sv_real(inner_mm),
+		                             sv_real(outer_mm), sv_real(mass_g)),
+		                      "wing", &id);
 	r = store_op_end(s, r);
 	if (r == 0)
 		*ret_wing_id = id;
 	return r;
 }
 
-int wb_store_wing_get_or_add(wb_store *s, const char *layout, double inner_mm,
-                             double outer_mm, double mass_g, int64_t *ret_wing_id,
-                             wb_error *ret_err)
+int wb_store_wing_get_or_add(wb_store *s, const char *layout, double inner_mm, double outer_mm,
+                             double mass_g, int64_t *ret_wing_id, wb_error *ret_err)
 {
 	return store_done(s, wing_get_or_add(s, layout, inner_mm, outer_mm, mass_g, ret_wing_id),
 	                  ret_err);
@@ -121,18 +126,20 @@ static int mechanism_from_row(wb_store *s, sqlite3_stmt *st, void *ret)
 {
 	struct wb_store_mechanism *m = ret;
 
-	return store_read(s, st, 0, COLUMNS(sc_real(&m->rods.crank_mm),
-	                                    sc_real(&m->rods.coupler_mm),
-	                                    sc_real(&m->rods.rocker_mm), sc_real(&m->rods.frame_mm),
-	                                    sc_real(&m->k), sc_real(&m->swing_deg),
-	                                    sc_real(&m->gamma_min_deg)));
+	return store_read(s, st, 0,
+	                  COLUMNS(sc_real(&m->rods.crank_mm), sc_real(&m->rods.coupler_mm),
+	                          sc_real(&m->rods.rocker_mm), sc_real(&m->rods.frame_mm),
+	                          sc_real(&m->k), sc_real(&m->swing_deg),
+	                          sc_real(&m->gamma_min_deg)));
 }
 
 int wb_store_mechanism_get(wb_store *s, int64_t mechanism_id, struct wb_store_mechanism *ret,
                            wb_error *ret_err)
 {
-	return store_done(s, store_get_by_id(s, ST_MECH_GET, mechanism_id, "mechanism",
-	                                     mechanism_from_row, ret), ret_err);
+	return store_done(s,
+	                  store_get_by_id(s, ST_MECH_GET, mechanism_id, "mechanism",
+	                                  mechanism_from_row, ret),
+	                  ret_err);
 }
 
 /* ---- calibrations ------------------------------------------------------- */
@@ -192,8 +199,10 @@ static int calibration_get_or_add(wb_store *s, const struct wb_store_calibration
 		return store_fail(s, -EINVAL, "calibration: serial and units must not be empty");
 	for (int i = 0; i < 36; i++)
 		if (!isfinite(cal->matrix[i / 6][i % 6]))
-			return store_fail(s, -EINVAL, "calibration: matrix element [%d][%d] is not "
-			                  "finite", i / 6, i % 6);
+			return store_fail(s, -EINVAL,
+			                  "calibration: matrix element [%d][%d] is not "
+			                  "finite",
+			                  i / 6, i % 6);
 	store_sha256_hex(cal->contents, hex);
 	json = matrix_json(cal->matrix);
 	if (!json)
@@ -228,9 +237,10 @@ static int calibration_from_row(wb_store *s, sqlite3_stmt *st, void *ret)
 	struct wb_store_calibration c = { 0 };
 	const char *sha = NULL, *json = NULL;
 	int64_t id = 0;
-	int r = store_read(s, st, 0, COLUMNS(sc_text(&sha), sc_dup(&c.serial),
-	                                     sc_dup(&c.force_units), sc_dup(&c.torque_units),
-	                                     sc_text(&json), sc_dup(&c.contents), sc_i64(&id)));
+	int r = store_read(s, st, 0,
+	                   COLUMNS(sc_text(&sha), sc_dup(&c.serial), sc_dup(&c.force_units),
+	                           sc_dup(&c.torque_units), sc_text(&json), sc_dup(&c.contents),
+	                           sc_i64(&id)));
 
 	if (r == 0 && (!store_is_digest(sha) || !matrix_parse(json, c.matrix)))
 		r = store_fail(s, -EBADMSG, "calibration %" PRId64 ": bad digest or matrix_json",
@@ -244,11 +254,13 @@ static int calibration_from_row(wb_store *s, sqlite3_stmt *st, void *ret)
 	return r;
 }
 
-int wb_store_calibration_get(wb_store *s, int64_t calibration_id,
-                             struct wb_store_calibration *ret, wb_error *ret_err)
+int wb_store_calibration_get(wb_store *s, int64_t calibration_id, struct wb_store_calibration *ret,
+                             wb_error *ret_err)
 {
-	return store_done(s, store_get_by_id(s, ST_CAL_GET, calibration_id, "calibration",
-	                                     calibration_from_row, ret), ret_err);
+	return store_done(s,
+	                  store_get_by_id(s, ST_CAL_GET, calibration_id, "calibration",
+	                                  calibration_from_row, ret),
+	                  ret_err);
 }
 
 /* ---- rigs --------------------------------------------------------------- */
@@ -303,6 +315,8 @@ int wb_store_rig_get(wb_store *s, int64_t rig_id, char **ret_contents,
 {
 	struct rig_out out = { ret_contents, ret_sha256_hex };
 
-	return store_done(s, store_get_by_id(s, ST_RIG_GET, rig_id, "rig configuration",
-	                                     rig_from_row, &out), ret_err);
+	return store_done(s,
+	                  store_get_by_id(s, ST_RIG_GET, rig_id, "rig configuration", rig_from_row,
+	                                  &out),
+	                  ret_err);
 }

@@ -72,8 +72,11 @@ static void cells_reset(struct wb_store_compare_cell *cells, size_t n)
 	for (size_t i = 0; i < n; i++) {
 		free((char *)cells[i].layout);
 		cells[i] = (struct wb_store_compare_cell){
-			.value = (double)NAN, .ci95 = (double)NAN, .run_freq_hz = (double)NAN,
-			.inner_mm = (double)NAN, .outer_mm = (double)NAN,
+			.value = (double)NAN,
+			.ci95 = (double)NAN,
+			.run_freq_hz = (double)NAN,
+			.inner_mm = (double)NAN,
+			.outer_mm = (double)NAN,
 		};
 	}
 }
@@ -89,8 +92,8 @@ static int cell_from_row(wb_store *s, sqlite3_stmt *st, enum wb_store_metric met
 		return store_fail(s, -ENOMEM, "out of memory");
 	c->inner_mm = inner;
 	c->outer_mm = outer;
-	store_read(s, st, 4, COLUMNS(sc_i64(&c->run_id), sc_real(&c->run_freq_hz),
-	                             sc_i64(&c->analysis_id)));
+	store_read(s, st, 4,
+	           COLUMNS(sc_i64(&c->run_id), sc_real(&c->run_freq_hz), sc_i64(&c->analysis_id)));
 	store_read(s, st, 12, COLUMNS(sc_uint(&c->n_runs)));
 	c->value = store_column_real(st, metric_columns[metric][0]);
 	c->ci95 = store_column_real(st, metric_columns[metric][1]);
@@ -127,8 +130,8 @@ static int group_flush(struct group *g, enum wb_store_group by, wb_store_compare
 
 /* The rows of the statement st (COMPARE_SQL, bound), grouped, to fn. */
 static int compare_rows(wb_store *s, sqlite3_stmt *st, enum wb_store_group by,
-                        enum wb_store_metric metric, struct group *g,
-                        wb_store_compare_fn fn, void *userdata)
+                        enum wb_store_metric metric, struct group *g, wb_store_compare_fn fn,
+                        void *userdata)
 {
 	int r;
 
@@ -147,8 +150,9 @@ static int compare_rows(wb_store *s, sqlite3_stmt *st, enum wb_store_group by,
 		outer = sqlite3_column_double(st, 3);
 		if (!layout)
 			return store_fail(s, -ENOMEM, "out of memory");
-		if (g->have && (by == WB_STORE_BY_LAYOUT ? strcmp(layout, g->layout) != 0
-		                                         : inner != g->inner || outer != g->outer)) {
+		if (g->have &&
+		    (by == WB_STORE_BY_LAYOUT ? strcmp(layout, g->layout) != 0
+		                              : inner != g->inner || outer != g->outer)) {
 			r = group_flush(g, by, fn, userdata);
 			if (r < 0)
 				return store_stopped(s, r, "compare");
@@ -183,8 +187,10 @@ static int compare_check(wb_store *s, enum wb_store_group by, enum wb_store_metr
 		return store_fail(s, -EINVAL, "compare: no callback or no frequencies");
 	for (size_t i = 0; i < nfreqs; i++)
 		if (!store_is_positive(freqs_hz[i]))
-			return store_fail(s, -EINVAL, "compare: frequency %g Hz: expected a finite "
-			                  "value above 0", freqs_hz[i]);
+			return store_fail(s, -EINVAL,
+			                  "compare: frequency %g Hz: expected a finite "
+			                  "value above 0",
+			                  freqs_hz[i]);
 	return 0;
 }
 
@@ -241,8 +247,8 @@ end:
 }
 
 static int compare(wb_store *s, enum wb_store_group by, enum wb_store_metric metric,
-                   const struct wb_store_run_filter *filter, const double *freqs_hz,
-                   size_t nfreqs, wb_store_compare_fn fn, void *userdata)
+                   const struct wb_store_run_filter *filter, const double *freqs_hz, size_t nfreqs,
+                   wb_store_compare_fn fn, void *userdata)
 {
 	bool read_tx = false;
 	int r = compare_check(s, by, metric, freqs_hz, nfreqs, fn);

@@ -161,9 +161,9 @@ int store_name_index(const char *const *names, size_t n, const char *name);
 	}
 
 int64_t store_now_ns(void);
-bool store_is_positive(double x);        /* finite, > 0 */
+bool store_is_positive(double x); /* finite, > 0 */
 bool store_is_finite_or_nan(double x);
-bool store_nonempty(const char *t);      /* not NULL, not "" */
+bool store_nonempty(const char *t); /* not NULL, not "" */
 /* A digest as stored: 64 characters. */
 bool store_is_digest(const char *sha);
 void store_sha256_hex(const char *text, char ret_hex[WB_SHA256_HEX_SIZE]);
@@ -171,7 +171,7 @@ void store_sha256_hex(const char *text, char ret_hex[WB_SHA256_HEX_SIZE]);
 /* Writes "[x0,x1,...]" (17 significant digits, so each double reads back
  * bit for bit) at p, which has room for STORE_JSON_NUMBERS_SIZE(n) bytes;
  * returns the end (its NUL). */
-#define STORE_JSON_NUMBERS_SIZE(n) ((n) * 26 + 3)
+#define STORE_JSON_NUMBERS_SIZE(n) ((n)*26 + 3)
 char *store_json_numbers(char *p, const double *x, size_t n);
 
 /* Makes room for one more element (of size bytes) in the array *items,
@@ -214,7 +214,7 @@ STORE_VALUE(sv_opt, SV_OPT, double, d)
 /* "values, count" for the functions below: VALUES(sv_int(id), sv_text(t)). */
 #define VALUES(...) \
 	(const struct store_value[]){ __VA_ARGS__ }, \
-	sizeof((const struct store_value[]){ __VA_ARGS__ }) / sizeof(struct store_value)
+		sizeof((const struct store_value[]){ __VA_ARGS__ }) / sizeof(struct store_value)
 
 /* Binds v[0..n) to parameters first .. first + n - 1 of st. */
 int store_bind(wb_store *s, sqlite3_stmt *st, int first, const struct store_value *v, size_t n);
@@ -249,14 +249,12 @@ int store_write(wb_store *s, enum stmt_id id, const struct store_value *v, size_
  * transaction of its own: the caller's store_op_begin().
  */
 int store_find_or_add(wb_store *s, enum stmt_id find, size_t nfind, enum stmt_id add,
-                      const struct store_value *v, size_t n, const char *what,
-                      int64_t *ret_id);
+                      const struct store_value *v, size_t n, const char *what, int64_t *ret_id);
 
 /* store_find_or_add() as one atomic operation, setting *ret_id only when
  * it succeeds. */
 int store_get_or_add(wb_store *s, enum stmt_id find, size_t nfind, enum stmt_id add,
-                     const struct store_value *v, size_t n, const char *what,
-                     int64_t *ret_id);
+                     const struct store_value *v, size_t n, const char *what, int64_t *ret_id);
 
 /*
  * Statement id with key as ?1, stepped to its row: 0 with *ret on it (the
@@ -271,22 +269,22 @@ typedef int (*store_row_fn)(wb_store *s, sqlite3_stmt *st, void *userdata);
 
 /* store_row_by_id(), then fn (NULL: nothing to read) on the row, then the
  * reset: fn's return or the error. */
-int store_get_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what,
-                    store_row_fn fn, void *userdata);
+int store_get_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what, store_row_fn fn,
+                    void *userdata);
 
 /* ---- reading -------------------------------------------------------------- */
 
 /* Where a column goes. */
 enum store_column_type {
-	SC_I64,  /* int64_t */
-	SC_U64,  /* uint64_t */
-	SC_UINT, /* unsigned */
-	SC_SIZE, /* size_t */
-	SC_BOOL, /* bool: not 0 */
-	SC_REAL, /* double, NaN for NULL */
+	SC_I64,   /* int64_t */
+	SC_U64,   /* uint64_t */
+	SC_UINT,  /* unsigned */
+	SC_SIZE,  /* size_t */
+	SC_BOOL,  /* bool: not 0 */
+	SC_REAL,  /* double, NaN for NULL */
 	SC_REAL0, /* double, 0 for NULL (a cut-off not given in that form) */
-	SC_TEXT, /* const char *, into the row: valid until the step or reset */
-	SC_DUP,  /* const char *, malloc'd (NULL for NULL) */
+	SC_TEXT,  /* const char *, into the row: valid until the step or reset */
+	SC_DUP,   /* const char *, malloc'd (NULL for NULL) */
 };
 
 struct store_column {
@@ -313,15 +311,14 @@ STORE_COLUMN(sc_dup, SC_DUP, const char *)
 /* "columns, count": COLUMNS(sc_i64(&id), sc_real(&x)). */
 #define COLUMNS(...) \
 	(const struct store_column[]){ __VA_ARGS__ }, \
-	sizeof((const struct store_column[]){ __VA_ARGS__ }) / sizeof(struct store_column)
+		sizeof((const struct store_column[]){ __VA_ARGS__ }) / sizeof(struct store_column)
 
 /*
  * Reads columns first .. first + n - 1 of st's row into c[0..n). 0, or
  * -ENOMEM when an SC_DUP could not be copied (those copied stay set: the
  * caller frees them with the rest).
  */
-int store_read(wb_store *s, sqlite3_stmt *st, int first, const struct store_column *c,
-               size_t n);
+int store_read(wb_store *s, sqlite3_stmt *st, int first, const struct store_column *c, size_t n);
 
 /* strdup() of a column that may be NULL; false when out of memory. */
 bool store_column_dup(sqlite3_stmt *st, int i, const char **ret);
@@ -335,8 +332,8 @@ double store_column_real(sqlite3_stmt *st, int i);
  * then resets it. The number of rows in *ret_n; 0 or the error, its
  * message fmt.
  */
-int store_read_all(wb_store *s, sqlite3_stmt *st, struct store_column c, size_t max,
-                   size_t *ret_n, const char *fmt, ...) __attribute__((format(printf, 6, 7)));
+int store_read_all(wb_store *s, sqlite3_stmt *st, struct store_column c, size_t max, size_t *ret_n,
+                   const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
 /* ---- operations and shared look-ups ----------------------------------------- */
 

@@ -15,15 +15,13 @@
 /* ---- runs --------------------------------------------------------------- */
 
 static const char *const state_names[WB_STORE_RUN_STATE_MAX] = {
-	[WB_STORE_RUN_QUEUED] = "queued",
-	[WB_STORE_RUN_RUNNING] = "running",
-	[WB_STORE_RUN_DONE] = "done",
-	[WB_STORE_RUN_ABORTED] = "aborted",
+	[WB_STORE_RUN_QUEUED] = "queued", [WB_STORE_RUN_RUNNING] = "running",
+	[WB_STORE_RUN_DONE] = "done",     [WB_STORE_RUN_ABORTED] = "aborted",
 	[WB_STORE_RUN_FAILED] = "failed",
 };
 
-DEFINE_NAME_LOOKUP(wb_store_run_state, state_names, WB_STORE_RUN_STATE_MAX,
-                   wb_store_run_state_name, wb_store_run_state_from_name)
+DEFINE_NAME_LOOKUP(wb_store_run_state, state_names, WB_STORE_RUN_STATE_MAX, wb_store_run_state_name,
+                   wb_store_run_state_from_name)
 
 static bool needs_reason(enum wb_store_run_state state)
 {
@@ -36,23 +34,29 @@ static int run_check(wb_store *s, const struct wb_store_run *run)
 		return store_fail(s, -EINVAL, "run: none given");
 	if (run->wing_id <= 0 || run->mechanism_id < 0 || run->calibration_id <= 0 ||
 	    run->rig_id <= 0)
-		return store_fail(s, -EINVAL, "run: wing, calibration and rig ids must be above 0 "
+		return store_fail(s, -EINVAL,
+		                  "run: wing, calibration and rig ids must be above 0 "
 		                  "(mechanism 0 or above)");
 	if (!store_is_positive(run->freq_hz))
-		return store_fail(s, -EINVAL, "run: frequency %g Hz: expected a finite value above "
-		                  "0", run->freq_hz);
+		return store_fail(s, -EINVAL,
+		                  "run: frequency %g Hz: expected a finite value above "
+		                  "0",
+		                  run->freq_hz);
 	if (!store_is_positive(run->amplitude_deg) || run->amplitude_deg >= 180)
 		return store_fail(s, -EINVAL, "run: amplitude %g deg: expected 0 < amplitude < 180",
 		                  run->amplitude_deg);
 	if (!isfinite(run->k) || run->k < 1)
-		return store_fail(s, -EINVAL, "run: k %g: expected a finite quick-return ratio of 1 "
-		                  "or more", run->k);
+		return store_fail(s, -EINVAL,
+		                  "run: k %g: expected a finite quick-return ratio of 1 "
+		                  "or more",
+		                  run->k);
 	if (run->reps_planned < 1 || run->reps_planned > INT32_MAX)
 		return store_fail(s, -EINVAL, "run: %u repetitions planned", run->reps_planned);
 	if (!(isnan(run->tare_s) || store_is_positive(run->tare_s)) ||
 	    !(isnan(run->settle_s) || (isfinite(run->settle_s) && run->settle_s >= 0)) ||
 	    !(isnan(run->measure_s) || store_is_positive(run->measure_s)))
-		return store_fail(s, -EINVAL, "run: durations tare %g s, settle %g s, measure %g s: "
+		return store_fail(s, -EINVAL,
+		                  "run: durations tare %g s, settle %g s, measure %g s: "
 		                  "expected > 0, >= 0, > 0 (or unknown)",
 		                  run->tare_s, run->settle_s, run->measure_s);
 	if ((unsigned)run->state >= WB_STORE_RUN_STATE_MAX)
@@ -68,8 +72,7 @@ static int run_parents(wb_store *s, const struct wb_store_run *run,
                        const struct store_value *values)
 {
 	static const char *const what[] = { "wing", "mechanism", "calibration", "rig" };
-	const int64_t ids[] = { run->wing_id, run->mechanism_id, run->calibration_id,
-	                        run->rig_id };
+	const int64_t ids[] = { run->wing_id, run->mechanism_id, run->calibration_id, run->rig_id };
 	sqlite3_stmt *st;
 	int r = store_stmt(s, ST_RUN_PARENTS, values, 4, &st);
 
@@ -93,13 +96,23 @@ static int run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_run
 	if (r < 0)
 		return r;
 	const struct store_value v[] = {
-		sv_int(run->wing_id), sv_id(run->mechanism_id), sv_int(run->calibration_id),
-		sv_int(run->rig_id), sv_real(run->freq_hz), sv_real(run->amplitude_deg),
-		sv_real(run->k), sv_int(run->reps_planned), sv_real(run->tare_s),
-		sv_real(run->settle_s), sv_real(run->measure_s), sv_text(run->operator_name),
-		sv_text(state_names[run->state]), sv_text(run->state_reason),
+		sv_int(run->wing_id),
+		sv_id(run->mechanism_id),
+		sv_int(run->calibration_id),
+		sv_int(run->rig_id),
+		sv_real(run->freq_hz),
+		sv_real(run->amplitude_deg),
+		sv_real(run->k),
+		sv_int(run->reps_planned),
+		sv_real(run->tare_s),
+		sv_real(run->settle_s),
+		sv_real(run->measure_s),
+		sv_text(run->operator_name),
+		sv_text(state_names[run->state]),
+		sv_text(run->state_reason),
 		sv_int(run->queued_at_ns ? run->queued_at_ns : store_now_ns()),
-		sv_id(run->started_at_ns), sv_id(run->ended_at_ns),
+		sv_id(run->started_at_ns),
+		sv_id(run->ended_at_ns),
 	};
 
 	r = store_op_begin(s);
@@ -159,8 +172,9 @@ static int run_set_state(wb_store *s, int64_t run_id, enum wb_store_run_state st
 	if (r == 0 && sqlite3_changes(s->db) == 0) {
 		r = store_row_by_id(s, ST_RUN_STATE, run_id, "run", &st);
 		if (r == 0) {
-			r = store_fail(s, -EPERM, "run %" PRId64 " is %s: it cannot become %s", run_id,
-			               (const char *)sqlite3_column_text(st, 0), state_names[state]);
+			r = store_fail(s, -EPERM, "run %" PRId64 " is %s: it cannot become %s",
+			               run_id, (const char *)sqlite3_column_text(st, 0),
+			               state_names[state]);
 			sqlite3_reset(st);
 		}
 	}
@@ -179,17 +193,16 @@ static int run_from_row(wb_store *s, sqlite3_stmt *st, struct wb_store_run *ret)
 	struct wb_store_run run = { 0 };
 	const char *state = NULL;
 
-	store_read(s, st, 0, COLUMNS(
-		sc_i64(&run.id), sc_i64(&run.wing_id), sc_i64(&run.mechanism_id),
-		sc_i64(&run.calibration_id), sc_i64(&run.rig_id),
-		sc_real(&run.freq_hz), sc_real(&run.amplitude_deg), sc_real(&run.k),
-		sc_uint(&run.reps_planned),
-		sc_real(&run.tare_s), sc_real(&run.settle_s), sc_real(&run.measure_s),
-		sc_text(&run.operator_name), sc_text(&state), sc_text(&run.state_reason),
-		sc_i64(&run.queued_at_ns), sc_i64(&run.started_at_ns), sc_i64(&run.ended_at_ns),
-		sc_uint(&run.reps_recorded),
-		sc_text(&run.layout), sc_real(&run.inner_mm), sc_real(&run.outer_mm),
-		sc_real(&run.mass_g)));
+	store_read(s, st, 0,
+	           COLUMNS(sc_i64(&run.id), sc_i64(&run.wing_id), sc_i64(&run.mechanism_id),
+	                   sc_i64(&run.calibration_id), sc_i64(&run.rig_id), sc_real(&run.freq_hz),
+	                   sc_real(&run.amplitude_deg), sc_real(&run.k), sc_uint(&run.reps_planned),
+	                   sc_real(&run.tare_s), sc_real(&run.settle_s), sc_real(&run.measure_s),
+	                   sc_text(&run.operator_name), sc_text(&state), sc_text(&run.state_reason),
+	                   sc_i64(&run.queued_at_ns), sc_i64(&run.started_at_ns),
+	                   sc_i64(&run.ended_at_ns), sc_uint(&run.reps_recorded),
+	                   sc_text(&run.layout), sc_real(&run.inner_mm), sc_real(&run.outer_mm),
+	                   sc_real(&run.mass_g)));
 	if (wb_store_run_state_from_name(state, &run.state) < 0)
 		return store_fail(s, -EBADMSG, "run %" PRId64 ": unknown state \"%s\"", run.id,
 		                  state ? state : "(null)");
@@ -216,7 +229,8 @@ static int run_copy_from_row(wb_store *s, sqlite3_stmt *st, void *ret)
 		return r;
 	run.operator_name = run.state_reason = run.layout = NULL;
 	if (!store_column_dup(st, 12, &run.operator_name) ||
-	    !store_column_dup(st, 14, &run.state_reason) || !store_column_dup(st, 19, &run.layout)) {
+	    !store_column_dup(st, 14, &run.state_reason) ||
+	    !store_column_dup(st, 19, &run.layout)) {
 		wb_store_run_clear(&run);
 		return store_fail(s, -ENOMEM, "out of memory");
 	}
@@ -243,8 +257,13 @@ void store_filter_values(const struct wb_store_run_filter *f, struct store_value
 	if (!f)
 		f = &all;
 	const struct store_value v[STORE_FILTER_VALUES] = {
-		first, sv_real(WB_STORE_REL_TOL), sv_text(f->layout), sv_opt(f->inner_mm),
-		sv_opt(f->outer_mm), sv_opt(f->amplitude_deg), sv_opt(f->k),
+		first,
+		sv_real(WB_STORE_REL_TOL),
+		sv_text(f->layout),
+		sv_opt(f->inner_mm),
+		sv_opt(f->outer_mm),
+		sv_opt(f->amplitude_deg),
+		sv_opt(f->k),
 	};
 	memcpy(ret, v, sizeof(v));
 }
@@ -281,8 +300,8 @@ static int runs_list(wb_store *s, const struct wb_store_run_filter *filter, wb_s
 	return r < 0 ? r : 0;
 }
 
-int wb_store_runs_list(wb_store *s, const struct wb_store_run_filter *filter,
-                       wb_store_run_fn fn, void *userdata, wb_error *ret_err)
+int wb_store_runs_list(wb_store *s, const struct wb_store_run_filter *filter, wb_store_run_fn fn,
+                       void *userdata, wb_error *ret_err)
 {
 	return store_done(s, runs_list(s, filter, fn, userdata), ret_err);
 }
@@ -322,24 +341,31 @@ static int rep_check(wb_store *s, int64_t run_id, const struct wb_store_rep *rep
 		return store_fail(s, -EINVAL, "run %" PRId64 ": repetition index must be 1 or more",
 		                  run_id);
 	if (!is_relative_path(rep->trace_path))
-		return store_fail(s, -EINVAL, "run %" PRId64 ", repetition %u: trace path \"%s\" "
-		                  "is not relative to the trace folder", run_id, rep->rep,
-		                  rep->trace_path ? rep->trace_path : "(null)");
+		return store_fail(s, -EINVAL,
+		                  "run %" PRId64 ", repetition %u: trace path \"%s\" "
+		                  "is not relative to the trace folder",
+		                  run_id, rep->rep, rep->trace_path ? rep->trace_path : "(null)");
 	if (!is_sha256_hex(rep->sha256_hex))
-		return store_fail(s, -EINVAL, "run %" PRId64 ", repetition %u: SHA-256 must be 64 "
-		                  "lowercase hexadecimal digits", run_id, rep->rep);
+		return store_fail(s, -EINVAL,
+		                  "run %" PRId64 ", repetition %u: SHA-256 must be 64 "
+		                  "lowercase hexadecimal digits",
+		                  run_id, rep->rep);
 	if (rep->samples > INT64_MAX || rep->saturated_samples > INT64_MAX ||
 	    rep->overruns > INT64_MAX)
 		return store_fail(s, -EINVAL, "run %" PRId64 ", repetition %u: counts out of range",
 		                  run_id, rep->rep);
 	if (!(isnan(rep->measured_freq_hz) || rep->measured_freq_hz == 0 ||
 	      store_is_positive(rep->measured_freq_hz)))
-		return store_fail(s, -EINVAL, "run %" PRId64 ", repetition %u: measured frequency "
-		                  "%g Hz", run_id, rep->rep, rep->measured_freq_hz);
+		return store_fail(s, -EINVAL,
+		                  "run %" PRId64 ", repetition %u: measured frequency "
+		                  "%g Hz",
+		                  run_id, rep->rep, rep->measured_freq_hz);
 	for (int i = 0; i < 6; i++)
 		if (!store_is_finite_or_nan(rep->bias_v[i]))
-			return store_fail(s, -EINVAL, "run %" PRId64 ", repetition %u: bias of SG%d "
-			                  "is %g", run_id, rep->rep, i, rep->bias_v[i]);
+			return store_fail(s, -EINVAL,
+			                  "run %" PRId64 ", repetition %u: bias of SG%d "
+			                  "is %g",
+			                  run_id, rep->rep, i, rep->bias_v[i]);
 	return 0;
 }
 
@@ -348,13 +374,16 @@ static int rep_insert(wb_store *s, int64_t run_id, const struct wb_store_rep *re
 {
 	const double *b = rep->bias_v;
 	sqlite3_stmt *st;
-	int rc, r = store_stmt(s, ST_REP_ADD, VALUES(
-		sv_int(run_id), sv_int(rep->rep), sv_text(rep->trace_path), sv_text(rep->sha256_hex),
-		sv_int((int64_t)rep->samples), sv_opt(rep->measured_freq_hz),
-		sv_real(b[0]), sv_real(b[1]), sv_real(b[2]), sv_real(b[3]), sv_real(b[4]),
-		sv_real(b[5]), sv_int((int64_t)rep->saturated_samples),
-		sv_int((int64_t)rep->overruns), sv_text(rep->source_name),
-		sv_int(rep->recorded_at_ns ? rep->recorded_at_ns : store_now_ns())), &st);
+	int rc, r = store_stmt(s, ST_REP_ADD,
+	                       VALUES(sv_int(run_id), sv_int(rep->rep), sv_text(rep->trace_path),
+	                              sv_text(rep->sha256_hex), sv_int((int64_t)rep->samples),
+	                              sv_opt(rep->measured_freq_hz), sv_real(b[0]), sv_real(b[1]),
+	                              sv_real(b[2]), sv_real(b[3]), sv_real(b[4]), sv_real(b[5]),
+	                              sv_int((int64_t)rep->saturated_samples),
+	                              sv_int((int64_t)rep->overruns), sv_text(rep->source_name),
+	                              sv_int(rep->recorded_at_ns ? rep->recorded_at_ns
+	                                                         : store_now_ns())),
+	                       &st);
 
 	if (r < 0)
 		return r;
@@ -385,15 +414,15 @@ static int rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep)
 	if (r == 0) {
 		int64_t planned = sqlite3_column_int64(st, 0);
 		if ((uint64_t)planned < rep->rep)
-			r = store_fail(s, -EINVAL, "run %" PRId64 ": repetition %u of %" PRId64
-			               " planned", run_id, rep->rep, planned);
+			r = store_fail(s, -EINVAL,
+			               "run %" PRId64 ": repetition %u of %" PRId64 " planned",
+			               run_id, rep->rep, planned);
 		sqlite3_reset(st);
 	}
 	return store_op_end(s, r);
 }
 
-int wb_store_rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep,
-                     wb_error *ret_err)
+int wb_store_rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep, wb_error *ret_err)
 {
 	return store_done(s, rep_add(s, run_id, rep), ret_err);
 }
@@ -414,11 +443,12 @@ static int rep_from_row(wb_store *s, sqlite3_stmt *st, int64_t run_id, struct wb
 	int r;
 
 	memset(p, 0, sizeof(*p));
-	r = store_read(s, st, 0, COLUMNS(
-		sc_uint(&p->rep), sc_dup(&p->trace_path), sc_text(&sha), sc_u64(&p->samples),
-		sc_real(&p->measured_freq_hz), sc_real(&b[0]), sc_real(&b[1]), sc_real(&b[2]),
-		sc_real(&b[3]), sc_real(&b[4]), sc_real(&b[5]), sc_u64(&p->saturated_samples),
-		sc_u64(&p->overruns), sc_dup(&p->source_name), sc_i64(&p->recorded_at_ns)));
+	r = store_read(s, st, 0,
+	               COLUMNS(sc_uint(&p->rep), sc_dup(&p->trace_path), sc_text(&sha),
+	                       sc_u64(&p->samples), sc_real(&p->measured_freq_hz), sc_real(&b[0]),
+	                       sc_real(&b[1]), sc_real(&b[2]), sc_real(&b[3]), sc_real(&b[4]),
+	                       sc_real(&b[5]), sc_u64(&p->saturated_samples), sc_u64(&p->overruns),
+	                       sc_dup(&p->source_name), sc_i64(&p->recorded_at_ns)));
 	if (r == 0 && !store_is_digest(sha))
 		r = store_fail(s, -EBADMSG, "run %" PRId64 ", repetition %u: bad digest", run_id,
 		               p->rep);
@@ -427,8 +457,7 @@ static int rep_from_row(wb_store *s, sqlite3_stmt *st, int64_t run_id, struct wb
 	return r;
 }
 
-static int reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps,
-                    size_t *ret_n)
+static int reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps, size_t *ret_n)
 {
 	struct wb_store_rep *reps = NULL;
 	size_t n = 0, cap = 0;
@@ -459,8 +488,8 @@ static int reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps,
 	return 0;
 }
 
-int wb_store_reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps,
-                      size_t *ret_n, wb_error *ret_err)
+int wb_store_reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps, size_t *ret_n,
+                      wb_error *ret_err)
 {
 	return store_done(s, reps_get(s, run_id, ret_reps, ret_n), ret_err);
 }

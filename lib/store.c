@@ -125,13 +125,11 @@ int store_fail_sqlite_at(wb_store *s, int rc, const char *file, const char *fmt,
 	va_list ap;
 
 	if (!fmt)
-		return store_fail_at(s, errno_from_sqlite(rc), file, "%s",
-		                     sqlite3_errmsg(s->db));
+		return store_fail_at(s, errno_from_sqlite(rc), file, "%s", sqlite3_errmsg(s->db));
 	va_start(ap, fmt);
 	vsnprintf(what, sizeof(what), fmt, ap);
 	va_end(ap);
-	return store_fail_at(s, errno_from_sqlite(rc), file, "%s: %s", what,
-	                     sqlite3_errmsg(s->db));
+	return store_fail_at(s, errno_from_sqlite(rc), file, "%s: %s", what, sqlite3_errmsg(s->db));
 }
 
 /* What the system said about file: strerror(-err). Returns err. */
@@ -352,8 +350,7 @@ int store_write(wb_store *s, enum stmt_id id, const struct store_value *v, size_
 }
 
 int store_find_or_add(wb_store *s, enum stmt_id find, size_t nfind, enum stmt_id add,
-                      const struct store_value *v, size_t n, const char *what,
-                      int64_t *ret_id)
+                      const struct store_value *v, size_t n, const char *what, int64_t *ret_id)
 {
 	char adding[64];
 	sqlite3_stmt *st;
@@ -375,8 +372,7 @@ int store_find_or_add(wb_store *s, enum stmt_id find, size_t nfind, enum stmt_id
 }
 
 int store_get_or_add(wb_store *s, enum stmt_id find, size_t nfind, enum stmt_id add,
-                     const struct store_value *v, size_t n, const char *what,
-                     int64_t *ret_id)
+                     const struct store_value *v, size_t n, const char *what, int64_t *ret_id)
 {
 	int64_t id = 0;
 	int r = store_op_begin(s);
@@ -389,8 +385,7 @@ int store_get_or_add(wb_store *s, enum stmt_id find, size_t nfind, enum stmt_id 
 	return r;
 }
 
-int store_row_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what,
-                    sqlite3_stmt **ret)
+int store_row_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what, sqlite3_stmt **ret)
 {
 	sqlite3_stmt *st;
 	int r = store_stmt(s, id, VALUES(sv_int(key)), &st);
@@ -406,8 +401,8 @@ int store_row_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what,
 	return r < 0 ? r : store_fail(s, -ENOENT, "%s %" PRId64 ": no such %s", what, key, what);
 }
 
-int store_get_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what,
-                    store_row_fn fn, void *userdata)
+int store_get_by_id(wb_store *s, enum stmt_id id, int64_t key, const char *what, store_row_fn fn,
+                    void *userdata)
 {
 	sqlite3_stmt *st;
 	int r = store_row_by_id(s, id, key, what, &st);
@@ -433,7 +428,7 @@ bool store_column_dup(sqlite3_stmt *st, int i, const char **ret)
 double store_column_real(sqlite3_stmt *st, int i)
 {
 	return sqlite3_column_type(st, i) == SQLITE_NULL ? (double)NAN
-	                                                  : sqlite3_column_double(st, i);
+	                                                 : sqlite3_column_double(st, i);
 }
 
 /* Column i of st's row into c's destination, element k of it; false when
@@ -472,8 +467,7 @@ static bool read_column(sqlite3_stmt *st, int i, const struct store_column *c, s
 	return true;
 }
 
-int store_read(wb_store *s, sqlite3_stmt *st, int first, const struct store_column *c,
-               size_t n)
+int store_read(wb_store *s, sqlite3_stmt *st, int first, const struct store_column *c, size_t n)
 {
 	int r = 0;
 
@@ -483,8 +477,8 @@ int store_read(wb_store *s, sqlite3_stmt *st, int first, const struct store_colu
 	return r;
 }
 
-int store_read_all(wb_store *s, sqlite3_stmt *st, struct store_column c, size_t max,
-                   size_t *ret_n, const char *fmt, ...)
+int store_read_all(wb_store *s, sqlite3_stmt *st, struct store_column c, size_t max, size_t *ret_n,
+                   const char *fmt, ...)
 {
 	char what[WB_ERROR_MESSAGE_MAX];
 	size_t n = 0;
@@ -638,8 +632,7 @@ static int exec_with_number(wb_store *s, enum stmt_id id, int64_t n)
 
 /* What the file says it is: application id, version, and how many schema
  * objects it holds. */
-static int read_identity(wb_store *s, int64_t *ret_app, int64_t *ret_version,
-                         int64_t *ret_objects)
+static int read_identity(wb_store *s, int64_t *ret_app, int64_t *ret_version, int64_t *ret_objects)
 {
 	sqlite3_stmt *st = NULL;
 	int rc = step_once(s, ST_IDENTITY, &st);
@@ -658,14 +651,16 @@ static int read_identity(wb_store *s, int64_t *ret_app, int64_t *ret_version,
 	return 0;
 }
 
-static int check_identity(wb_store *s, int64_t app, int64_t version, int64_t objects,
-                          size_t n)
+static int check_identity(wb_store *s, int64_t app, int64_t version, int64_t objects, size_t n)
 {
 	if (app != WB_STORE_APPLICATION_ID && !(app == 0 && objects == 0))
-		return store_fail_at(s, -EBADMSG, s->path, "not a wingbench database (application "
-		                     "id %" PRId64 ", %" PRId64 " schema objects)", app, objects);
+		return store_fail_at(s, -EBADMSG, s->path,
+		                     "not a wingbench database (application "
+		                     "id %" PRId64 ", %" PRId64 " schema objects)",
+		                     app, objects);
 	if (version < 0 || (uint64_t)version > n)
-		return store_fail_at(s, -EPROTONOSUPPORT, s->path, "database version %" PRId64
+		return store_fail_at(s, -EPROTONOSUPPORT, s->path,
+		                     "database version %" PRId64
 		                     " is newer than this wingbench (%zu): upgrade wingbench",
 		                     version, n);
 	return 0;
@@ -687,8 +682,10 @@ static int foreign_key_check(wb_store *s, size_t n)
 	int r = 0, rc = step_once(s, ST_FOREIGN_KEY_CHECK, &st);
 
 	if (rc == SQLITE_ROW)
-		r = store_fail_at(s, -EBADMSG, s->path, "after migrating to version %zu, table %s "
-		                  "breaks a foreign key", n, (const char *)sqlite3_column_text(st, 0));
+		r = store_fail_at(s, -EBADMSG, s->path,
+		                  "after migrating to version %zu, table %s "
+		                  "breaks a foreign key",
+		                  n, (const char *)sqlite3_column_text(st, 0));
 	else if (rc != SQLITE_DONE)
 		r = store_fail_sqlite_at(s, rc, s->path, "checking foreign keys");
 	sqlite3_finalize(st);
@@ -838,14 +835,16 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 			return fail_errno(s, -errno, s->path);
 	}
 	if (n == 0)
-		return store_fail_at(s, -ENOPKG, s->path, "this wingbench was built without its "
+		return store_fail_at(s, -ENOPKG, s->path,
+		                     "this wingbench was built without its "
 		                     "database schema (store-migrations.h)");
 
 	oflags = SQLITE_OPEN_NOMUTEX;
 	if (s->readonly)
 		oflags |= SQLITE_OPEN_READONLY;
 	else
-		oflags |= SQLITE_OPEN_READWRITE | ((flags & WB_STORE_CREATE) ? SQLITE_OPEN_CREATE : 0);
+		oflags |= SQLITE_OPEN_READWRITE |
+		          ((flags & WB_STORE_CREATE) ? SQLITE_OPEN_CREATE : 0);
 	rc = sqlite3_open_v2(s->path, &s->db, oflags, NULL);
 	if (rc != SQLITE_OK) {
 		int e = s->db ? sqlite3_system_errno(s->db) : 0;
@@ -868,9 +867,11 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 	}
 	if ((size_t)version < n) {
 		if (s->readonly)
-			return store_fail_at(s, -EROFS, s->path, "database version %" PRId64 " is "
+			return store_fail_at(s, -EROFS, s->path,
+			                     "database version %" PRId64 " is "
 			                     "older than this wingbench (%zu): open it once read-write "
-			                     "to upgrade it", version, n);
+			                     "to upgrade it",
+			                     version, n);
 		r = migrate(s, m, n);
 		if (r < 0)
 			return r;
@@ -882,7 +883,8 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 	if (rc != SQLITE_OK)
 		return store_fail_sqlite_at(s, rc, s->path, "foreign keys");
 	if (fk != 1)
-		return store_fail_at(s, -ENOTSUP, s->path, "this SQLite does not enforce foreign "
+		return store_fail_at(s, -ENOTSUP, s->path,
+		                     "this SQLite does not enforce foreign "
 		                     "keys");
 	return s->readonly ? 0 : make_dir(s, s->trace_dir);
 }
@@ -911,8 +913,7 @@ wb_store *wb_store_open_with(const char *path, unsigned flags,
 	int r;
 
 	if (!path || !*path || strcmp(path, ":memory:") == 0 ||
-	    (flags & ~(unsigned)(WB_STORE_CREATE | WB_STORE_READONLY)) ||
-	    (n > 0 && !migrations)) {
+	    (flags & ~(unsigned)(WB_STORE_CREATE | WB_STORE_READONLY)) || (n > 0 && !migrations)) {
 		wb_error_set(ret_err, EINVAL, NULL, 0, NULL, "invalid database path or flags");
 		return NULL;
 	}
@@ -928,7 +929,8 @@ wb_store *wb_store_open_with(const char *path, unsigned flags,
 	if (!s->path || !s->trace_dir)
 		r = store_fail_at(s, -ENOMEM, path, "out of memory");
 	else if (strcmp(s->trace_dir, s->path) == 0)
-		r = store_fail_at(s, -EINVAL, s->path, "a database's name must not end in .traces, "
+		r = store_fail_at(s, -EINVAL, s->path,
+		                  "a database's name must not end in .traces, "
 		                  "the name of its trace folder");
 	else
 		r = open_connection(s, migrations, n, flags);

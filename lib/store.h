@@ -97,8 +97,8 @@ const char *wb_store_trace_dir(const wb_store *s);
  * may be NULL). Creates the run's folder; the run needs not exist yet.
  * -EINVAL, -EROFS (read-only store), or mkdir's error.
  */
-int wb_store_rep_trace_path(wb_store *s, int64_t run_id, unsigned rep,
-                            char **ret_relative, char **ret_absolute, wb_error *ret_err);
+int wb_store_rep_trace_path(wb_store *s, int64_t run_id, unsigned rep, char **ret_relative,
+                            char **ret_absolute, wb_error *ret_err);
 
 /* ---- transactions --------------------------------------------------- */
 
@@ -129,8 +129,7 @@ int wb_store_rollback(wb_store *s, wb_error *ret_err);
  * "Wing0000", " Wing8235" are refused with -EINVAL. ret_alpha_deg and
  * ret_beta_deg may be NULL (a check only).
  */
-int wb_store_layout_parse(const char *name, unsigned *ret_alpha_deg,
-                          unsigned *ret_beta_deg);
+int wb_store_layout_parse(const char *name, unsigned *ret_alpha_deg, unsigned *ret_beta_deg);
 
 /*
  * The id of the wing of this layout (checked by wb_store_layout_parse()),
@@ -138,8 +137,8 @@ int wb_store_layout_parse(const char *name, unsigned *ret_alpha_deg,
  * > 0, g, or NaN: not weighed), added when it is new. An unknown mass is a
  * wing of its own: the same veins at 1.55 g and at NaN are two rows.
  */
-int wb_store_wing_get_or_add(wb_store *s, const char *layout, double inner_mm,
-                             double outer_mm, double mass_g, int64_t *ret_wing_id, wb_error *ret_err);
+int wb_store_wing_get_or_add(wb_store *s, const char *layout, double inner_mm, double outer_mm,
+                             double mass_g, int64_t *ret_wing_id, wb_error *ret_err);
 
 /* ---- mechanisms, calibrations, rigs ----------------------------------- */
 
@@ -161,8 +160,8 @@ struct wb_store_mechanism {
 };
 
 /* -ENOENT when there is no such mechanism. */
-int wb_store_mechanism_get(wb_store *s, int64_t mechanism_id,
-                           struct wb_store_mechanism *ret, wb_error *ret_err);
+int wb_store_mechanism_get(wb_store *s, int64_t mechanism_id, struct wb_store_mechanism *ret,
+                           wb_error *ret_err);
 
 /* An ATI calibration file. The strings are NUL-terminated. */
 struct wb_store_calibration {
@@ -184,13 +183,14 @@ int wb_store_calibration_get_or_add(wb_store *s, const struct wb_store_calibrati
 
 /* The stored calibration; its strings are malloc'd, freed by
  * wb_store_calibration_clear(). -ENOENT when there is none. */
-int wb_store_calibration_get(wb_store *s, int64_t calibration_id,
-                             struct wb_store_calibration *ret, wb_error *ret_err);
+int wb_store_calibration_get(wb_store *s, int64_t calibration_id, struct wb_store_calibration *ret,
+                             wb_error *ret_err);
 void wb_store_calibration_clear(struct wb_store_calibration *cal);
 
 /* The id of the rig configuration with these contents (the whole INI
  * file, NUL-terminated; its SHA-256 is the key), added when new. */
-int wb_store_rig_get_or_add(wb_store *s, const char *contents, int64_t *ret_rig_id, wb_error *ret_err);
+int wb_store_rig_get_or_add(wb_store *s, const char *contents, int64_t *ret_rig_id,
+                            wb_error *ret_err);
 
 /* The rig's contents (malloc'd, the caller frees them) and, when
  * ret_sha256_hex is not NULL, their SHA-256. -ENOENT when none. */
@@ -220,38 +220,39 @@ int wb_store_run_state_from_name(const char *name, enum wb_store_run_state *ret_
  */
 struct wb_store_run {
 	int64_t id;
-	int64_t wing_id;        /* in */
-	int64_t mechanism_id;   /* in: 0 = not recorded */
-	int64_t calibration_id; /* in */
-	int64_t rig_id;         /* in */
-	double freq_hz;         /* in: nominal flapping frequency, > 0 */
-	double amplitude_deg;   /* in: nominal flapping amplitude, 0 < x < 180 */
-	double k;               /* in: nominal quick-return ratio, >= 1 */
-	unsigned reps_planned;  /* in: >= 1 */
-	double tare_s;          /* in: > 0, or NaN: unknown */
-	double settle_s;        /* in: >= 0, or NaN */
-	double measure_s;       /* in: > 0, or NaN */
+	int64_t wing_id;           /* in */
+	int64_t mechanism_id;      /* in: 0 = not recorded */
+	int64_t calibration_id;    /* in */
+	int64_t rig_id;            /* in */
+	double freq_hz;            /* in: nominal flapping frequency, > 0 */
+	double amplitude_deg;      /* in: nominal flapping amplitude, 0 < x < 180 */
+	double k;                  /* in: nominal quick-return ratio, >= 1 */
+	unsigned reps_planned;     /* in: >= 1 */
+	double tare_s;             /* in: > 0, or NaN: unknown */
+	double settle_s;           /* in: >= 0, or NaN */
+	double measure_s;          /* in: > 0, or NaN */
 	const char *operator_name; /* in: NULL = unknown */
 	/* in: any state (the daemon queues, an import adds a done run);
 	 * aborted and failed need a reason. */
 	enum wb_store_run_state state;
 	const char *state_reason; /* in: NULL, or why */
-	int64_t queued_at_ns;   /* in: 0 = now */
-	int64_t started_at_ns;  /* in: 0 = not (yet) known */
-	int64_t ended_at_ns;    /* in: 0 = not (yet) known */
+	int64_t queued_at_ns;     /* in: 0 = now */
+	int64_t started_at_ns;    /* in: 0 = not (yet) known */
+	int64_t ended_at_ns;      /* in: 0 = not (yet) known */
 	/* Read back only: */
 	unsigned reps_recorded; /* repetitions in the database */
 	const char *layout;     /* the wing's */
 	double inner_mm;
 	double outer_mm;
-	double mass_g;          /* NaN: not weighed */
+	double mass_g; /* NaN: not weighed */
 };
 
 /*
  * Adds a run and gives its id. The wing, mechanism, calibration and rig
  * must exist (-ENOENT, saying which); values out of range are -EINVAL.
  */
-int wb_store_run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_run_id, wb_error *ret_err);
+int wb_store_run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_run_id,
+                     wb_error *ret_err);
 
 /*
  * Moves run run_id to state, recording why (NULL allowed except for
@@ -273,13 +274,13 @@ void wb_store_run_clear(struct wb_store_run *run);
  * (or NULL) fields match anything, so { 0 } matches every run.
  */
 struct wb_store_run_filter {
-	const char *layout;     /* "Wing8235" */
-	double inner_mm;        /* exactly */
-	double outer_mm;        /* exactly */
-	double freq_hz;         /* within WB_STORE_REL_TOL; ignored by compare */
-	double amplitude_deg;   /* within WB_STORE_REL_TOL */
-	double k;               /* within WB_STORE_REL_TOL */
-	unsigned states;        /* bit (1u << state) per state wanted; 0: all;
+	const char *layout;   /* "Wing8235" */
+	double inner_mm;      /* exactly */
+	double outer_mm;      /* exactly */
+	double freq_hz;       /* within WB_STORE_REL_TOL; ignored by compare */
+	double amplitude_deg; /* within WB_STORE_REL_TOL */
+	double k;             /* within WB_STORE_REL_TOL */
+	unsigned states;      /* bit (1u << state) per state wanted; 0: all;
 	                         * ignored by compare (done runs only) */
 };
 
@@ -292,21 +293,21 @@ struct wb_store_run_filter {
 typedef int (*wb_store_run_fn)(const struct wb_store_run *run, void *userdata);
 
 /* Lists the runs that filter (NULL: all) lets through. */
-int wb_store_runs_list(wb_store *s, const struct wb_store_run_filter *filter,
-                       wb_store_run_fn fn, void *userdata, wb_error *ret_err);
+int wb_store_runs_list(wb_store *s, const struct wb_store_run_filter *filter, wb_store_run_fn fn,
+                       void *userdata, wb_error *ret_err);
 
 /* ---- repetitions ------------------------------------------------------ */
 
 /* One repetition as recorded. */
 struct wb_store_rep {
-	unsigned rep;            /* 1..reps_planned */
+	unsigned rep; /* 1..reps_planned */
 	/* Relative to the trace folder, as wb_store_rep_trace_path() gives
 	 * it: not empty, not absolute, no "." or ".." component. */
 	const char *trace_path;
 	char sha256_hex[WB_SHA256_HEX_SIZE]; /* of the trace file, lowercase */
-	uint64_t samples;        /* frames in the trace */
-	double measured_freq_hz; /* > 0, or NaN: no whole cycle */
-	double bias_v[6];        /* tare means of SG0..SG5; NaN: unknown */
+	uint64_t samples;                    /* frames in the trace */
+	double measured_freq_hz;             /* > 0, or NaN: no whole cycle */
+	double bias_v[6];                    /* tare means of SG0..SG5; NaN: unknown */
 	uint64_t saturated_samples;
 	uint64_t overruns;
 	const char *source_name; /* NULL, or the file an import read */
@@ -318,13 +319,14 @@ struct wb_store_rep {
  * foreign key), -EEXIST when that index or that trace path is already
  * recorded, -EINVAL for a bad field.
  */
-int wb_store_rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep, wb_error *ret_err);
+int wb_store_rep_add(wb_store *s, int64_t run_id, const struct wb_store_rep *rep,
+                     wb_error *ret_err);
 
 /* The repetitions of run run_id in index order: *ret_reps (malloc'd,
  * freed by wb_store_reps_free()) and their number (0 and NULL for a run
  * without any). -ENOENT without the run. */
-int wb_store_reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps,
-                      size_t *ret_n, wb_error *ret_err);
+int wb_store_reps_get(wb_store *s, int64_t run_id, struct wb_store_rep **ret_reps, size_t *ret_n,
+                      wb_error *ret_err);
 struct wb_store_rep *wb_store_reps_free(struct wb_store_rep *reps, size_t n);
 
 /* ---- analyses --------------------------------------------------------- */
@@ -334,14 +336,14 @@ struct wb_store_analysis {
 	/* Made with the run's default filter settings: the views and compare
 	 * use the newest such analysis. */
 	bool is_default;
-	const char *filter_kind;  /* "cheby2-zero-phase-cyclic" */
+	const char *filter_kind; /* "cheby2-zero-phase-cyclic" */
 	/* The filter as asked: order 1..64, attenuation > 0, and exactly one
 	 * of cutoff_mult (a multiple of freq_hz) and cutoff_hz above 0, the
 	 * other 0. The edge as used is the result's stopband_hz. */
 	struct wb_filter_settings filter;
-	const char *padding;      /* "cyclic" */
+	const char *padding;          /* "cyclic" */
 	const char *software_version; /* NULL: this build's */
-	int64_t analysed_at_ns;   /* 0 = now */
+	int64_t analysed_at_ns;       /* 0 = now */
 };
 
 /*
@@ -356,8 +358,7 @@ struct wb_store_analysis {
  * settings, results or repetition count.
  */
 int wb_store_analysis_add(wb_store *s, int64_t run_id, const struct wb_store_analysis *a,
-                          const struct wb_result *res, int64_t *ret_analysis_id,
-                          wb_error *ret_err);
+                          const struct wb_result *res, int64_t *ret_analysis_id, wb_error *ret_err);
 
 /* An analysis as stored. */
 struct wb_store_analysis_record {
@@ -372,8 +373,8 @@ struct wb_store_analysis_record {
 
 /* The analysis with this id. Free with wb_store_analysis_record_clear().
  * -ENOENT when there is none. */
-int wb_store_analysis_get(wb_store *s, int64_t analysis_id,
-                          struct wb_store_analysis_record *ret, wb_error *ret_err);
+int wb_store_analysis_get(wb_store *s, int64_t analysis_id, struct wb_store_analysis_record *ret,
+                          wb_error *ret_err);
 
 /* The newest analysis of run run_id (the highest id), or with default_only
  * the newest made with the run's default settings. -ENOENT when none. */
@@ -410,12 +411,12 @@ struct wb_store_compare_cell {
 	 * there (the other fields are then NaN, NULL or 0). */
 	int64_t run_id;
 	int64_t analysis_id;
-	double value;           /* the metric */
+	double value; /* the metric */
 	/* The 95 % confidence interval half-width of the metric, for
 	 * mean_lift_n (ci95_n); NaN for the other metrics (the database keeps
 	 * no per-repetition power or peak) and with one repetition. */
 	double ci95;
-	double run_freq_hz;     /* the run's nominal frequency */
+	double run_freq_hz; /* the run's nominal frequency */
 	/* The run's wing: for BY_LAYOUT its veins, for BY_VEINS its layout. */
 	const char *layout;
 	double inner_mm;
@@ -427,11 +428,11 @@ struct wb_store_compare_cell {
 /* One row: a group and a cell per column. Valid during the call only;
  * as with wb_store_runs_list(), the callback must not call the store. */
 struct wb_store_compare_row {
-	const char *layout;     /* BY_LAYOUT: the group; BY_VEINS: NULL */
-	double inner_mm;        /* BY_VEINS: the group; BY_LAYOUT: NaN */
+	const char *layout; /* BY_LAYOUT: the group; BY_VEINS: NULL */
+	double inner_mm;    /* BY_VEINS: the group; BY_LAYOUT: NaN */
 	double outer_mm;
 	size_t ncols;
-	const double *freqs_hz; /* the columns' frequencies */
+	const double *freqs_hz;                    /* the columns' frequencies */
 	const struct wb_store_compare_cell *cells; /* ncols */
 };
 

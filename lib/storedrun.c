@@ -32,7 +32,8 @@ int wb_stored_rep_load(const wb_store *s, const struct wb_store_rep *rep, double
 	if (strcmp(hex, rep->sha256_hex) != 0) {
 		r = wb_error_set(ret_err, EBADMSG, path, 0, NULL,
 		                 "SHA-256 %s, recorded %s: the trace was changed after it was "
-		                 "recorded; refusing it", hex, rep->sha256_hex);
+		                 "recorded; refusing it",
+		                 hex, rep->sha256_hex);
 		goto out;
 	}
 	tr = wb_trace_parse(buf, len, WB_TRACE_NO_SHA256, path, ret_err);
@@ -93,8 +94,10 @@ static int add_reps(wb_stored_run *r, wb_store *s, unsigned flags, wb_error *ret
 	if (e < 0)
 		return e;
 	if (nreps == 0) {
-		e = wb_error_set(ret_err, ENODATA, NULL, 0, NULL, "run %" PRId64 ": no repetition "
-		                 "recorded", r->info.id);
+		e = wb_error_set(ret_err, ENODATA, NULL, 0, NULL,
+		                 "run %" PRId64 ": no repetition "
+		                 "recorded",
+		                 r->info.id);
 		goto out;
 	}
 	names = calloc(nreps, sizeof(*names));
@@ -117,8 +120,7 @@ out:
 	return e;
 }
 
-wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, unsigned flags,
-                                  wb_error *ret_err)
+wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, unsigned flags, wb_error *ret_err)
 {
 	struct wb_store_calibration scal = { 0 };
 	char *rig_text = NULL, name[64];
@@ -144,8 +146,8 @@ wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, unsigned flags,
 		goto fail;
 	}
 	snprintf(name, sizeof(name), "run %" PRId64 ": calibration as recorded", run_id);
-	r->p = wb_pipeline_new(r->rig, scal.contents, strlen(scal.contents), name,
-	                       r->info.freq_hz, ret_err);
+	r->p = wb_pipeline_new(r->rig, scal.contents, strlen(scal.contents), name, r->info.freq_hz,
+	                       ret_err);
 	if (!r->p) {
 		e = -errno;
 		goto fail;

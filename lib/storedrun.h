@@ -39,8 +39,7 @@ typedef struct wb_stored_run wb_stored_run;
  * on failure: ENOENT (bad input) without such a run, ENODATA without a
  * repetition, EBADMSG for a changed or damaged trace.
  */
-wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, unsigned flags,
-                                  wb_error *ret_err);
+wb_stored_run *wb_stored_run_load(wb_store *s, int64_t run_id, unsigned flags, wb_error *ret_err);
 wb_stored_run *wb_stored_run_free(wb_stored_run *r);
 
 /* The run's record (strings owned by r) and its pipeline (rig,

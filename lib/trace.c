@@ -22,7 +22,7 @@
 
 #include "config.h"
 
-#define HEADER_FIXED 80     /* bytes before the channel table */
+#define HEADER_FIXED 80 /* bytes before the channel table */
 #define CHANNEL_RECORD 64
 #define N_TEXTS 4
 #define BLOCK_HEADER 32
@@ -39,7 +39,10 @@ static const uint8_t data_magic[4] = { 'W', 'B', 'D', 'A' };
 static const uint8_t end_magic[4] = { 'W', 'B', 'E', 'N' };
 
 static const char *const text_names[N_TEXTS] = {
-	"calibration_serial", "software_version", "params_json", "rig_text",
+	"calibration_serial",
+	"software_version",
+	"params_json",
+	"rig_text",
 };
 
 /* ---- little-endian fields ---------------------------------------------- */
@@ -66,8 +69,7 @@ static void put_f64(uint8_t *p, double x)
 
 static uint32_t get_u32(const uint8_t *p)
 {
-	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
-	       (uint32_t)p[3] << 24;
+	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
 static uint64_t get_u64(const uint8_t *p)
@@ -120,8 +122,8 @@ static bool name_char_ok(unsigned char c)
 /* Checks what the writer is given; fills the frames per block to use. */
 static int check_info(const struct wb_trace_info *info, uint32_t *ret_fpb)
 {
-	if (!info || info->n_channels < 1 ||
-	    info->n_channels > WB_TRACE_CHANNELS_MAX || !info->channels)
+	if (!info || info->n_channels < 1 || info->n_channels > WB_TRACE_CHANNELS_MAX ||
+	    !info->channels)
 		return -EINVAL;
 	for (size_t c = 0; c < info->n_channels; c++) {
 		const struct wb_trace_channel *ch = &info->channels[c];
@@ -156,7 +158,9 @@ static int check_info(const struct wb_trace_info *info, uint32_t *ret_fpb)
 	}
 
 	const char *texts[N_TEXTS] = {
-		info->calibration_serial, info->software_version, info->params_json,
+		info->calibration_serial,
+		info->software_version,
+		info->params_json,
 		info->rig_text,
 	};
 	for (unsigned k = 0; k < N_TEXTS; k++)
@@ -167,8 +171,7 @@ static int check_info(const struct wb_trace_info *info, uint32_t *ret_fpb)
 }
 
 /* The header bytes of info (checked), malloc'd; NULL when out of memory. */
-static uint8_t *build_header(const struct wb_trace_info *info, uint32_t fpb,
-                             size_t *ret_size)
+static uint8_t *build_header(const struct wb_trace_info *info, uint32_t fpb, size_t *ret_size)
 {
 	const char *texts[N_TEXTS] = {
 		info->calibration_serial,
@@ -225,21 +228,21 @@ static uint8_t *build_header(const struct wb_trace_info *info, uint32_t fpb,
 struct wb_trace_writer {
 	int fd;
 	size_t nch;
-	size_t frame_bytes;      /* nch * 8 */
+	size_t frame_bytes; /* nch * 8 */
 	uint32_t fpb;
 	int64_t sync_interval_ns;
 	wb_trace_clock_fn clock;
 	void *clock_userdata;
-	int64_t created_ns;      /* monotonic */
+	int64_t created_ns; /* monotonic */
 
-	uint8_t *block;          /* header room and fpb frames, made once */
-	uint32_t pending;        /* frames waiting in block */
-	uint64_t seq;            /* of the next block */
-	bool unsynced;           /* written since the last sync */
-	wb_sha256 *sha;          /* of every byte written */
+	uint8_t *block;   /* header room and fpb frames, made once */
+	uint32_t pending; /* frames waiting in block */
+	uint64_t seq;     /* of the next block */
+	bool unsynced;    /* written since the last sync */
+	wb_sha256 *sha;   /* of every byte written */
 
 	struct wb_trace_writer_stats st;
-	int error;               /* sticky, negative errno */
+	int error; /* sticky, negative errno */
 	bool closed;
 };
 
@@ -248,8 +251,7 @@ static int64_t default_clock(enum wb_trace_clock clock, void *userdata)
 	struct timespec ts;
 
 	(void)userdata;
-	clock_gettime(clock == WB_TRACE_CLOCK_REALTIME ? CLOCK_REALTIME
-	                                               : CLOCK_MONOTONIC, &ts);
+	clock_gettime(clock == WB_TRACE_CLOCK_REALTIME ? CLOCK_REALTIME : CLOCK_MONOTONIC, &ts);
 	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
@@ -588,8 +590,7 @@ wb_trace_writer *wb_trace_writer_free(wb_trace_writer *w)
 	return NULL;
 }
 
-void wb_trace_writer_get_stats(const wb_trace_writer *w,
-                               struct wb_trace_writer_stats *ret_stats)
+void wb_trace_writer_get_stats(const wb_trace_writer *w, struct wb_trace_writer_stats *ret_stats)
 {
 	*ret_stats = w->st;
 }
@@ -602,7 +603,7 @@ struct wb_trace {
 	char *texts[N_TEXTS];
 	struct wb_trace_status status;
 	size_t frames;
-	double *data;       /* channel c at data + c * frames */
+	double *data; /* channel c at data + c * frames */
 	bool damaged;
 	wb_error damage;
 };
@@ -635,13 +636,12 @@ static int set_errno(wb_error *e, int error)
 	return wb_error_errno(e, error, NULL);
 }
 
-#define HEADER_ERROR(e, off, ...) \
-	set_error((e), EBADMSG, PLACE_HEADER, 0, (off), __VA_ARGS__)
+#define HEADER_ERROR(e, off, ...) set_error((e), EBADMSG, PLACE_HEADER, 0, (off), __VA_ARGS__)
 #define BLOCK_ERROR(e, seq, off, ...) \
 	set_error((e), EBADMSG, PLACE_BLOCK, (seq), (off), __VA_ARGS__)
 
-static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
-                        wb_error *e, size_t *ret_header_size)
+static int parse_header(wb_trace *t, const uint8_t *b, size_t len, wb_error *e,
+                        size_t *ret_header_size)
 {
 	if (len == 0)
 		return set_error(e, EBADMSG, PLACE_FILE, 0, 0, "empty file");
@@ -655,16 +655,17 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
 		return HEADER_ERROR(e, 8, "format version 0 is invalid");
 	if (major > WB_TRACE_VERSION_MAJOR)
 		return set_error(e, EPROTONOSUPPORT, PLACE_HEADER, 0, 8,
-		                 "format version %" PRIu32 " is newer than this reader (%d)",
-		                 major, WB_TRACE_VERSION_MAJOR);
+		                 "format version %" PRIu32 " is newer than this reader (%d)", major,
+		                 WB_TRACE_VERSION_MAJOR);
 	if (len < 20)
 		return HEADER_ERROR(e, len, "truncated within the header (%zu bytes)", len);
 	uint32_t hsize = get_u32(b + 16);
 	if (hsize < HEADER_MIN || hsize % 8 != 0 || hsize > HEADER_SIZE_MAX)
 		return HEADER_ERROR(e, 16, "header size %" PRIu32 " is invalid", hsize);
 	if (len < hsize)
-		return HEADER_ERROR(e, len, "truncated within the header (%zu of %" PRIu32 " bytes)",
-		                    len, hsize);
+		return HEADER_ERROR(e, len,
+		                    "truncated within the header (%zu of %" PRIu32 " bytes)", len,
+		                    hsize);
 	if (wb_crc32(b, hsize - 4) != get_u32(b + hsize - 4))
 		return HEADER_ERROR(e, hsize - 4, "checksum mismatch");
 
@@ -676,8 +677,9 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
 		                    nch, WB_TRACE_CHANNELS_MAX);
 	size_t end = hsize - 4; /* the header's fields end here */
 	if (HEADER_FIXED + (size_t)CHANNEL_RECORD * nch > end)
-		return HEADER_ERROR(e, 16, "header size %" PRIu32 " is too small for %" PRIu32
-		                    " channels", hsize, nch);
+		return HEADER_ERROR(e, 16,
+		                    "header size %" PRIu32 " is too small for %" PRIu32 " channels",
+		                    hsize, nch);
 	double rate = get_f64(b + 24);
 	if (!isfinite(rate) || !(rate > 0))
 		return HEADER_ERROR(e, 24, "sample rate is not a positive number");
@@ -686,8 +688,7 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
 		return HEADER_ERROR(e, 32, "oversampling factor is 0");
 	uint32_t fpb = get_u32(b + 36);
 	if (fpb < 1 || (uint64_t)fpb * nch * 8 > WB_TRACE_BLOCK_PAYLOAD_MAX)
-		return HEADER_ERROR(e, 36, "frames per block %" PRIu32 " is out of range",
-		                    fpb);
+		return HEADER_ERROR(e, 36, "frames per block %" PRIu32 " is out of range", fpb);
 
 	t->channels = calloc(nch, sizeof(*t->channels));
 	if (!t->channels)
@@ -703,13 +704,15 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
 		memcpy(t->channels[c].name, rec, (size_t)(z - rec));
 		z = memchr(rec + 32, 0, WB_TRACE_UNIT_MAX);
 		if (!z)
-			return HEADER_ERROR(e, off + 32, "channel %zu: unit is not NUL-terminated", c);
+			return HEADER_ERROR(e, off + 32, "channel %zu: unit is not NUL-terminated",
+			                    c);
 		memcpy(t->channels[c].unit, rec + 32, (size_t)(z - (rec + 32)));
 		t->channels[c].daq_channel = get_u32(rec + 48);
 		for (size_t k = 0; k < c; k++)
 			if (strcmp(t->channels[k].name, t->channels[c].name) == 0)
-				return HEADER_ERROR(e, off, "channels %zu and %zu have the same name",
-				                    k, c);
+				return HEADER_ERROR(e, off,
+				                    "channels %zu and %zu have the same name", k,
+				                    c);
 	}
 
 	size_t p = HEADER_FIXED + (size_t)CHANNEL_RECORD * nch;
@@ -754,8 +757,7 @@ static int parse_header(wb_trace *t, const uint8_t *b, size_t len,
  * frames. Returns 0, or -EBADMSG with e set on corruption (the status then
  * describes the valid part before it).
  */
-static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize,
-                       wb_error *e)
+static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize, wb_error *e)
 {
 	const size_t nch = t->info.n_channels;
 	const uint32_t fpb = t->info.frames_per_block;
@@ -791,8 +793,8 @@ static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize,
 		uint32_t n = get_u32(h + 4);
 		uint64_t s = get_u64(h + 8), first = get_u64(h + 16);
 		if (!is_data && !is_end) {
-			r = BLOCK_ERROR(e, seq, p, "unknown block type %02x %02x %02x %02x",
-			                h[0], h[1], h[2], h[3]);
+			r = BLOCK_ERROR(e, seq, p, "unknown block type %02x %02x %02x %02x", h[0],
+			                h[1], h[2], h[3]);
 			break;
 		}
 		if (s != seq) {
@@ -801,15 +803,20 @@ static int walk_blocks(wb_trace *t, const uint8_t *b, size_t len, size_t hsize,
 			break;
 		}
 		if (first != frames) {
-			r = is_end ? BLOCK_ERROR(e, seq, p, "end block counts %" PRIu64
-			                         " frames, the blocks hold %" PRIu64, first, frames)
-			           : BLOCK_ERROR(e, seq, p, "first frame %" PRIu64 ", expected %"
-			                         PRIu64, first, frames);
+			r = is_end ? BLOCK_ERROR(e, seq, p,
+			                         "end block counts %" PRIu64
+			                         " frames, the blocks hold %" PRIu64,
+			                         first, frames)
+			           : BLOCK_ERROR(e, seq, p,
+			                         "first frame %" PRIu64 ", expected %" PRIu64,
+			                         first, frames);
 			break;
 		}
 		if (is_data && (n < 1 || n > fpb)) {
-			r = BLOCK_ERROR(e, seq, p, "frame count %" PRIu32 " is out of range (1 to %"
-			                PRIu32 ")", n, fpb);
+			r = BLOCK_ERROR(e, seq, p,
+			                "frame count %" PRIu32 " is out of range (1 to %" PRIu32
+			                ")",
+			                n, fpb);
 			break;
 		}
 		if (is_end && n != 0) {
@@ -1013,17 +1020,19 @@ int wb_trace_format_tail(const wb_trace *t, char *buf, size_t size)
 
 	switch (st->tail) {
 	case WB_TRACE_TAIL_CLOSED:
-		return snprintf(buf, size, "closed after %s, %" PRIu64 " frames", last,
-		                st->frames);
+		return snprintf(buf, size, "closed after %s, %" PRIu64 " frames", last, st->frames);
 	case WB_TRACE_TAIL_OPEN:
 		return snprintf(buf, size, "truncated after %s of an unclosed trace", last);
 	case WB_TRACE_TAIL_PARTIAL:
-		return snprintf(buf, size, "truncated after %s of an unclosed trace: the file "
-		                "ends %" PRIu64 " bytes into block %" PRIu64, last,
-		                st->file_bytes - st->valid_bytes, st->blocks);
+		return snprintf(buf, size,
+		                "truncated after %s of an unclosed trace: the file "
+		                "ends %" PRIu64 " bytes into block %" PRIu64,
+		                last, st->file_bytes - st->valid_bytes, st->blocks);
 	case WB_TRACE_TAIL_ZEROS:
-		return snprintf(buf, size, "truncated after %s of an unclosed trace: %" PRIu64
-		                " zero bytes follow", last, st->file_bytes - st->valid_bytes);
+		return snprintf(buf, size,
+		                "truncated after %s of an unclosed trace: %" PRIu64
+		                " zero bytes follow",
+		                last, st->file_bytes - st->valid_bytes);
 	case WB_TRACE_TAIL_DAMAGED:
 	default:
 		return snprintf(buf, size, "damaged after %s, salvaged %" PRIu64 " frames: %s: %s",

@@ -193,8 +193,7 @@ int wb_trace_close(wb_trace_writer *w, uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE]
  */
 wb_trace_writer *wb_trace_writer_free(wb_trace_writer *w);
 
-void wb_trace_writer_get_stats(const wb_trace_writer *w,
-                               struct wb_trace_writer_stats *ret_stats);
+void wb_trace_writer_get_stats(const wb_trace_writer *w, struct wb_trace_writer_stats *ret_stats);
 
 /* ---- reading ------------------------------------------------------- */
 
@@ -230,13 +229,13 @@ enum {
 struct wb_trace_status {
 	uint32_t version_major, version_minor; /* the file's format version */
 	enum wb_trace_tail tail;
-	bool truncated;        /* tail != WB_TRACE_TAIL_CLOSED */
-	uint64_t frames;       /* in the whole valid data blocks */
-	uint64_t blocks;       /* whole valid data blocks */
-	uint64_t valid_bytes;  /* header and those blocks (and the end block) */
-	uint64_t file_bytes;   /* all bytes read */
-	int64_t end_time_ns;   /* closed traces: UTC time of the close, else 0 */
-	int64_t elapsed_ns;    /* closed traces: monotonic time from create to
+	bool truncated;                        /* tail != WB_TRACE_TAIL_CLOSED */
+	uint64_t frames;                       /* in the whole valid data blocks */
+	uint64_t blocks;                       /* whole valid data blocks */
+	uint64_t valid_bytes;                  /* header and those blocks (and the end block) */
+	uint64_t file_bytes;                   /* all bytes read */
+	int64_t end_time_ns;                   /* closed traces: UTC time of the close, else 0 */
+	int64_t elapsed_ns;                    /* closed traces: monotonic time from create to
 	                        * close, else 0 */
 	uint8_t sha256[WB_SHA256_DIGEST_SIZE]; /* of all file_bytes */
 };

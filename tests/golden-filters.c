@@ -50,7 +50,8 @@ static void ref_load(struct ref *r, const char *file)
 			r->zero_phase = realloc(r->zero_phase, cap * sizeof(double));
 		}
 		assert_int_equal(sscanf(line, "%lf,%lf,%lf", &r->x[r->n], &r->causal[r->n],
-		                        &r->zero_phase[r->n]), 3);
+		                        &r->zero_phase[r->n]),
+		                 3);
 		r->n++;
 	}
 	fclose(f);
@@ -89,8 +90,8 @@ static void check_case(json_t *c)
 	json_t *v;
 
 	assert_non_null(file);
-	print_message("case %s: order %u, As %g dB, edge %g Hz, rate %g Hz\n", file, order, as,
-	              fc, fs);
+	print_message("case %s: order %u, As %g dB, edge %g Hz, rate %g Hz\n", file, order, as, fc,
+	              fs);
 	assert_non_null(f);
 
 	/* Same sections as SciPy, to rounding: the pairing and their order
@@ -101,14 +102,16 @@ static void check_case(json_t *c)
 			double want = json_number_value(json_array_get(json_array_get(sos, s), k));
 			double got = wb_cheby2_sos(f)[s * 6 + k];
 			if (fabs(got - want) > 1e-9 * fmax(1, fabs(want)))
-				fail_msg("%s: sos[%zu][%zu] = %.17g, SciPy %.17g", file, s, k, got, want);
+				fail_msg("%s: sos[%zu][%zu] = %.17g, SciPy %.17g", file, s, k, got,
+				         want);
 		}
 
-	json_object_foreach(resp, key, v) {
+	json_object_foreach (resp, key, v) {
 		double hz = strtod(key, NULL), want = json_number_value(v);
 		double got = wb_cheby2_response_db(f, hz);
 		if (want > -60 && fabs(got - want) > 0.01)
-			fail_msg("%s: response at %g Hz %.6f dB, SciPy %.6f dB", file, hz, got, want);
+			fail_msg("%s: response at %g Hz %.6f dB, SciPy %.6f dB", file, hz, got,
+			         want);
 	}
 
 	ref_load(&r, file);
@@ -154,7 +157,7 @@ static void test_golden_cases(void **state)
 	if (!cases)
 		fail_msg("%s:%d: %s", path, err.line, err.text);
 	assert_true(json_array_size(cases) >= 5);
-	json_array_foreach(cases, i, c)
+	json_array_foreach (cases, i, c)
 		check_case(c);
 	json_decref(cases);
 }

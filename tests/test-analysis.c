@@ -30,7 +30,7 @@
 struct truth {
 	double rate_hz, freq_hz, true_freq_hz, phase0;
 	double lift0, amp[HARM + 1], ph[HARM + 1];
-	double v0, va, i0, ia;   /* motor volts and amps: v0 + va sin, i0 + ia sin */
+	double v0, va, i0, ia; /* motor volts and amps: v0 + va sin, i0 + ia sin */
 	double cal[6][6], inv[6][6], bias[6];
 	unsigned axis;
 	double sign;
@@ -202,7 +202,8 @@ static void test_known_runs(void **state)
 			free_rep(&g);
 		}
 		assert_int_equal(wb_analysis_reps(a), R);
-		struct wb_filter_settings fs = { tu_int(2, 8), tu_uniform(30, 60), tu_uniform(4, 12), 0 };
+		struct wb_filter_settings fs = { tu_int(2, 8), tu_uniform(30, 60),
+			                         tu_uniform(4, 12), 0 };
 		wb_error err;
 		int rr = wb_analysis_run(a, &fs, &res, &err);
 		if (rr < 0)
@@ -214,16 +215,18 @@ static void test_known_runs(void **state)
 		/* Harmonics average out over whole cycles: the mean is lift0. */
 		double want = t.lift0 + mean_off;
 		if (fabs(res.mean_lift_n - want) > 2e-3 * t.lift0 + 1e-9)
-			fail_msg("f %g Hz rate %g: mean lift %.9g, truth %.9g", t.freq_hz, t.rate_hz,
-			         res.mean_lift_n, want);
+			fail_msg("f %g Hz rate %g: mean lift %.9g, truth %.9g", t.freq_hz,
+			         t.rate_hz, res.mean_lift_n, want);
 		/* Per-repetition means carry the offsets; their spread is known. */
 		wb_stats_sd(offs, R, &rep_mean_sd);
 		wb_stats_ci95(offs, R, &ci);
 		assert_true(fabs(res.rep_sd_n - rep_mean_sd) < 1e-3 * rep_mean_sd + 1e-5);
 		assert_true(fabs(res.ci95_n - ci) < 1e-3 * ci + 1e-5);
 		for (size_t r = 0; r < R; r++) {
-			assert_true(fabs(res.rep_mean_lift_n[r] - (t.lift0 + offs[r])) < 2e-3 * t.lift0 + 1e-9);
-			assert_true(fabs(res.rep[r].freq_hz - t.true_freq_hz) < 1e-6 * t.true_freq_hz);
+			assert_true(fabs(res.rep_mean_lift_n[r] - (t.lift0 + offs[r])) <
+			            2e-3 * t.lift0 + 1e-9);
+			assert_true(fabs(res.rep[r].freq_hz - t.true_freq_hz) <
+			            1e-6 * t.true_freq_hz);
 			for (int g = 0; g < 6; g++)
 				assert_true(fabs(res.rep[r].bias_v[g] - t.bias[g]) < 1e-12);
 		}
@@ -254,8 +257,9 @@ static void test_known_runs(void **state)
 			double v = t.lift0 + mean_off;
 			for (int h = 1; h <= HARM; h++) {
 				double hz = h * M * t.freq_hz / M;
-				double gain = hz < M * t.freq_hz / 2 ?
-				                      pow(10, wb_cheby2_response_db(f, hz) / 10) : 0;
+				double gain = hz < M * t.freq_hz / 2
+				                      ? pow(10, wb_cheby2_response_db(f, hz) / 10)
+				                      : 0;
 				v += gain * t.amp[h] * sin(2 * M_PI * h * ph + t.ph[h]);
 			}
 			e = fmax(e, fabs(res.lift_n[k] - v));
@@ -273,8 +277,8 @@ static void test_known_runs(void **state)
 		 * low-pass keeps, so the spread is their sd at every point. */
 		for (size_t k = 0; k < res.cycles * M; k += 7)
 			if (fabs(res.lift_sd_n[k] - rep_mean_sd) > 0.05 * rep_mean_sd + 1e-4)
-				fail_msg("sd band %g at %zu, repetitions' sd %g", res.lift_sd_n[k], k,
-				         rep_mean_sd);
+				fail_msg("sd band %g at %zu, repetitions' sd %g", res.lift_sd_n[k],
+				         k, rep_mean_sd);
 
 		/* Another filter on the same repetitions: the mean cannot change. */
 		struct wb_filter_settings fs2 = { 2, 20, 0, 3 * t.freq_hz };
@@ -300,8 +304,8 @@ static void test_bad_input(void **state)
 	/* Bad setups, each named. */
 	static const struct {
 		const char *field;
-	} fields[] = { { "rate_hz" }, { "freq_hz" }, { "tare_s" }, { "lift_axis" },
-	               { "lift_sign" }, { "shunt_ohm" }, { "cal" } };
+	} fields[] = { { "rate_hz" },   { "freq_hz" },   { "tare_s" }, { "lift_axis" },
+		       { "lift_sign" }, { "shunt_ohm" }, { "cal" } };
 	struct wb_analysis_setup b[7];
 	wb_error e;
 	for (int i = 0; i < 7; i++)

@@ -320,12 +320,9 @@ static int teardown(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_new_and_replace),
-		cmocka_unit_test(test_noreplace),
-		cmocka_unit_test(test_refused),
-		cmocka_unit_test(test_symlinks),
-		cmocka_unit_test(test_devices_and_fifos),
-		cmocka_unit_test(test_threads),
+		cmocka_unit_test(test_new_and_replace),   cmocka_unit_test(test_noreplace),
+		cmocka_unit_test(test_refused),           cmocka_unit_test(test_symlinks),
+		cmocka_unit_test(test_devices_and_fifos), cmocka_unit_test(test_threads),
 	};
 	return cmocka_run_group_tests(tests, setup, teardown);
 }

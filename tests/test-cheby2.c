@@ -28,21 +28,31 @@ static void test_invalid(void **state)
 		double as, fc, fs;
 		enum wb_cheby2_param culprit;
 	} bad[] = {
-		{ 0, 40, 100, 2000, WB_CHEBY2_ORDER },     { 17, 40, 100, 2000, WB_CHEBY2_ORDER },
-		{ 4, 0, 100, 2000, WB_CHEBY2_ATTEN },      { 4, -3, 100, 2000, WB_CHEBY2_ATTEN },
-		{ 4, (double)NAN, 100, 2000, WB_CHEBY2_ATTEN },    { 4, HUGE_VAL, 100, 2000, WB_CHEBY2_ATTEN },
-		{ 4, 40, 0, 2000, WB_CHEBY2_STOPBAND },    { 4, 40, -5, 2000, WB_CHEBY2_STOPBAND },
-		{ 4, 40, 1000, 2000, WB_CHEBY2_STOPBAND }, { 4, 40, 1500, 2000, WB_CHEBY2_STOPBAND },
-		{ 4, 40, (double)NAN, 2000, WB_CHEBY2_STOPBAND },  { 4, 40, 100, 0, WB_CHEBY2_RATE },
-		{ 4, 40, 100, -2000, WB_CHEBY2_RATE },     { 4, 40, 100, HUGE_VAL, WB_CHEBY2_RATE },
-		{ 4, 5000, 100, 2000, WB_CHEBY2_ATTEN },   { 0, 0, 0, 0, WB_CHEBY2_ORDER },
-		{ 4, 0, 100, (double)NAN, WB_CHEBY2_ATTEN },       { 4, 40, (double)NAN, (double)NAN, WB_CHEBY2_RATE },
+		{ 0, 40, 100, 2000, WB_CHEBY2_ORDER },
+		{ 17, 40, 100, 2000, WB_CHEBY2_ORDER },
+		{ 4, 0, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, -3, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, (double)NAN, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, HUGE_VAL, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 4, 40, 0, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, -5, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, 1000, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, 1500, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, (double)NAN, 2000, WB_CHEBY2_STOPBAND },
+		{ 4, 40, 100, 0, WB_CHEBY2_RATE },
+		{ 4, 40, 100, -2000, WB_CHEBY2_RATE },
+		{ 4, 40, 100, HUGE_VAL, WB_CHEBY2_RATE },
+		{ 4, 5000, 100, 2000, WB_CHEBY2_ATTEN },
+		{ 0, 0, 0, 0, WB_CHEBY2_ORDER },
+		{ 4, 0, 100, (double)NAN, WB_CHEBY2_ATTEN },
+		{ 4, 40, (double)NAN, (double)NAN, WB_CHEBY2_RATE },
 	};
 	for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
 		enum wb_cheby2_param param = 0;
 		const char *why = NULL;
 		assert_int_equal(wb_cheby2_check(bad[i].order, bad[i].as, bad[i].fc, bad[i].fs,
-		                                 &param, &why), -EINVAL);
+		                                 &param, &why),
+		                 -EINVAL);
 		assert_int_equal(param, bad[i].culprit);
 		assert_non_null(why);
 		assert_non_null(wb_cheby2_param_name(param));
@@ -78,7 +88,8 @@ static void check_spec(unsigned n, double as, double fc, double fs)
 		fail_msg("order %u As %g edge %g rate %g: DC gain %g dB", n, as, fc, fs, dc);
 	double edge = wb_cheby2_response_db(f, fc);
 	if (fabs(edge + as) > 1e-6 * as)
-		fail_msg("order %u As %g edge %g rate %g: %.9f dB at the edge", n, as, fc, fs, edge);
+		fail_msg("order %u As %g edge %g rate %g: %.9f dB at the edge", n, as, fc, fs,
+		         edge);
 
 	/* From the edge to Nyquist never less than As. */
 	for (int k = 0; k <= 4000; k++) {
@@ -160,7 +171,8 @@ static void test_liquid_crosscheck(void **state)
 			            MASK_DB;
 			if (liq[k] > hi || liq[k] < lo)
 				fail_msg("order %u As %g edge %g: liquid-dsp %.5f dB at %g Hz, "
-				         "outside [%.5f, %.5f]", n, as, fc, liq[k], hz[k], lo, hi);
+				         "outside [%.5f, %.5f]",
+				         n, as, fc, liq[k], hz[k], lo, hi);
 		}
 		wb_cheby2_free(f);
 	}

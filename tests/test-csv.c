@@ -105,8 +105,7 @@ static void test_table_random_numbers(void **state)
 		}
 		/* mixed line ends; the last line has none */
 		if (r + 1 < nrows)
-			len += (size_t)snprintf(text + len, cap - len, "%s",
-			                        r % 3 ? "\n" : "\r\n");
+			len += (size_t)snprintf(text + len, cap - len, "%s", r % 3 ? "\n" : "\r\n");
 	}
 
 	wb_error err;
@@ -180,7 +179,8 @@ static void test_table_line_ends(void **state)
 		"a,b\r\n1,2\r\n3,4\r\n",
 		"a,b\r\n1,2\r\n3,4",
 		"a,b\r\n1,2\n3,4\r",
-		("\xef\xbb\xbf" "a,b\n1,2\n3,4\n"),
+		("\xef\xbb\xbf"
+		 "a,b\n1,2\n3,4\n"),
 	};
 	(void)state;
 	for (size_t i = 0; i < sizeof(texts) / sizeof(texts[0]); i++) {
@@ -250,15 +250,17 @@ static void test_table_errors(void **state)
 		{ "a,b\n1,2\n3,", 0, 3, 2, "b", "empty field" },
 		{ "a,b,c\n1,2\n", 0, 2, 3, "c", "missing field: row has 2 fields, header has 3" },
 		{ "a,b,c\n1\n", 0, 2, 2, "b", "missing field: row has 1 field, header has 3" },
-		{ "a,b,c\n1,2,3\n4,5", 0, 3, 3, "c", "missing field: row has 2 fields, header has 3" },
+		{ "a,b,c\n1,2,3\n4,5", 0, 3, 3, "c",
+		  "missing field: row has 2 fields, header has 3" },
 		{ "a,b\n1,2,3\n", 0, 2, 0, "", "row has 3 fields, header has 2" },
 		{ "a,b\n1,2,\n", 0, 2, 0, "", "row has 3 fields, header has 2" },
 		{ "a\n1\n2,,,x\n", 0, 3, 0, "", "row has 4 fields, header has 1" },
 		{ "t_s,sg0,sg1,sg2,sg3,sg4,sg5,v_motor,v_shunt,trigger\n"
-		  "0,1,2,3,4,5,6,7,8,9,10\n", 0, 2, 0, "", "row has 11 fields, header has 10" },
+		  "0,1,2,3,4,5,6,7,8,9,10\n",
+		  0, 2, 0, "", "row has 11 fields, header has 10" },
 		{ "t_s,sg0,sg1,sg2,sg3,sg4,sg5,v_motor,v_shunt,trigger\n"
-		  "0,1,2,3,4,5,6,7,8,9\n0,1,2,3,abc,5,6,7,8,9\n", 0, 3, 5, "sg3",
-		  "expected a number, got \"abc\"" },
+		  "0,1,2,3,4,5,6,7,8,9\n0,1,2,3,abc,5,6,7,8,9\n",
+		  0, 3, 5, "sg3", "expected a number, got \"abc\"" },
 		{ "a\n0123456789012345678901234567890123456789extra\n", 0, 2, 1, "a",
 		  "expected a number, got \"0123456789012345678901234567890123456789...\"" },
 	};
@@ -281,8 +283,8 @@ static void test_table_errors(void **state)
 		if (err.line != c->line || strcmp(err.field, field) != 0 ||
 		    strcmp(err.message, c->message) != 0)
 			fail_msg("case %zu: got %zu: %s: %s\n"
-			         "   expected %zu: %s: %s", i, err.line, err.field, err.message,
-			         c->line, field, c->message);
+			         "   expected %zu: %s: %s",
+			         i, err.line, err.field, err.message, c->line, field, c->message);
 		/* NULL for the error is allowed too */
 		assert_null(wb_csv_parse(c->text, len, NULL, NULL));
 	}
@@ -315,11 +317,9 @@ static void test_table_wide(void **state)
 	(void)state;
 	assert_non_null(text);
 	for (size_t i = 0; i < n; i++)
-		len += (size_t)snprintf(text + len, cap - len, "c%zu%s", i,
-		                        i + 1 < n ? "," : "\n");
+		len += (size_t)snprintf(text + len, cap - len, "c%zu%s", i, i + 1 < n ? "," : "\n");
 	for (size_t i = 0; i < n; i++)
-		len += (size_t)snprintf(text + len, cap - len, "%zu%s", i,
-		                        i + 1 < n ? "," : "\n");
+		len += (size_t)snprintf(text + len, cap - len, "%zu%s", i, i + 1 < n ? "," : "\n");
 	wb_csv *t = wb_csv_parse(text, len, NULL, NULL);
 	assert_non_null(t);
 	assert_int_equal(wb_csv_columns(t), n);

@@ -60,8 +60,9 @@ static void test_set_and_format(void **state)
 
 static void test_kinds(void **state)
 {
-	static const int input[] = { EBADMSG, EINVAL, ERANGE, EDOM, EPROTONOSUPPORT, ENODATA,
-		                     ENOENT, ENOTDIR, EISDIR, ENAMETOOLONG, ELOOP };
+	static const int input[] = { EBADMSG,         EINVAL,       ERANGE, EDOM,
+		                     EPROTONOSUPPORT, ENODATA,      ENOENT, ENOTDIR,
+		                     EISDIR,          ENAMETOOLONG, ELOOP };
 	static const int failure[] = { ENOMEM, EIO, ENOSPC, EACCES, EBUSY, EROFS, EPERM };
 	wb_error e;
 

@@ -63,15 +63,17 @@ static void test_strings(void **state)
 
 	(void)state;
 	json_object_set_new(o, "q", json_string("say \"hi\"\\\n\t\x01\x7f"));
-	json_object_set_new(o, "bad", wb_json_text("caf\xe9 \xc3\xa9 \xed\xa0\x80 \xf4\x90\x80\x80"));
+	json_object_set_new(o, "bad",
+	                    wb_json_text("caf\xe9 \xc3\xa9 \xed\xa0\x80 \xf4\x90\x80\x80"));
 	json_object_set_new(o, "none", wb_json_text(NULL));
 	json_object_set_new(o, "id", wb_json_id(0));
 	json_object_set_new(o, "id2", wb_json_id(7));
 	s = encode(o, 0);
-	assert_string_equal(s, "{\"q\":\"say \\\"hi\\\"\\\\\\n\\t\\u0001\\u007f\","
-	                       "\"bad\":\"caf\xef\xbf\xbd \xc3\xa9 \xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd"
-	                       " \xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd\","
-	                       "\"none\":null,\"id\":null,\"id2\":7}");
+	assert_string_equal(s,
+	                    "{\"q\":\"say \\\"hi\\\"\\\\\\n\\t\\u0001\\u007f\","
+	                    "\"bad\":\"caf\xef\xbf\xbd \xc3\xa9 \xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd"
+	                    " \xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd\","
+	                    "\"none\":null,\"id\":null,\"id2\":7}");
 	/* what it wrote is JSON, with the same strings */
 	json_t *back = json_loads(s, 0, NULL);
 	assert_non_null(back);

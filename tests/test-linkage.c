@@ -47,9 +47,10 @@ static void test_table4_analyse(void **state)
 
 	(void)state;
 	assert_int_equal(wb_linkage_analyse(&table4, &kin, &err), 0);
-	fprintf(stderr, "# Table 4 analysed: k %.6f, swing %.6f deg, theta %.6f deg, "
-	        "gamma %.6f, gamma' %.6f, gamma_min %.6f deg\n", kin.k, kin.swing_deg,
-	        kin.dead_centre_deg, kin.gamma_deg, kin.gamma_prime_deg,
+	fprintf(stderr,
+	        "# Table 4 analysed: k %.6f, swing %.6f deg, theta %.6f deg, "
+	        "gamma %.6f, gamma' %.6f, gamma_min %.6f deg\n",
+	        kin.k, kin.swing_deg, kin.dead_centre_deg, kin.gamma_deg, kin.gamma_prime_deg,
 	        kin.gamma_min_deg);
 	/* The paper's figures, to the digits it prints. */
 	assert_near(kin.k, 1.282, 0.0005, "k");
@@ -63,8 +64,8 @@ static void test_table4_analyse(void **state)
 	/* The crank turns 180 + theta one way and 180 - theta back. */
 	double stroke = kin.crank_folded_deg - kin.crank_extended_deg;
 	assert_near(stroke, 180 + kin.dead_centre_deg, 1e-12, "long stroke");
-	assert_near(kin.rocker_extended_deg - kin.rocker_folded_deg, kin.swing_deg,
-	            1e-12, "rocker extremes");
+	assert_near(kin.rocker_extended_deg - kin.rocker_folded_deg, kin.swing_deg, 1e-12,
+	            "rocker extremes");
 }
 
 static void test_table4_design(void **state)
@@ -74,10 +75,11 @@ static void test_table4_design(void **state)
 	wb_error err;
 
 	(void)state;
-	assert_int_equal(wb_linkage_design(3.48, 10, 1.282, 45, WB_LINKAGE_NEAR, &l,
-	                                   &err), 0);
-	fprintf(stderr, "# Table 4 designed: coupler %.6f mm (table 8.96), frame "
-	        "%.6f mm (table 10.04)\n", l.coupler_mm, l.frame_mm);
+	assert_int_equal(wb_linkage_design(3.48, 10, 1.282, 45, WB_LINKAGE_NEAR, &l, &err), 0);
+	fprintf(stderr,
+	        "# Table 4 designed: coupler %.6f mm (table 8.96), frame "
+	        "%.6f mm (table 10.04)\n",
+	        l.coupler_mm, l.frame_mm);
 	assert_near(l.crank_mm, 3.48, 0, "crank");
 	assert_near(l.rocker_mm, 10, 0, "rocker");
 	assert_near(l.coupler_mm, 8.96, 0.005, "coupler");
@@ -88,10 +90,9 @@ static void test_table4_design(void **state)
 	assert_near(kin.gamma_min_deg, 40.0, 0.05, "gamma_min back");
 
 	/* The other solution: same b, the rocker pivot beyond the chord. */
-	assert_int_equal(wb_linkage_design(3.48, 10, 1.282, 45, WB_LINKAGE_FAR, &far,
-	                                   &err), 0);
-	fprintf(stderr, "# far branch: coupler %.6f mm, frame %.6f mm\n",
-	        far.coupler_mm, far.frame_mm);
+	assert_int_equal(wb_linkage_design(3.48, 10, 1.282, 45, WB_LINKAGE_FAR, &far, &err), 0);
+	fprintf(stderr, "# far branch: coupler %.6f mm, frame %.6f mm\n", far.coupler_mm,
+	        far.frame_mm);
 	assert_near(far.coupler_mm, l.coupler_mm, 1e-12, "far coupler");
 	assert_true(far.frame_mm > l.frame_mm + 1);
 	assert_int_equal(wb_linkage_analyse(&far, &kin, &err), 0);
@@ -104,10 +105,10 @@ static void test_table4_design(void **state)
 	 * why the geometry, not the formula, is implemented. */
 	double a = 3.48, b = l.coupler_mm, c = 10, psi = 45 * RAD;
 	double th = wb_linkage_theta_deg(1.282) * RAD, s = sin(psi / 2);
-	double eq19 = sqrt(c * c + (b - a) * (b - a) -
-	                   2 * (b - a) * c *
-	                   sin(psi / 2 - th - acos((c * c * s * s + a * b) /
-	                                           ((a + b) * c * s))));
+	double eq19 = sqrt(
+		c * c + (b - a) * (b - a) -
+		2 * (b - a) * c *
+			sin(psi / 2 - th - acos((c * c * s * s + a * b) / ((a + b) * c * s))));
 	fprintf(stderr, "# eq. (19) as printed: frame %.6f mm\n", eq19);
 	assert_true(fabs(eq19 - 10.04) > 1);
 }
@@ -120,8 +121,10 @@ static void random_linkage(struct wb_linkage *ret)
 {
 	for (;;) {
 		struct wb_linkage l = {
-			tu_loguniform(0.5, 10), tu_loguniform(0.5, 40),
-			tu_loguniform(0.5, 40), tu_loguniform(0.5, 40),
+			tu_loguniform(0.5, 10),
+			tu_loguniform(0.5, 40),
+			tu_loguniform(0.5, 40),
+			tu_loguniform(0.5, 40),
 		};
 		double v[4] = { l.crank_mm, l.coupler_mm, l.rocker_mm, l.frame_mm };
 		bool ok = true;
@@ -156,8 +159,8 @@ static void test_round_trip(void **state)
 		random_linkage(&l);
 		assert_int_equal(wb_linkage_analyse(&l, &kin, &err), 0);
 		nfar += kin.branch == WB_LINKAGE_FAR;
-		int r = wb_linkage_design(l.crank_mm, l.rocker_mm, kin.k, kin.swing_deg,
-		                          kin.branch, &back, &err);
+		int r = wb_linkage_design(l.crank_mm, l.rocker_mm, kin.k, kin.swing_deg, kin.branch,
+		                          &back, &err);
 		if (r != 0)
 			fail_msg("design of %.17g %.17g %.17g %.17g (k %.17g swing %.17g): %s",
 			         l.crank_mm, l.coupler_mm, l.rocker_mm, l.frame_mm, kin.k,
@@ -165,15 +168,17 @@ static void test_round_trip(void **state)
 		double eb = fabs(back.coupler_mm - l.coupler_mm);
 		double ed = fabs(back.frame_mm - l.frame_mm);
 		if (!(eb <= 1e-9 && ed <= 1e-9))
-			fail_msg("%.17g %.17g %.17g %.17g came back as b %.17g d %.17g",
-			         l.crank_mm, l.coupler_mm, l.rocker_mm, l.frame_mm,
-			         back.coupler_mm, back.frame_mm);
+			fail_msg("%.17g %.17g %.17g %.17g came back as b %.17g d %.17g", l.crank_mm,
+			         l.coupler_mm, l.rocker_mm, l.frame_mm, back.coupler_mm,
+			         back.frame_mm);
 		worst_b = fmax(worst_b, eb);
 		worst_d = fmax(worst_d, ed);
 		assert_true(back.crank_mm == l.crank_mm && back.rocker_mm == l.rocker_mm);
 	}
-	fprintf(stderr, "# %u round trips (%u far branch): worst |db| %.3g mm, "
-	        "|dd| %.3g mm\n", n, nfar, worst_b, worst_d);
+	fprintf(stderr,
+	        "# %u round trips (%u far branch): worst |db| %.3g mm, "
+	        "|dd| %.3g mm\n",
+	        n, nfar, worst_b, worst_d);
 	assert_true(nfar > 0 && nfar < n);
 }
 
@@ -186,8 +191,7 @@ struct sim {
 /* The mechanism at crank angle phi (rad): rocker angle at O2 from O2->O1
  * (rad), transmission angle at B (rad). B is the intersection of the
  * circles |B - A| = b and |B - O2| = c on the left of A->O2. */
-static void sim_at(const struct sim *s, double phi, double *ret_rocker,
-                   double *ret_mu)
+static void sim_at(const struct sim *s, double phi, double *ret_rocker, double *ret_mu)
 {
 	double ax = s->a * cos(phi), ay = s->a * sin(phi);
 	double ux = s->d - ax, uy = -ay;
@@ -280,8 +284,10 @@ static void check_by_simulation(const struct wb_linkage *l, bool verbose)
 	double k = (180 + theta) / (180 - theta);
 
 	if (verbose)
-		fprintf(stderr, "# simulated: swing %.9f deg, theta %.9f deg, k %.9f, "
-		        "gamma_min %.9f deg\n", swing, theta, k, mu_min * DEG);
+		fprintf(stderr,
+		        "# simulated: swing %.9f deg, theta %.9f deg, k %.9f, "
+		        "gamma_min %.9f deg\n",
+		        swing, theta, k, mu_min * DEG);
 	/* The extremum of a smooth function is flat: the crank angle at it
 	 * is good to about sqrt(eps), the rocker angle to eps. */
 	assert_near(swing, kin.swing_deg, 1e-9, "simulated swing");
@@ -303,8 +309,7 @@ static void check_by_simulation(const struct wb_linkage *l, bool verbose)
 	double cx = b2x - b1x, cy = b2y - b1y;
 	double side_o1 = cx * (0 - b1y) - cy * (0 - b1x);
 	double side_o2 = cx * (0 - b1y) - cy * (s.d - b1x);
-	assert_int_equal(kin.branch, side_o1 * side_o2 > 0 ? WB_LINKAGE_NEAR
-	                                                   : WB_LINKAGE_FAR);
+	assert_int_equal(kin.branch, side_o1 * side_o2 > 0 ? WB_LINKAGE_NEAR : WB_LINKAGE_FAR);
 }
 
 static void test_simulation(void **state)
@@ -370,9 +375,8 @@ static void expect_analyse_error(struct wb_linkage l, int want, const char *need
 	memset(&err, 0, sizeof(err));
 	int r = wb_linkage_analyse(&l, &kin, &err);
 	if (r != want || err.code != -want || !strstr(err.message, needle))
-		fail_msg("%g %g %g %g: returned %d (%s), expected %d with \"%s\"",
-		         l.crank_mm, l.coupler_mm, l.rocker_mm, l.frame_mm, r,
-		         err.message, want, needle);
+		fail_msg("%g %g %g %g: returned %d (%s), expected %d with \"%s\"", l.crank_mm,
+		         l.coupler_mm, l.rocker_mm, l.frame_mm, r, err.message, want, needle);
 	assert_memory_equal(&kin, &before, sizeof(kin));
 	assert_int_equal(wb_linkage_check(&l, NULL), want);
 	assert_int_equal(wb_linkage_analyse(&l, &kin, NULL), want);
@@ -385,25 +389,19 @@ static void test_analyse_errors(void **state)
 	                     "crank_mm: expected a finite length above 0 mm, got -3.48");
 	expect_analyse_error((struct wb_linkage){ 3.48, 0, 10, 10.04 }, -EINVAL,
 	                     "coupler_mm: expected a finite length above 0 mm, got 0");
-	expect_analyse_error((struct wb_linkage){ 3.48, 8.96, DNAN, 10.04 }, -EINVAL,
-	                     "rocker_mm");
-	expect_analyse_error((struct wb_linkage){ 3.48, 8.96, 10, DINF }, -EINVAL,
-	                     "frame_mm");
-	expect_analyse_error((struct wb_linkage){ 3.48, 8.96, 10, -DINF }, -EINVAL,
-	                     "frame_mm");
+	expect_analyse_error((struct wb_linkage){ 3.48, 8.96, DNAN, 10.04 }, -EINVAL, "rocker_mm");
+	expect_analyse_error((struct wb_linkage){ 3.48, 8.96, 10, DINF }, -EINVAL, "frame_mm");
+	expect_analyse_error((struct wb_linkage){ 3.48, 8.96, 10, -DINF }, -EINVAL, "frame_mm");
 	/* crank not the shortest */
 	expect_analyse_error((struct wb_linkage){ 5, 4, 10, 10 }, -EDOM,
 	                     "the crank (5 mm) must be the shortest link, but the coupler is 4 mm");
-	expect_analyse_error((struct wb_linkage){ 4, 8, 10, 4 }, -EDOM,
-	                     "but the frame is 4 mm");
+	expect_analyse_error((struct wb_linkage){ 4, 8, 10, 4 }, -EDOM, "but the frame is 4 mm");
 	/* non-Grashof: 3 + 20 > 8 + 10 */
 	expect_analyse_error((struct wb_linkage){ 3, 8, 10, 20 }, -EDOM,
 	                     "Grashof's condition fails: crank + frame = 23 mm is more "
 	                     "than the other two together, 18 mm");
-	expect_analyse_error((struct wb_linkage){ 3, 30, 10, 12 }, -EDOM,
-	                     "crank + coupler");
-	expect_analyse_error((struct wb_linkage){ 3, 10, 30, 12 }, -EDOM,
-	                     "crank + rocker");
+	expect_analyse_error((struct wb_linkage){ 3, 30, 10, 12 }, -EDOM, "crank + coupler");
+	expect_analyse_error((struct wb_linkage){ 3, 10, 30, 12 }, -EDOM, "crank + rocker");
 
 	struct wb_linkage_kinematics kin;
 	wb_error err;
@@ -415,9 +413,9 @@ static void test_change_point(void **state)
 {
 	/* s + l = p + q: accepted, figures at the limit, never NaN. */
 	const struct wb_linkage l[] = {
-		{ 2, 9, 5, 6 },  /* a + b = c + d: extended dead centre flat */
-		{ 2, 5, 9, 6 },  /* a + c = b + d */
-		{ 2, 5, 6, 9 },  /* a + d = b + c: gamma' = 180 */
+		{ 2, 9, 5, 6 }, /* a + b = c + d: extended dead centre flat */
+		{ 2, 5, 9, 6 }, /* a + c = b + d */
+		{ 2, 5, 6, 9 }, /* a + d = b + c: gamma' = 180 */
 	};
 	(void)state;
 	for (size_t i = 0; i < sizeof(l) / sizeof(l[0]); i++) {
@@ -436,9 +434,8 @@ static void test_change_point(void **state)
 	assert_near(kin.gamma_min_deg, 0, 1e-9, "gamma_min at the change point");
 }
 
-static void expect_design_error(double a, double c, double k, double psi,
-                                enum wb_linkage_branch br, int want,
-                                const char *needle)
+static void expect_design_error(double a, double c, double k, double psi, enum wb_linkage_branch br,
+                                int want, const char *needle)
 {
 	struct wb_linkage l, before;
 	wb_error err;
@@ -448,8 +445,8 @@ static void expect_design_error(double a, double c, double k, double psi,
 	memset(&err, 0, sizeof(err));
 	int r = wb_linkage_design(a, c, k, psi, br, &l, &err);
 	if (r != want || err.code != -want || !strstr(err.message, needle))
-		fail_msg("design %g %g %g %g: returned %d (%s), expected %d with \"%s\"",
-		         a, c, k, psi, r, err.message, want, needle);
+		fail_msg("design %g %g %g %g: returned %d (%s), expected %d with \"%s\"", a, c, k,
+		         psi, r, err.message, want, needle);
 	assert_memory_equal(&l, &before, sizeof(l));
 	assert_int_equal(wb_linkage_design(a, c, k, psi, br, &l, NULL), want);
 }
@@ -470,10 +467,8 @@ static void test_design_errors(void **state)
 	expect_design_error(3.48, 10, 1.282, 180, 0, -EINVAL, "swing_deg");
 	expect_design_error(3.48, 10, 1.282, -45, 0, -EINVAL, "swing_deg");
 	expect_design_error(3.48, 10, 1.282, DNAN, 0, -EINVAL, "swing_deg");
-	expect_design_error(3.48, 10, 1.282, 45, (enum wb_linkage_branch)7, -EINVAL,
-	                    "branch");
-	expect_design_error(10, 10, 1.282, 45, 0, -EDOM,
-	                    "must be shorter than the rocker");
+	expect_design_error(3.48, 10, 1.282, 45, (enum wb_linkage_branch)7, -EINVAL, "branch");
+	expect_design_error(10, 10, 1.282, 45, 0, -EDOM, "must be shorter than the rocker");
 	/* 2 * 5 * sin(22.5 deg) = 3.83 mm < 6.96 mm */
 	expect_design_error(3.48, 5, 1.282, 45, 0, -EDOM,
 	                    "which must be more than the crank's diameter, 6.96 mm");
@@ -484,8 +479,7 @@ static void test_design_errors(void **state)
 	                    "extreme positions would lie on opposite sides of the frame line");
 	expect_design_error(3.48, 10, 6, 45, WB_LINKAGE_FAR, -EDOM,
 	                    "on the far branch: the rocker's two extreme positions");
-	expect_design_error(3.48, 10, 1.282, 90, WB_LINKAGE_NEAR, -EDOM,
-	                    "opposite sides");
+	expect_design_error(3.48, 10, 1.282, 90, WB_LINKAGE_NEAR, -EDOM, "opposite sides");
 
 	struct wb_linkage l;
 	assert_int_equal(wb_linkage_design(3.48, 10, 1.282, 45, 0, NULL, NULL), -EINVAL);
@@ -501,8 +495,7 @@ static void test_design_sweep(void **state)
 
 	(void)state;
 	for (int i = 0; i < 5000; i++) {
-		double c = tu_uniform(8, 14), k = tu_uniform(1.001, 2),
-		       psi = tu_uniform(25, 65);
+		double c = tu_uniform(8, 14), k = tu_uniform(1.001, 2), psi = tu_uniform(25, 65);
 		enum wb_linkage_branch br = tu_int(0, 1);
 		struct wb_linkage l;
 		struct wb_linkage_kinematics kin;
@@ -528,16 +521,11 @@ static void test_design_sweep(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_table4_analyse),
-		cmocka_unit_test(test_table4_design),
-		cmocka_unit_test(test_round_trip),
-		cmocka_unit_test(test_simulation),
-		cmocka_unit_test(test_pose_dead_centres),
-		cmocka_unit_test(test_theta_k),
-		cmocka_unit_test(test_analyse_errors),
-		cmocka_unit_test(test_change_point),
-		cmocka_unit_test(test_design_errors),
-		cmocka_unit_test(test_design_sweep),
+		cmocka_unit_test(test_table4_analyse),    cmocka_unit_test(test_table4_design),
+		cmocka_unit_test(test_round_trip),        cmocka_unit_test(test_simulation),
+		cmocka_unit_test(test_pose_dead_centres), cmocka_unit_test(test_theta_k),
+		cmocka_unit_test(test_analyse_errors),    cmocka_unit_test(test_change_point),
+		cmocka_unit_test(test_design_errors),     cmocka_unit_test(test_design_sweep),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -50,8 +50,8 @@ static void test_live_matches_double(void **state)
 		worst = fmax(worst, e / m);
 		if (e > 3e-2 * m)
 			fail_msg("order %u As %g edge %g: live differs by %g of peak",
-			         wb_cheby2_order(f), wb_cheby2_atten_db(f), wb_cheby2_stopband_hz(f),
-			         e / m);
+			         wb_cheby2_order(f), wb_cheby2_atten_db(f),
+			         wb_cheby2_stopband_hz(f), e / m);
 		wb_live_free(l);
 		wb_sosfilt_free(s);
 		wb_cheby2_free(f);

@@ -58,8 +58,8 @@ static void check_number(const char *s)
 		if (r != -ERANGE)
 			fail_msg("\"%s\": %d, expected -ERANGE", s, r);
 	} else if (r != 0 || !same_bits(got, want)) {
-		fail_msg("\"%s\": r=%d got %.17g (%a), strtod %.17g (%a)", s, r,
-		         got, got, want, want);
+		fail_msg("\"%s\": r=%d got %.17g (%a), strtod %.17g (%a)", s, r, got, got, want,
+		         want);
 	}
 	checked++;
 }
@@ -91,22 +91,49 @@ static const char *rnd_sign(void)
 static bool printf_form(unsigned form, double x, char *buf, size_t size)
 {
 	switch (form) {
-	case 0: snprintf(buf, size, "%.17g", x); return true;
-	case 1: snprintf(buf, size, "%.16g", x); return true;
-	case 2: snprintf(buf, size, "%.15g", x); return true;
-	case 3: snprintf(buf, size, "%.6g", x); return true;
-	case 4: snprintf(buf, size, "%.10e", x); return true;
-	case 5: snprintf(buf, size, "%.3E", x); return true;
-	case 6: snprintf(buf, size, "%.7g", x); return true;
-	case 7: snprintf(buf, size, "%+.20g", x); return true;
-	case 8: snprintf(buf, size, "%.25e", x); return true;
+	case 0:
+		snprintf(buf, size, "%.17g", x);
+		return true;
+	case 1:
+		snprintf(buf, size, "%.16g", x);
+		return true;
+	case 2:
+		snprintf(buf, size, "%.15g", x);
+		return true;
+	case 3:
+		snprintf(buf, size, "%.6g", x);
+		return true;
+	case 4:
+		snprintf(buf, size, "%.10e", x);
+		return true;
+	case 5:
+		snprintf(buf, size, "%.3E", x);
+		return true;
+	case 6:
+		snprintf(buf, size, "%.7g", x);
+		return true;
+	case 7:
+		snprintf(buf, size, "%+.20g", x);
+		return true;
+	case 8:
+		snprintf(buf, size, "%.25e", x);
+		return true;
 	/* %f of a huge number is hundreds of digits: good for the slow
 	 * path, but keep it bounded. */
-	case 9: snprintf(buf, size, "%.1f", fabs(x) < 1e200 ? x : 1.5); return true;
-	case 10: snprintf(buf, size, "%.5f", fabs(x) < 1e200 ? x : 2.5); return true;
-	case 11: snprintf(buf, size, "%.12f", fabs(x) < 1e200 ? x : 3.5); return true;
-	case 12: snprintf(buf, size, "%#.0f", fabs(x) < 1e200 ? x : 4.5); return true;
-	default: return false;
+	case 9:
+		snprintf(buf, size, "%.1f", fabs(x) < 1e200 ? x : 1.5);
+		return true;
+	case 10:
+		snprintf(buf, size, "%.5f", fabs(x) < 1e200 ? x : 2.5);
+		return true;
+	case 11:
+		snprintf(buf, size, "%.12f", fabs(x) < 1e200 ? x : 3.5);
+		return true;
+	case 12:
+		snprintf(buf, size, "%#.0f", fabs(x) < 1e200 ? x : 4.5);
+		return true;
+	default:
+		return false;
 	}
 }
 
@@ -156,13 +183,16 @@ static void test_number_integers(void **state)
 	for (int k = -300; k <= 300; k++) {
 		snprintf(buf, sizeof(buf), "%" PRIu64, (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
 		check_number(buf);
-		snprintf(buf, sizeof(buf), "-%" PRIu64 ".0", (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
+		snprintf(buf, sizeof(buf), "-%" PRIu64 ".0",
+		         (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
 		check_number(buf);
 		snprintf(buf, sizeof(buf), "%" PRIu64, UINT64_MAX - 300 + (uint64_t)(k + 300));
 		check_number(buf);
-		snprintf(buf, sizeof(buf), "%" PRIu64 "e-22", (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
+		snprintf(buf, sizeof(buf), "%" PRIu64 "e-22",
+		         (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
 		check_number(buf);
-		snprintf(buf, sizeof(buf), "%" PRIu64 "e22", (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
+		snprintf(buf, sizeof(buf), "%" PRIu64 "e22",
+		         (UINT64_C(1) << 53) + (uint64_t)(int64_t)k);
 		check_number(buf);
 		snprintf(buf, sizeof(buf), "9999999999999999999%03d", k + 300);
 		check_number(buf);
@@ -186,19 +216,17 @@ static void test_number_points_and_exponents(void **state)
 		if (tu_next() & 1) {
 			static const char *const esign[] = { "", "+", "-" };
 			int ev = (int)tu_below(3) == 0 ? (int)tu_below(700) - 350
-			                                : (int)tu_below(60) - 30;
+			                               : (int)tu_below(60) - 30;
 			snprintf(e, sizeof(e), "%c%s%.*s%d", tu_next() & 1 ? 'e' : 'E',
-			         ev < 0 ? "-" : esign[tu_below(2)],
-			         (int)tu_below(3), "000", abs(ev));
+			         ev < 0 ? "-" : esign[tu_below(2)], (int)tu_below(3), "000",
+			         abs(ev));
 		}
 		switch (tu_below(3)) {
 		case 0: /* "5." */
-			snprintf(buf, sizeof(buf), "%s%s.%s", rnd_sign(),
-			         na ? a : "5", e);
+			snprintf(buf, sizeof(buf), "%s%s.%s", rnd_sign(), na ? a : "5", e);
 			break;
 		case 1: /* ".5" */
-			snprintf(buf, sizeof(buf), "%s.%s%s", rnd_sign(),
-			         nb ? b : "5", e);
+			snprintf(buf, sizeof(buf), "%s.%s%s", rnd_sign(), nb ? b : "5", e);
 			break;
 		default:
 			snprintf(buf, sizeof(buf), "%s%s.%s%s", rnd_sign(), a, b, e);
@@ -207,24 +235,62 @@ static void test_number_points_and_exponents(void **state)
 		check_number(buf);
 	}
 	static const char *const fixed[] = {
-		"0", "-0", "+0", "0.0", "-0.0", "0e0", "-0e-999999999999999999999",
-		"0e999999999999999999999", ".0", "0.", "00000.00000e5", "-.0e-0",
-		"1e22", "1e23", "9007199254740992e22", "9007199254740993e-22",
-		"1e-22", "1e-23", "4.9e-324", "5e-324", "2e-324", "3e-324",
-		"2.4703282292062327e-324", "2.4703282292062328e-324",
-		"2.2250738585072011e-308", "2.2250738585072012e-308",
-		"2.2250738585072014e-308", "1.7976931348623157e308",
-		"1.7976931348623158e308", "1.7976931348623159e308",
-		"1e-400", "-1e-400", "1e30", "1e37", "123e35", "9e21", "9e22",
-		"9e23", "0.1", "0.2", "0.3", "1.1", "2.5", "0.0005",
-		"0.30000000000000004", "3.0000000000000004e-1",
+		"0",
+		"-0",
+		"+0",
+		"0.0",
+		"-0.0",
+		"0e0",
+		"-0e-999999999999999999999",
+		"0e999999999999999999999",
+		".0",
+		"0.",
+		"00000.00000e5",
+		"-.0e-0",
+		"1e22",
+		"1e23",
+		"9007199254740992e22",
+		"9007199254740993e-22",
+		"1e-22",
+		"1e-23",
+		"4.9e-324",
+		"5e-324",
+		"2e-324",
+		"3e-324",
+		"2.4703282292062327e-324",
+		"2.4703282292062328e-324",
+		"2.2250738585072011e-308",
+		"2.2250738585072012e-308",
+		"2.2250738585072014e-308",
+		"1.7976931348623157e308",
+		"1.7976931348623158e308",
+		"1.7976931348623159e308",
+		"1e-400",
+		"-1e-400",
+		"1e30",
+		"1e37",
+		"123e35",
+		"9e21",
+		"9e22",
+		"9e23",
+		"0.1",
+		"0.2",
+		"0.3",
+		"1.1",
+		"2.5",
+		"0.0005",
+		"0.30000000000000004",
+		"3.0000000000000004e-1",
 		"0.000000000000000000000000000000000000000000001",
 		"1000000000000000000000000000000000000000000000000000",
 		"3.14159265358979323846264338327950288419716939937510582097494",
 		"1.00000000000000011102230246251565404236316680908203125",
 		"1.00000000000000011102230246251565404236316680908203124",
 		"1.00000000000000011102230246251565404236316680908203126",
-		"1e308", "1e309", "-1e309", "1e99999999999999999999",
+		"1e308",
+		"1e309",
+		"-1e309",
+		"1e99999999999999999999",
 	};
 	for (size_t i = 0; i < sizeof(fixed) / sizeof(fixed[0]); i++)
 		check_number(fixed[i]);
@@ -242,8 +308,8 @@ static void test_number_long_digit_strings(void **state)
 		int ev = (int)tu_below(80) - 40;
 		if (i % 7 == 0)
 			ev = (int)tu_below(680) - 340;
-		snprintf(buf, sizeof(buf), "%s%.*s.%se%d", rnd_sign(), (int)point,
-		         d, d + point, ev);
+		snprintf(buf, sizeof(buf), "%s%.*s.%se%d", rnd_sign(), (int)point, d, d + point,
+		         ev);
 		check_number(buf);
 	}
 }
@@ -316,19 +382,43 @@ static void test_number_rejects(void **state)
 		const char *s;
 		int r;
 	} cases[] = {
-		{ "", -EINVAL },       { "+", -EINVAL },     { "-", -EINVAL },
-		{ ".", -EINVAL },      { "-.", -EINVAL },    { "e5", -EINVAL },
-		{ "1e", -EINVAL },     { "1e+", -EINVAL },   { "1e-", -EINVAL },
-		{ "1.2.3", -EINVAL },  { "0x10", -EINVAL },  { "0X1p3", -EINVAL },
-		{ " 1", -EINVAL },     { "1 ", -EINVAL },    { "\t1", -EINVAL },
-		{ "--1", -EINVAL },    { "+-1", -EINVAL },   { "1e5.5", -EINVAL },
-		{ "1d5", -EINVAL },    { "1,5", -EINVAL },   { "abc", -EINVAL },
-		{ "1_000", -EINVAL },  { "infinit", -EINVAL }, { "nanx", -EINVAL },
-		{ "inf", -EDOM },      { "-inf", -EDOM },    { "+INF", -EDOM },
-		{ "Infinity", -EDOM }, { "-infinity", -EDOM }, { "nan", -EDOM },
-		{ "NaN", -EDOM },      { "-nan", -EDOM },    { "nan(123)", -EDOM },
-		{ "1e309", -ERANGE },  { "-1e400", -ERANGE },
-		{ "179769313486231580793728971405303415079934132710037826936173778980444968292764750946649017977587207096330286416692887910946555547851940402630657488671505820681908902000708383676273854845817711531764475730270069855571366959622842914819860834936475292719074168444365510704342711559699508093042880177904174497792", -ERANGE },
+		{ "", -EINVAL },
+		{ "+", -EINVAL },
+		{ "-", -EINVAL },
+		{ ".", -EINVAL },
+		{ "-.", -EINVAL },
+		{ "e5", -EINVAL },
+		{ "1e", -EINVAL },
+		{ "1e+", -EINVAL },
+		{ "1e-", -EINVAL },
+		{ "1.2.3", -EINVAL },
+		{ "0x10", -EINVAL },
+		{ "0X1p3", -EINVAL },
+		{ " 1", -EINVAL },
+		{ "1 ", -EINVAL },
+		{ "\t1", -EINVAL },
+		{ "--1", -EINVAL },
+		{ "+-1", -EINVAL },
+		{ "1e5.5", -EINVAL },
+		{ "1d5", -EINVAL },
+		{ "1,5", -EINVAL },
+		{ "abc", -EINVAL },
+		{ "1_000", -EINVAL },
+		{ "infinit", -EINVAL },
+		{ "nanx", -EINVAL },
+		{ "inf", -EDOM },
+		{ "-inf", -EDOM },
+		{ "+INF", -EDOM },
+		{ "Infinity", -EDOM },
+		{ "-infinity", -EDOM },
+		{ "nan", -EDOM },
+		{ "NaN", -EDOM },
+		{ "-nan", -EDOM },
+		{ "nan(123)", -EDOM },
+		{ "1e309", -ERANGE },
+		{ "-1e400", -ERANGE },
+		{ "179769313486231580793728971405303415079934132710037826936173778980444968292764750946649017977587207096330286416692887910946555547851940402630657488671505820681908902000708383676273854845817711531764475730270069855571366959622842914819860834936475292719074168444365510704342711559699508093042880177904174497792",
+		  -ERANGE },
 	};
 	(void)state;
 	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
@@ -399,12 +489,20 @@ static void test_format_double(void **state)
 		double x;
 		const char *s;
 	} known[] = {
-		{ 0.0, "0" }, { -0.0, "-0" }, { 0.1, "0.1" }, { 0.0005, "0.0005" },
-		{ 1e-05, "1e-05" }, { 100, "100" }, { -1.5, "-1.5" },
-		{ 1e21, "1e+21" }, { 0.30000000000000004, "0.30000000000000004" },
-		{ 5e-324, "5e-324" }, { DBL_MAX, "1.7976931348623157e+308" },
+		{ 0.0, "0" },
+		{ -0.0, "-0" },
+		{ 0.1, "0.1" },
+		{ 0.0005, "0.0005" },
+		{ 1e-05, "1e-05" },
+		{ 100, "100" },
+		{ -1.5, "-1.5" },
+		{ 1e21, "1e+21" },
+		{ 0.30000000000000004, "0.30000000000000004" },
+		{ 5e-324, "5e-324" },
+		{ DBL_MAX, "1.7976931348623157e+308" },
 		{ DBL_MIN, "2.2250738585072014e-308" },
-		{ 1.0 / 3, "0.3333333333333333" }, { 2.0 / 3, "0.6666666666666666" },
+		{ 1.0 / 3, "0.3333333333333333" },
+		{ 2.0 / 3, "0.6666666666666666" },
 		{ 9007199254740993.0, "9007199254740992" },
 	};
 	char buf[WB_NUMBER_MAX];
@@ -442,7 +540,10 @@ static void test_format_double(void **state)
 static void test_locale(void **state)
 {
 	static const char *const locales[] = {
-		"de_DE.UTF-8", "de_DE.utf8", "fr_FR.UTF-8", "nl_NL.UTF-8",
+		"de_DE.UTF-8",
+		"de_DE.utf8",
+		"fr_FR.UTF-8",
+		"nl_NL.UTF-8",
 	};
 	const char *got = NULL;
 	char buf[WB_NUMBER_MAX];

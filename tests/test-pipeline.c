@@ -56,8 +56,14 @@ static const char *golden_of(const char *name)
 }
 
 static const struct wb_run_params params = {
-	.wing = "Wing8235", .inner_mm = 0.5, .outer_mm = 0.8, .mass_g = 1.55, .freq_hz = 20,
-	.amplitude_deg = 45, .k = 1.282, .operator_name = "test",
+	.wing = "Wing8235",
+	.inner_mm = 0.5,
+	.outer_mm = 0.8,
+	.mass_g = 1.55,
+	.freq_hz = 20,
+	.amplitude_deg = 45,
+	.k = 1.282,
+	.operator_name = "test",
 };
 
 static wb_rig *golden_rig(void)
@@ -81,14 +87,32 @@ static wb_store *new_store(const char *name)
 /* The scalars of two results agree to the bit. */
 static void same_results(const struct wb_result *a, const struct wb_result *b)
 {
-	const double x[] = { a->mean_lift_n, a->peak_lift_n, a->min_lift_n, a->rep_sd_n, a->ci95_n,
-	                     a->mean_power_w, a->energy_per_cycle_j, a->lift_per_watt,
-	                     a->power_loading_g_per_w, a->peak_lift_ci95_n, a->lift_per_watt_ci95,
-	                     a->power_loading_ci95_g_per_w, a->stopband_hz };
-	const double y[] = { b->mean_lift_n, b->peak_lift_n, b->min_lift_n, b->rep_sd_n, b->ci95_n,
-	                     b->mean_power_w, b->energy_per_cycle_j, b->lift_per_watt,
-	                     b->power_loading_g_per_w, b->peak_lift_ci95_n, b->lift_per_watt_ci95,
-	                     b->power_loading_ci95_g_per_w, b->stopband_hz };
+	const double x[] = { a->mean_lift_n,
+		             a->peak_lift_n,
+		             a->min_lift_n,
+		             a->rep_sd_n,
+		             a->ci95_n,
+		             a->mean_power_w,
+		             a->energy_per_cycle_j,
+		             a->lift_per_watt,
+		             a->power_loading_g_per_w,
+		             a->peak_lift_ci95_n,
+		             a->lift_per_watt_ci95,
+		             a->power_loading_ci95_g_per_w,
+		             a->stopband_hz };
+	const double y[] = { b->mean_lift_n,
+		             b->peak_lift_n,
+		             b->min_lift_n,
+		             b->rep_sd_n,
+		             b->ci95_n,
+		             b->mean_power_w,
+		             b->energy_per_cycle_j,
+		             b->lift_per_watt,
+		             b->power_loading_g_per_w,
+		             b->peak_lift_ci95_n,
+		             b->lift_per_watt_ci95,
+		             b->power_loading_ci95_g_per_w,
+		             b->stopband_hz };
 	for (size_t i = 0; i < sizeof(x) / sizeof(x[0]); i++)
 		if (memcmp(&x[i], &y[i], sizeof(double)) != 0)
 			fail_msg("result %zu: %.17g != %.17g", i, x[i], y[i]);
@@ -149,15 +173,17 @@ static void test_analyse_import_replay(void **state)
 	same_results(&direct, &replayed);
 	for (size_t i = 0; i < 3; i++) {
 		assert_int_equal(replayed.rep[i].cycles, direct.rep[i].cycles);
-		assert_int_equal(replayed.rep[i].saturated_samples, direct.rep[i].saturated_samples);
+		assert_int_equal(replayed.rep[i].saturated_samples,
+		                 direct.rep[i].saturated_samples);
 	}
 	assert_string_equal(wb_stored_run_info(sr)->layout, "Wing8235");
 
 	/* Another filter, saved beside the default; the default one again is
 	 * marked so. */
 	struct wb_filter_settings fs;
-	struct wb_filter_override o = { .has_order = true, .order = 6, .has_cutoff_hz = true,
-	                                .cutoff_hz = 100 };
+	struct wb_filter_override o = {
+		.has_order = true, .order = 6, .has_cutoff_hz = true, .cutoff_hz = 100
+	};
 	int64_t aid1, aid2;
 	wb_pipeline_default_filter(wb_stored_run_pipeline(sr), &fs);
 	assert_int_equal(wb_filter_override_apply(&o, &fs, &fs, &e), 0);
@@ -166,7 +192,8 @@ static void test_analyse_import_replay(void **state)
 	assert_int_equal(wb_pipeline_run(wb_stored_run_pipeline(sr), &fs, &replayed, &e), 0);
 	assert_true(replayed.stopband_hz == 100);
 	assert_int_equal(wb_pipeline_save(wb_stored_run_pipeline(sr), s, run_id, &fs, &replayed,
-	                                  &aid1, &e), 0);
+	                                  &aid1, &e),
+	                 0);
 	assert_int_equal(wb_store_analysis_get(s, aid1, &rec, &e), 0);
 	assert_false(rec.settings.is_default);
 	assert_true(rec.settings.filter.cutoff_hz == 100);
@@ -175,7 +202,8 @@ static void test_analyse_import_replay(void **state)
 	wb_pipeline_default_filter(wb_stored_run_pipeline(sr), &fs);
 	assert_int_equal(wb_pipeline_run(wb_stored_run_pipeline(sr), &fs, &replayed, &e), 0);
 	assert_int_equal(wb_pipeline_save(wb_stored_run_pipeline(sr), s, run_id, &fs, &replayed,
-	                                  &aid2, &e), 0);
+	                                  &aid2, &e),
+	                 0);
 	assert_int_equal(wb_store_analysis_newest(s, run_id, true, &rec, &e), 0);
 	assert_int_equal(rec.id, aid2);
 	wb_store_analysis_record_clear(&rec);
@@ -275,7 +303,8 @@ static void test_import_failure(void **state)
 	f = fopen(path_of("bad.csv"), "w");
 	assert_non_null(f);
 	fputs("t_s,sg0,sg1,sg2,sg3,sg4,sg5,v_motor,v_shunt,trigger\n0,1,2,3,4,5,6,7,8,9\n"
-	      "0.0005,1,2,3,x,5,6,7,8,9\n", f);
+	      "0.0005,1,2,3,x,5,6,7,8,9\n",
+	      f);
 	fclose(f);
 	paths[2] = path_of("bad.csv");
 	assert_int_equal(wb_run_import(s, rig, paths, 3, &params, &run_id, &e), -EBADMSG);

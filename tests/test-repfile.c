@@ -100,7 +100,8 @@ static void test_other_rates(void **state)
 		double e = 0;
 		for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
 			for (size_t i = 200; i + 200 < t.n; i++)
-				e = fmax(e, fabs(t.ch[c][i] - sin(2 * M_PI * hz * (i / target) + ph + c)));
+				e = fmax(e, fabs(t.ch[c][i] -
+				                 sin(2 * M_PI * hz * (i / target) + ph + c)));
 		if (e > 1e-3)
 			fail_msg("%g Hz -> %g Hz, sine %g Hz: error %g", fr, target, hz, e);
 		wb_repfile_clear(&t);
@@ -277,10 +278,8 @@ static int teardown(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_csv_round_trip),
-		cmocka_unit_test(test_other_rates),
-		cmocka_unit_test(test_bad_csv),
-		cmocka_unit_test(test_trace_files),
+		cmocka_unit_test(test_csv_round_trip), cmocka_unit_test(test_other_rates),
+		cmocka_unit_test(test_bad_csv),        cmocka_unit_test(test_trace_files),
 		cmocka_unit_test(test_load_all),
 	};
 	tu_seed();

@@ -42,8 +42,8 @@ static wb_rig *parse(const char *text, wb_error *err)
 
 /* text must fail at line, on key ("" for none), with a message holding
  * needle. */
-static void expect_error_at(const char *text, size_t line, const char *key,
-                            const char *needle, const char *file, int lineno)
+static void expect_error_at(const char *text, size_t line, const char *key, const char *needle,
+                            const char *file, int lineno)
 {
 	wb_error err;
 	memset(&err, 0, sizeof(err));
@@ -55,9 +55,9 @@ static void expect_error_at(const char *text, size_t line, const char *key,
 		char buf[600];
 		wb_error_format(&err, buf, sizeof(buf));
 		print_error("%s:%d: input:\n%s\n-> %s (errno %d, line %zu, key \"%s\")\n"
-		            "expected line %zu, key \"%s\", message with \"%s\"\n", file,
-		            lineno, text, r ? "success" : buf, errno, err.line, err.field, line,
-		            key, needle);
+		            "expected line %zu, key \"%s\", message with \"%s\"\n",
+		            file, lineno, text, r ? "success" : buf, errno, err.line, err.field,
+		            line, key, needle);
 		wb_rig_free(r);
 		fail();
 	}
@@ -297,7 +297,8 @@ static const struct spec specs[] = {
 	{ "channels", "motor_voltage", K_UINT, 0, 255, 0, 0, "", NULL,
 	  "gauges = 10,11,12,13,14,15\n", 0 },
 	{ "channels", "shunt", K_UINT, 0, 255, 0, 0, "", NULL, "gauges = 10,11,12,13,14,15\n", 0 },
-	{ "channels", "trigger", K_UINT, 0, 255, 0, 0, "", NULL, "gauges = 10,11,12,13,14,15\n", 0 },
+	{ "channels", "trigger", K_UINT, 0, 255, 0, 0, "", NULL, "gauges = 10,11,12,13,14,15\n",
+	  0 },
 	{ "sensor", "calibration_index", K_UINT, 0, 63, 0, 0, "", NULL, NULL, 0 },
 	{ "sensor", "tool_dx_mm", K_DOUBLE, -1000, 1000, 0, 0, "mm", NULL, NULL, 0 },
 	{ "sensor", "tool_dy_mm", K_DOUBLE, -1000, 1000, 0, 0, "mm", NULL, NULL, 0 },
@@ -308,7 +309,8 @@ static const struct spec specs[] = {
 	{ "power", "shunt_ohm", K_DOUBLE, 0, 1e6, 1, 0, "ohm", NULL, NULL, 0 },
 	{ "power", "shunt_gain", K_DOUBLE, 0, 1e6, 1, 0, "", NULL, NULL, 0 },
 	{ "trigger", "threshold_v", K_DOUBLE, -100, 100, 0, 0, "V", NULL, NULL, 1 },
-	{ "trigger", "hysteresis_v", K_DOUBLE, 0, 100, 0, 0, "V", "[daq]\nrange_v = 100\n", NULL, 0 },
+	{ "trigger", "hysteresis_v", K_DOUBLE, 0, 100, 0, 0, "V", "[daq]\nrange_v = 100\n", NULL,
+	  0 },
 	{ "run", "tare_s", K_DOUBLE, 0, 60, 1, 0, "s", NULL, NULL, 0 },
 	{ "run", "settle_s", K_DOUBLE, 0, 600, 0, 0, "s", NULL, NULL, 0 },
 	{ "run", "measure_s", K_DOUBLE, 0, 3600, 1, 0, "s", NULL, NULL, 0 },
@@ -327,8 +329,7 @@ static const struct spec specs[] = {
 
 /* The file for spec s with value v, a random number of comment and blank
  * lines before the key; the key's line goes to *ret_line. */
-static void spec_file(const struct spec *s, const char *v, char *buf, size_t size,
-                      size_t *ret_line)
+static void spec_file(const struct spec *s, const char *v, char *buf, size_t size, size_t *ret_line)
 {
 	size_t o = 0, line = 1;
 	const char *p;
@@ -353,16 +354,38 @@ static void spec_file(const struct spec *s, const char *v, char *buf, size_t siz
 static double spec_value(const wb_rig *r, const struct spec *s)
 {
 	/* by name, without the library's table */
-#define F(sec, k) if (strcmp(s->section, #sec) == 0 && strcmp(s->name, #k) == 0) return (double)r->sec.k
-	F(daq, subdevice); F(daq, rate_hz); F(daq, oversample); F(daq, range_v);
-	F(channels, motor_voltage); F(channels, shunt); F(channels, trigger);
-	F(sensor, calibration_index); F(sensor, tool_dx_mm); F(sensor, tool_dy_mm);
-	F(sensor, tool_dz_mm); F(sensor, tool_rx_deg); F(sensor, tool_ry_deg);
-	F(sensor, tool_rz_deg); F(power, shunt_ohm); F(power, shunt_gain);
-	F(trigger, threshold_v); F(trigger, hysteresis_v); F(run, tare_s);
-	F(run, settle_s); F(run, measure_s); F(run, repetitions); F(filter, order);
-	F(filter, atten_db); F(filter, cutoff_mult); F(filter, cutoff_hz);
-	F(motor, drive_subdevice); F(motor, drive_channel); F(motor, volts_per_hz);
+#define F(sec, k) \
+	if (strcmp(s->section, #sec) == 0 && strcmp(s->name, #k) == 0) \
+	return (double)r->sec.k
+	F(daq, subdevice);
+	F(daq, rate_hz);
+	F(daq, oversample);
+	F(daq, range_v);
+	F(channels, motor_voltage);
+	F(channels, shunt);
+	F(channels, trigger);
+	F(sensor, calibration_index);
+	F(sensor, tool_dx_mm);
+	F(sensor, tool_dy_mm);
+	F(sensor, tool_dz_mm);
+	F(sensor, tool_rx_deg);
+	F(sensor, tool_ry_deg);
+	F(sensor, tool_rz_deg);
+	F(power, shunt_ohm);
+	F(power, shunt_gain);
+	F(trigger, threshold_v);
+	F(trigger, hysteresis_v);
+	F(run, tare_s);
+	F(run, settle_s);
+	F(run, measure_s);
+	F(run, repetitions);
+	F(filter, order);
+	F(filter, atten_db);
+	F(filter, cutoff_mult);
+	F(filter, cutoff_hz);
+	F(motor, drive_subdevice);
+	F(motor, drive_channel);
+	F(motor, volts_per_hz);
 	F(motor, max_v);
 #undef F
 	fail_msg("no field for %s.%s", s->section, s->name);
@@ -386,8 +409,8 @@ static void spec_accept(const struct spec *s, const char *v, double want)
 	wb_rig *r = expect_ok(text);
 	double got = spec_value(r, s);
 	if (!(got == want))
-		fail_msg("%s.%s = %s read as %.17g, expected %.17g", s->section, s->name, v,
-		         got, want);
+		fail_msg("%s.%s = %s read as %.17g, expected %.17g", s->section, s->name, v, got,
+		         want);
 	char key[64];
 	snprintf(key, sizeof(key), "%s.%s", s->section, s->name);
 	assert_int_equal(wb_rig_key_line(r, key), (long)line);
@@ -408,9 +431,12 @@ static void test_ranges(void **state)
 		snprintf(hi, sizeof(hi), "%.15g", s->hi);
 
 		if (s->kind == K_UINT) {
-			snprintf(range, sizeof(range), "expected a whole number from %s to %s, got", lo, hi);
-			static const char *const bad[] = { "-1", "1.0", "+1", "0x1", "", "1e2", "4x",
-			                                   "1 2", "nan", "99999999999999999999" };
+			snprintf(range, sizeof(range), "expected a whole number from %s to %s, got",
+			         lo, hi);
+			static const char *const bad[] = {
+				"-1",  "1.0", "+1",  "0x1", "",
+				"1e2", "4x",  "1 2", "nan", "99999999999999999999"
+			};
 			for (size_t j = 0; j < sizeof(bad) / sizeof(bad[0]); j++) {
 				snprintf(needle, sizeof(needle), "%s \"%s\"", range, bad[j]);
 				spec_reject(s, bad[j], needle);
@@ -442,15 +468,16 @@ static void test_ranges(void **state)
 			snprintf(range, sizeof(range), "%s %s and %s %s%s%s",
 			         s->lo_open ? "above" : "at least", lo,
 			         s->hi_open ? "below" : "at most", hi, sp, s->unit);
-		static const char *const bad[] = { "4x", "", "1e", "0x10", "1,5", "1.5.2", "+",
-		                                   ".", "e5", "1 5", "- 1", "1e5e5", "--1",
-		                                   "\"1\"" };
+		static const char *const bad[] = { "4x",    "",      "1e",  "0x10", "1,5",
+			                           "1.5.2", "+",     ".",   "e5",   "1 5",
+			                           "- 1",   "1e5e5", "--1", "\"1\"" };
 		for (size_t j = 0; j < sizeof(bad) / sizeof(bad[0]); j++) {
 			char q[32];
 			snprintf(q, sizeof(q), "%s", bad[j]);
 			if (strcmp(bad[j], "\"1\"") == 0)
 				snprintf(q, sizeof(q), "\\\"1\\\"");
-			snprintf(needle, sizeof(needle), "expected a number %s, got \"%s\"", range, q);
+			snprintf(needle, sizeof(needle), "expected a number %s, got \"%s\"", range,
+			         q);
 			spec_reject(s, bad[j], needle);
 			checked++;
 		}
@@ -575,9 +602,10 @@ static void test_other_values(void **state)
 		assert_int_equal(r->channels.gauges[i], 5 - i);
 	wb_rig_free(r);
 	static const char *const gauges[] = {
-		"0,1,2,3,4", "0,1,2,3,4,5,9", "", "0,1,2,3,4,", ",0,1,2,3,4", "0,1,2,3,4,x",
-		"0;1;2;3;4;5", "0,1,2,3,4,256", "0,1,2,3,4,-5", "0 1,2,3,4,5,9", "0,,1,2,3,4",
-		"0,1,2,3,4,5.0",
+		"0,1,2,3,4",     "0,1,2,3,4,5,9", "",
+		"0,1,2,3,4,",    ",0,1,2,3,4",    "0,1,2,3,4,x",
+		"0;1;2;3;4;5",   "0,1,2,3,4,256", "0,1,2,3,4,-5",
+		"0 1,2,3,4,5,9", "0,,1,2,3,4",    "0,1,2,3,4,5.0",
 	};
 	for (size_t i = 0; i < sizeof(gauges) / sizeof(gauges[0]); i++) {
 		char text[128];
@@ -625,8 +653,7 @@ static void test_structure(void **state)
 	expect_error("[run]\n   garbage  \r\n", 2, "", "got \"garbage  \"");
 	expect_error("[run]\n= 3\n", 2, "", "expected a key before '='");
 	/* the first error is the one reported */
-	expect_error("[run]\ntare_s = -1\n[bogus]\nsettle_s = x\n", 2, "run.tare_s",
-	             "above 0 s");
+	expect_error("[run]\ntare_s = -1\n[bogus]\nsettle_s = x\n", 2, "run.tare_s", "above 0 s");
 	expect_error("[run]\ngarbage\ntare_s = -1\n", 2, "", "garbage");
 	expect_error("[bogus]\n[run]\ngarbage\n", 1, "", "unknown section");
 	/* a NUL byte, a line too long */
@@ -659,8 +686,7 @@ static void test_comments_and_syntax(void **state)
 	              "[run] ; the run\n");
 	expect_defaults(r);
 	wb_rig_free(r);
-	expect_error("[run]\nrepetitions = 7;x\n", 2, "run.repetitions",
-	             "got \"7;x\"");
+	expect_error("[run]\nrepetitions = 7;x\n", 2, "run.repetitions", "got \"7;x\"");
 	expect_error("[run]\ntare_s = 1 # not a comment\n", 2, "run.tare_s",
 	             "got \"1 # not a comment\"");
 	r = expect_ok("[run] # a comment\n"
@@ -718,8 +744,8 @@ static void test_channel_clash(void **state)
 				continue;
 			unsigned ch = 6 + (unsigned)j;
 			snprintf(text, sizeof(text), "[channels]\n%s = %u\n", names[i], ch);
-			snprintf(needle, sizeof(needle), "channel %u is also channels.%s (its default)",
-			         ch, names[j]);
+			snprintf(needle, sizeof(needle),
+			         "channel %u is also channels.%s (its default)", ch, names[j]);
 			char key[64];
 			snprintf(key, sizeof(key), "channels.%s", names[i]);
 			expect_error(text, 2, key, needle);
@@ -728,17 +754,17 @@ static void test_channel_clash(void **state)
 	/* reported at the later line, naming the earlier */
 	expect_error("[channels]\ntrigger = 20\n\nshunt = 20\n", 4, "channels.shunt",
 	             "channel 20 is also channels.trigger (line 2)");
-	expect_error("[channels]\ntrigger = 3\ngauges = 9,10,11,12,3,13\n", 3,
-	             "channels.gauges", "channel 3 (SG4) is also channels.trigger (line 2)");
-	expect_error("[channels]\ngauges = 9,10,11,12,3,13\ntrigger = 12\n", 3,
-	             "channels.trigger", "channel 12 is also SG3 of channels.gauges (line 2)");
+	expect_error("[channels]\ntrigger = 3\ngauges = 9,10,11,12,3,13\n", 3, "channels.gauges",
+	             "channel 3 (SG4) is also channels.trigger (line 2)");
+	expect_error("[channels]\ngauges = 9,10,11,12,3,13\ntrigger = 12\n", 3, "channels.trigger",
+	             "channel 12 is also SG3 of channels.gauges (line 2)");
 	/* moving gauges onto a default channel */
 	expect_error("[channels]\ngauges = 0,1,2,3,4,7\n", 2, "channels.gauges",
 	             "channel 7 (SG5) is also channels.shunt (its default)");
 	/* the first clash met in the file */
 	expect_error("[channels]\nshunt = 30\ntrigger = 31\nmotor_voltage = 31\n"
-	             "gauges = 30,1,2,3,4,5\n", 4, "channels.motor_voltage",
-	             "also channels.trigger (line 3)");
+	             "gauges = 30,1,2,3,4,5\n",
+	             4, "channels.motor_voltage", "also channels.trigger (line 3)");
 
 	/* a permutation is fine */
 	wb_rig *r = expect_ok("[channels]\ngauges = 8,7,6,5,4,3\nmotor_voltage = 2\n"
@@ -965,7 +991,8 @@ static void test_files(void **state)
 	snprintf(err.message, sizeof(err.message), "unknown section [x]");
 	wb_error_format(&err, buf, sizeof(buf));
 	assert_string_equal(buf, "rig.ini:3: unknown section [x]");
-	assert_int_equal(wb_error_format(&err, buf, 8), (int)strlen("rig.ini:3: unknown section [x]"));
+	assert_int_equal(wb_error_format(&err, buf, 8),
+	                 (int)strlen("rig.ini:3: unknown section [x]"));
 	assert_string_equal(buf, "rig.ini");
 
 	/* long values are cut in messages */
@@ -1082,8 +1109,8 @@ static void test_round_trip(void **state)
 			want->channels.motor_voltage = ch[6];
 			want->channels.shunt = ch[7];
 			want->channels.trigger = ch[8];
-			snprintf(v, sizeof(v), "%u,%s%u,%u, %u,%u ,%u", ch[0], tu_int(0, 1) ? " " : "",
-			         ch[1], ch[2], ch[3], ch[4], ch[5]);
+			snprintf(v, sizeof(v), "%u,%s%u,%u, %u,%u ,%u", ch[0],
+			         tu_int(0, 1) ? " " : "", ch[1], ch[2], ch[3], ch[4], ch[5]);
 			key_line(sec[1], &ns[1], "gauges", v);
 			snprintf(v, sizeof(v), "%u", ch[6]);
 			key_line(sec[1], &ns[1], "motor_voltage", v);
@@ -1096,7 +1123,8 @@ static void test_round_trip(void **state)
 		/* [sensor] */
 		if (MAYBE) {
 			if (tu_int(0, 3)) {
-				snprintf(v, sizeof(v), "%sFT%u.cal", tu_int(0, 1) ? "/abs/" : "", tu_int(0, 99999));
+				snprintf(v, sizeof(v), "%sFT%u.cal", tu_int(0, 1) ? "/abs/" : "",
+				         tu_int(0, 99999));
 				want->sensor.calibration = strdup(v);
 				want->sensor.calibration_path = strdup(v);
 			} else {
@@ -1111,11 +1139,13 @@ static void test_round_trip(void **state)
 		}
 		if (MAYBE) {
 			want->sensor.lift_axis = (enum wb_rig_axis)tu_int(0, 5);
-			key_line(sec[2], &ns[2], "lift_axis", wb_rig_axis_name(want->sensor.lift_axis));
+			key_line(sec[2], &ns[2], "lift_axis",
+			         wb_rig_axis_name(want->sensor.lift_axis));
 		}
 		if (MAYBE) {
 			want->sensor.lift_sign = tu_int(0, 1) ? 1 : -1;
-			key_line(sec[2], &ns[2], "lift_sign", want->sensor.lift_sign > 0 ? "1" : "-1");
+			key_line(sec[2], &ns[2], "lift_sign",
+			         want->sensor.lift_sign > 0 ? "1" : "-1");
 		}
 		struct {
 			const char *name;
@@ -1237,8 +1267,8 @@ static void test_round_trip(void **state)
 
 		/* The file: sections in random order (empty ones sometimes left
 		 * out), keys shuffled, comments and blank lines between. */
-		static const char *const names[8] = { "daq", "channels", "sensor", "power",
-		                                      "trigger", "run", "filter", "motor" };
+		static const char *const names[8] = { "daq",     "channels", "sensor", "power",
+			                              "trigger", "run",      "filter", "motor" };
 		unsigned order[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
 		for (unsigned i = 8; i > 1; i--) {
 			unsigned j = tu_int(0, i - 1), t = order[i - 1];
@@ -1263,7 +1293,8 @@ static void test_round_trip(void **state)
 				if (tu_int(0, 5) == 0)
 					len += (size_t)snprintf(text + len, cap - len, "%s%s",
 					                        tu_int(0, 1) ? "# note" : "", eol);
-				len += (size_t)snprintf(text + len, cap - len, "%s%s", sec[s][k].line, eol);
+				len += (size_t)snprintf(text + len, cap - len, "%s%s",
+				                        sec[s][k].line, eol);
 			}
 		}
 		if (tu_int(0, 4) == 0 && len >= strlen(eol))
@@ -1289,7 +1320,8 @@ static void test_round_trip(void **state)
 		assert_memory_equal(&got->channels, &want->channels, sizeof(got->channels));
 		if (want->sensor.calibration) {
 			assert_string_equal(got->sensor.calibration, want->sensor.calibration);
-			assert_string_equal(got->sensor.calibration_path, want->sensor.calibration_path);
+			assert_string_equal(got->sensor.calibration_path,
+			                    want->sensor.calibration_path);
 		} else {
 			assert_null(got->sensor.calibration);
 			assert_null(got->sensor.calibration_path);
@@ -1299,7 +1331,8 @@ static void test_round_trip(void **state)
 		assert_int_equal(got->sensor.lift_sign, want->sensor.lift_sign);
 		for (int i = 0; i < 6; i++) {
 			const double *g = (const double *)((const char *)got +
-			                                   ((const char *)tool[i].field - (const char *)want));
+			                                   ((const char *)tool[i].field -
+			                                    (const char *)want));
 			assert_memory_equal(g, tool[i].field, sizeof(double));
 		}
 		assert_memory_equal(&got->power, &want->power, sizeof(got->power));
@@ -1310,11 +1343,14 @@ static void test_round_trip(void **state)
 		assert_int_equal(got->run.repetitions, want->run.repetitions);
 		assert_int_equal(got->filter.order, want->filter.order);
 		assert_memory_equal(&got->filter.atten_db, &want->filter.atten_db, sizeof(double));
-		assert_memory_equal(&got->filter.cutoff_mult, &want->filter.cutoff_mult, sizeof(double));
-		assert_memory_equal(&got->filter.cutoff_hz, &want->filter.cutoff_hz, sizeof(double));
+		assert_memory_equal(&got->filter.cutoff_mult, &want->filter.cutoff_mult,
+		                    sizeof(double));
+		assert_memory_equal(&got->filter.cutoff_hz, &want->filter.cutoff_hz,
+		                    sizeof(double));
 		assert_int_equal(got->motor.drive_subdevice, want->motor.drive_subdevice);
 		assert_int_equal(got->motor.drive_channel, want->motor.drive_channel);
-		assert_memory_equal(&got->motor.volts_per_hz, &want->motor.volts_per_hz, sizeof(double));
+		assert_memory_equal(&got->motor.volts_per_hz, &want->motor.volts_per_hz,
+		                    sizeof(double));
 		assert_memory_equal(&got->motor.max_v, &want->motor.max_v, sizeof(double));
 
 		/* Mutated: never a crash, and an error names a line of the file. */
@@ -1343,16 +1379,11 @@ static void test_round_trip(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_golden),
-		cmocka_unit_test(test_defaults),
-		cmocka_unit_test(test_ranges),
-		cmocka_unit_test(test_other_values),
-		cmocka_unit_test(test_structure),
-		cmocka_unit_test(test_comments_and_syntax),
-		cmocka_unit_test(test_channel_clash),
-		cmocka_unit_test(test_cross_checks),
-		cmocka_unit_test(test_paths),
-		cmocka_unit_test(test_files),
+		cmocka_unit_test(test_golden),        cmocka_unit_test(test_defaults),
+		cmocka_unit_test(test_ranges),        cmocka_unit_test(test_other_values),
+		cmocka_unit_test(test_structure),     cmocka_unit_test(test_comments_and_syntax),
+		cmocka_unit_test(test_channel_clash), cmocka_unit_test(test_cross_checks),
+		cmocka_unit_test(test_paths),         cmocka_unit_test(test_files),
 		cmocka_unit_test(test_round_trip),
 	};
 	tu_seed();

@@ -25,8 +25,7 @@
 #include "sha256.h"
 #include "testutil.h"
 
-static void assert_digest_hex(const uint8_t d[WB_SHA256_DIGEST_SIZE],
-                              const char *expected)
+static void assert_digest_hex(const uint8_t d[WB_SHA256_DIGEST_SIZE], const char *expected)
 {
 	char hex[WB_SHA256_HEX_SIZE];
 
@@ -47,14 +46,13 @@ static void check_oneshot(const void *msg, size_t len, const char *expected)
 static void test_fips_vectors(void **state)
 {
 	(void)state;
-	check_oneshot("abc", 3,
-	              "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+	check_oneshot("abc", 3, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 	const char *m448 = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
 	assert_int_equal(strlen(m448) * 8, 448);
 	check_oneshot(m448, strlen(m448),
 	              "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
 	const char *m896 = "abcdefghbcdefghicdefghijdefghijkefghijklfghijklmghijklmn"
-	                   "hijklmnoijklmnopjklmnopqklmnopqrlmnopqrsmnopqrstnopqrstu";
+			   "hijklmnoijklmnopjklmnopqklmnopqrlmnopqrsmnopqrstnopqrstu";
 	assert_int_equal(strlen(m896) * 8, 896);
 	check_oneshot(m896, strlen(m896),
 	              "cf5b16a778af8380036ce59e7b0492370b249b11e8f07a51afac45037afee9d1");
@@ -84,8 +82,7 @@ static void test_empty(void **state)
 static void test_million_a(void **state)
 {
 	(void)state;
-	const char *expected =
-		"cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0";
+	const char *expected = "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0";
 	size_t n = 1000000;
 	char *a = malloc(n);
 	uint8_t d[WB_SHA256_DIGEST_SIZE];
@@ -174,8 +171,8 @@ static void test_random_splits(void **state)
 		}
 		wb_sha256_final(h, got);
 		if (memcmp(want, got, sizeof(want)) != 0)
-			fail_msg("length %zu, trial %u: incremental differs from one-shot",
-			         n, trial);
+			fail_msg("length %zu, trial %u: incremental differs from one-shot", n,
+			         trial);
 
 		/* reset() forgets a half-fed message */
 		wb_sha256_update(h, msg, n / 2);
@@ -219,10 +216,8 @@ static void test_hex(void **state)
 	(void)state;
 	uint8_t d[WB_SHA256_DIGEST_SIZE], back[WB_SHA256_DIGEST_SIZE];
 	char hex[WB_SHA256_HEX_SIZE];
-	const char *abc =
-		"ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
-	const char *abc_upper =
-		"BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF61F20015AD";
+	const char *abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+	const char *abc_upper = "BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF61F20015AD";
 
 	wb_sha256_digest("abc", 3, d);
 	wb_sha256_to_hex(d, hex);
@@ -280,8 +275,7 @@ static void test_file(void **state)
 	char dir[] = "/tmp/wb-test-sha256-XXXXXX";
 	char path[64];
 	/* around the 64 KiB chunk of the file helper */
-	static const size_t sizes[] = { 0, 1, 63, 64, 65535, 65536, 65537,
-	                                3 * 65536 + 17 };
+	static const size_t sizes[] = { 0, 1, 63, 64, 65535, 65536, 65537, 3 * 65536 + 17 };
 
 	assert_non_null(mkdtemp(dir));
 	snprintf(path, sizeof(path), "%s/data", dir);
@@ -324,14 +318,10 @@ static void test_file(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_fips_vectors),
-		cmocka_unit_test(test_empty),
-		cmocka_unit_test(test_million_a),
-		cmocka_unit_test(test_padding_boundaries),
-		cmocka_unit_test(test_random_splits),
-		cmocka_unit_test(test_implementations_agree),
-		cmocka_unit_test(test_hex),
-		cmocka_unit_test(test_file),
+		cmocka_unit_test(test_fips_vectors),  cmocka_unit_test(test_empty),
+		cmocka_unit_test(test_million_a),     cmocka_unit_test(test_padding_boundaries),
+		cmocka_unit_test(test_random_splits), cmocka_unit_test(test_implementations_agree),
+		cmocka_unit_test(test_hex),           cmocka_unit_test(test_file),
 	};
 
 	tu_seed();

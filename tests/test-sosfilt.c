@@ -49,12 +49,16 @@ static double max_diff(const double *a, const double *b, size_t n)
  * long double: an independent evaluation of the same sections. */
 static void direct_form(const wb_cheby2 *f, const double *x, double *y, size_t n)
 {
-	long double b[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 1 }, a[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 1 };
+	long double b[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 1 },
+						   a[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 1 };
 	unsigned len = 1;
 	const double *sos = wb_cheby2_sos(f);
 
 	for (unsigned s = 0; s < wb_cheby2_sections(f); s++) {
-		long double nb[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 0 }, na[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 0 };
+		long double nb[2 * WB_CHEBY2_MAX_SECTIONS + 1] = { 0 },
+							    na[2 * WB_CHEBY2_MAX_SECTIONS + 1] = {
+								    0
+							    };
 		for (unsigned i = 0; i < len; i++)
 			for (unsigned k = 0; k < 3; k++) {
 				nb[i + k] += b[i] * (long double)sos[6 * s + k];
@@ -67,7 +71,8 @@ static void direct_form(const wb_cheby2 *f, const double *x, double *y, size_t n
 	for (size_t i = 0; i < n; i++) {
 		long double acc = 0;
 		for (unsigned k = 0; k < len && k <= i; k++)
-			acc += b[k] * (long double)x[i - k] - (k ? a[k] * (long double)y[i - k] : 0);
+			acc += b[k] * (long double)x[i - k] -
+			       (k ? a[k] * (long double)y[i - k] : 0);
 		y[i] = (double)acc;
 	}
 }
@@ -145,7 +150,8 @@ static void test_causal_steady_state(void **state)
 		double level = tu_uniform(-5, 5);
 		wb_sosfilt_reset_steady(s, level);
 		for (int i = 0; i < 200; i++)
-			assert_true(fabs(wb_sosfilt_step(s, level) - level) <= 1e-9 * (1 + fabs(level)));
+			assert_true(fabs(wb_sosfilt_step(s, level) - level) <=
+			            1e-9 * (1 + fabs(level)));
 		wb_sosfilt_free(s);
 		wb_cheby2_free(f);
 	}

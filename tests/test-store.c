@@ -236,8 +236,7 @@ static void hex_of(const char *text, char hex[WB_SHA256_HEX_SIZE])
 	wb_sha256_to_hex(d, hex);
 }
 
-static const char cal_text[] =
-	"<?xml version=\"1.0\"?>\n<FTSensor Serial=\"FT90017\"/>\n";
+static const char cal_text[] = "<?xml version=\"1.0\"?>\n<FTSensor Serial=\"FT90017\"/>\n";
 static const char rig_text[] = "[daq]\nrate_hz = 2000\n";
 
 /* The wing, calibration and rig every run of these tests uses. */
@@ -350,8 +349,8 @@ static struct wb_result result_of(double mean_lift_n, double ci95_n)
 
 /* Adds res with nreps mean lifts, res's mean + 0.001 i; not default:
  * settings with a cut-off of 100 Hz. */
-static int64_t add_analysis(wb_store *s, int64_t run, bool is_default,
-                            const struct wb_result *res, unsigned nreps)
+static int64_t add_analysis(wb_store *s, int64_t run, bool is_default, const struct wb_result *res,
+                            unsigned nreps)
 {
 	struct wb_store_analysis a = default_settings;
 	struct wb_result in = *res;
@@ -390,7 +389,8 @@ static int group_setup(void **state)
 	tu_seed();
 	poison(&e);
 	if (wb_store_schema_version() == 0) {
-		fprintf(stderr, "# this build has no migrations built in: lib/meson.build must "
+		fprintf(stderr,
+		        "# this build has no migrations built in: lib/meson.build must "
 		        "generate store-migrations.h from schemas/*.sql (schemas/README.md)\n");
 		return -1;
 	}
@@ -570,10 +570,12 @@ static void test_schema_files(void **state)
 			assert_int_equal(rc, SQLITE_OK);
 			free(text);
 		}
-		assert_int_equal(sqlite3_exec(db, "PRAGMA foreign_key_check; "
+		assert_int_equal(sqlite3_exec(db,
+		                              "PRAGMA foreign_key_check; "
 		                              "SELECT * FROM run_result; "
 		                              "SELECT * FROM run_default_analysis",
-		                              NULL, NULL, NULL), SQLITE_OK);
+		                              NULL, NULL, NULL),
+		                 SQLITE_OK);
 		sqlite3_close(db);
 	}
 	for (size_t i = 0; i < nfiles; i++)
@@ -617,8 +619,8 @@ static void test_migrations(void **state)
 	/* A version-1 database with data. */
 	s = wb_store_open_with(path, WB_STORE_CREATE, list, 1, &e);
 	assert_non_null(s);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &wing,
-	                                          &e), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &wing, &e),
+	                 0);
 	wb_store_close(s);
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), 1);
 
@@ -632,15 +634,16 @@ static void test_migrations(void **state)
 	check_open_fail(s, EINVAL, path, "002-bad.sql");
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), 1);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM sqlite_master WHERE name = "
-	                         "'half_done'"), 0);
+	                               "'half_done'"),
+	                 0);
 
 	/* Opened by a build with versions 2 and 3: both applied, in order. */
 	s = wb_store_open_with(path, 0, list, 3, &e);
 	if (!s)
 		fprintf(stderr, "# %s\n", line_of(&e));
 	assert_non_null(s);
-	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &id,
-	                                          NULL), 0);
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 0.8, (double)NAN, &id, NULL),
+	                 0);
 	assert_int_equal(id, wing);
 	wb_store_close(s);
 	assert_int_equal(raw_int(path, "PRAGMA user_version"), 3);
@@ -675,8 +678,10 @@ static void test_newer_refused(void **state)
 	s = wb_store_open(path, 0, &e);
 	got = e;
 	check_open_fail(s, EPROTONOSUPPORT, path, NULL);
-	snprintf(message, sizeof(message), "database version %u is newer than this "
-	         "wingbench (%u): upgrade wingbench", v + 1, v);
+	snprintf(message, sizeof(message),
+	         "database version %u is newer than this "
+	         "wingbench (%u): upgrade wingbench",
+	         v + 1, v);
 	snprintf(expect, sizeof(expect), "%s: %s", path, message);
 	/* The path in the file, the rest in the message: the line as before. */
 	assert_string_equal(line_of(&got), expect);
@@ -785,7 +790,8 @@ static void test_trace_dir(void **state)
 			assert_int_equal(wb_store_rep_trace_path(s, 42, 3, &rel, &abs, &e), 0);
 			assert_true(is_poisoned(&e));
 			assert_string_equal(rel, "run-000042/rep-03.wbt");
-			snprintf(expect, sizeof(expect), "%s/a.traces/run-000042/rep-03.wbt", tmpdir);
+			snprintf(expect, sizeof(expect), "%s/a.traces/run-000042/rep-03.wbt",
+			         tmpdir);
 			assert_string_equal(abs, expect);
 			snprintf(expect, sizeof(expect), "%s/a.traces/run-000042", tmpdir);
 			assert_true(is_dir(expect));
@@ -810,14 +816,14 @@ static void test_layout_parse(void **state)
 		unsigned alpha, beta;
 	} good[] = {
 		{ "Wing8235", 82, 35 }, { "Wing5424", 54, 24 }, { "Wing3535", 35, 35 },
-		{ "Wing8638", 86, 38 }, { "Wing0535", 5, 35 }, { "Wing0101", 1, 1 },
+		{ "Wing8638", 86, 38 }, { "Wing0535", 5, 35 },  { "Wing0101", 1, 1 },
 		{ "Wing8989", 89, 89 }, { "Wing00", 0, 0 },
 	};
 	static const char *const bad[] = {
-		"Wing82", "Wing8", "Wing823", "Wing82355", "wing8235", "WING8235", "Wing9935",
-		"Wing8290", "Wing9000", "Wing8200", "Wing0035", "Wing0000", "Wing", "",
-		" Wing8235", "Wing8235 ", "Wing82a5", "Wing+8235", "Wing-1", "Wing0", "Wing000",
-		"Wing８２３５",
+		"Wing82",   "Wing8",    "Wing823",   "Wing82355",    "wing8235", "WING8235",
+		"Wing9935", "Wing8290", "Wing9000",  "Wing8200",     "Wing0035", "Wing0000",
+		"Wing",     "",         " Wing8235", "Wing8235 ",    "Wing82a5", "Wing+8235",
+		"Wing-1",   "Wing0",    "Wing000",   "Wing８２３５",
 	};
 	unsigned a, b;
 
@@ -887,7 +893,8 @@ static void test_parts(void **state)
 	/* Not a crank-rocker: the linkage's own error (EINVAL or EDOM), bad input. */
 	check_fail(r, -r, "mechanism: ");
 	assert_int_equal(keep, 12345);
-	check_fail(wb_store_mechanism_get(s, 999, &mech, &e), ENOENT, "mechanism 999: no such mechanism");
+	check_fail(wb_store_mechanism_get(s, 999, &mech, &e), ENOENT,
+	           "mechanism 999: no such mechanism");
 
 	/* Calibrations: keyed by the file's SHA-256; the matrix bit for bit. */
 	for (int i = 0; i < 36; i++)
@@ -908,8 +915,10 @@ static void test_parts(void **state)
 	           "matrix element [2][3]");
 	cal.matrix[2][3] = 0;
 	cal.serial = "";
-	check_fail(wb_store_calibration_get_or_add(s, &cal, &keep, &e), EINVAL, "must not be empty");
-	check_fail(wb_store_calibration_get(s, 999, &back, &e), ENOENT, "calibration 999: no such calibration");
+	check_fail(wb_store_calibration_get_or_add(s, &cal, &keep, &e), EINVAL,
+	           "must not be empty");
+	check_fail(wb_store_calibration_get(s, 999, &back, &e), ENOENT,
+	           "calibration 999: no such calibration");
 
 	/* Rigs: keyed by their contents' SHA-256. */
 	assert_int_equal(wb_store_rig_get_or_add(s, rig_text, &r1, &e), 0);
@@ -924,7 +933,8 @@ static void test_parts(void **state)
 	char hex2[WB_SHA256_HEX_SIZE];
 	hex_of(rig_text, hex2);
 	assert_string_equal(hex, hex2);
-	check_fail(wb_store_rig_get(s, 999, &text, NULL, &e), ENOENT, "rig configuration 999: no such rig configuration");
+	check_fail(wb_store_rig_get(s, 999, &text, NULL, &e), ENOENT,
+	           "rig configuration 999: no such rig configuration");
 	check_fail(wb_store_rig_get_or_add(s, NULL, &keep, &e), EINVAL, "rig: no contents");
 	wb_store_close(s);
 }
@@ -1016,7 +1026,8 @@ static void test_runs(void **state)
 	           "is running: it cannot become queued");
 	check_fail(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, NULL, &e), EINVAL,
 	           "needs a reason");
-	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, "stop pressed", &e), 0);
+	assert_int_equal(wb_store_run_set_state(s, id, WB_STORE_RUN_ABORTED, "stop pressed", &e),
+	                 0);
 	check_fail(wb_store_run_set_state(s, id, WB_STORE_RUN_RUNNING, NULL, &e), EPERM,
 	           "is aborted");
 	check_fail(wb_store_run_set_state(s, 999, WB_STORE_RUN_RUNNING, NULL, &e), ENOENT,
@@ -1032,7 +1043,8 @@ static void test_runs(void **state)
 
 	/* Listing with filters. */
 	assert_int_equal(wb_store_wing_get_or_add(s, "Wing6535", 0.5, 1.0, (double)NAN, &wing2,
-	                                          NULL), 0);
+	                                          NULL),
+	                 0);
 	run = run_template(b.wing, &b, 20 * (1 + 5e-7));
 	id2 = add_run(s, &run);
 	run = run_template(wing2, &b, 12);
@@ -1075,8 +1087,10 @@ static void test_runs(void **state)
 	/* State names. */
 	enum wb_store_run_state st;
 	for (unsigned i = 0; i < WB_STORE_RUN_STATE_MAX; i++) {
-		assert_int_equal(wb_store_run_state_from_name(
-			wb_store_run_state_name((enum wb_store_run_state)i), &st), 0);
+		assert_int_equal(wb_store_run_state_from_name(wb_store_run_state_name(
+								      (enum wb_store_run_state)i),
+		                                              &st),
+		                 0);
 		assert_int_equal(st, i);
 	}
 	assert_int_equal(wb_store_run_state_from_name("finished", &st), -EINVAL);
@@ -1143,8 +1157,8 @@ static void test_reps(void **state)
 	check_fail(wb_store_rep_add(s, empty, &rep, &e), EEXIST, "UNIQUE");
 	free(rel);
 	static const char *const bad_paths[] = {
-		"", "/abs/rep.wbt", "../rep.wbt", "run/../rep.wbt", "./rep.wbt", "run//rep.wbt",
-		"run/", "run/.", NULL,
+		"",     "/abs/rep.wbt", "../rep.wbt", "run/../rep.wbt", "./rep.wbt", "run//rep.wbt",
+		"run/", "run/.",        NULL,
 	};
 	for (size_t i = 0; i < sizeof(bad_paths) / sizeof(bad_paths[0]); i++) {
 		rep.trace_path = bad_paths[i];
@@ -1185,7 +1199,7 @@ static void test_analyses(void **state)
 	struct basics b = add_basics(s);
 	struct wb_store_run run = run_template(b.wing, &b, 20);
 	struct wb_result r1 = result_of(0.25, 0.01), r2 = result_of(0.26, (double)NAN),
-	                 r3 = result_of(0.30, 0.02);
+			 r3 = result_of(0.30, 0.02);
 	struct wb_store_analysis_record rec;
 	struct wb_store_analysis a = default_settings;
 	double means[3] = { 0.24, 0.25, 0.26 };
@@ -1195,7 +1209,8 @@ static void test_analyses(void **state)
 	id = add_run(s, &run);
 	add_reps(s, id, 3);
 	check_fail(wb_store_analysis_newest(s, id, false, &rec, &e), ENOENT, "has no analysis");
-	check_fail(wb_store_analysis_newest(s, 999, false, &rec, &e), ENOENT, "run 999: no such run");
+	check_fail(wb_store_analysis_newest(s, 999, false, &rec, &e), ENOENT,
+	           "run 999: no such run");
 
 	a1 = add_analysis(s, id, true, &r1, 3);
 	a2 = add_analysis(s, id, true, &r2, 3);
@@ -1241,7 +1256,8 @@ static void test_analyses(void **state)
 	assert_true(is_poisoned(&e));
 	assert_true(rec.result.mean_lift_n == 0.25 && rec.result.ci95_n == 0.01);
 	wb_store_analysis_record_clear(&rec);
-	check_fail(wb_store_analysis_get(s, 999, &rec, &e), ENOENT, "analysis 999: no such analysis");
+	check_fail(wb_store_analysis_get(s, 999, &rec, &e), ENOENT,
+	           "analysis 999: no such analysis");
 
 	/* The views agree. */
 	snprintf(sql, sizeof(sql), "SELECT id FROM run_default_analysis WHERE run_id = %" PRId64,
@@ -1287,7 +1303,8 @@ static void test_analyses(void **state)
 	           "0 cycles of 100 samples");
 	bad = in;
 	bad.stopband_hz = 0;
-	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL, "stop-band edge 0 Hz");
+	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL,
+	           "stop-band edge 0 Hz");
 	bad = in;
 	bad.rep_mean_lift_n = NULL;
 	check_fail(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), EINVAL,
@@ -1298,12 +1315,13 @@ static void test_analyses(void **state)
 	check_fail(wb_store_analysis_add(s, id, &a, &in, &keep, &e), EINVAL,
 	           "mean lift of repetition 2");
 	means[1] = 0.25;
-	check_fail(wb_store_analysis_add(s, 999, &a, &in, &keep, &e), ENOENT, "run 999: no such run");
+	check_fail(wb_store_analysis_add(s, 999, &a, &in, &keep, &e), ENOENT,
+	           "run 999: no such run");
 	assert_int_equal(keep, 31);
 	/* An undefined power figure is fine. */
 	bad = in;
-	bad.mean_power_w = bad.energy_per_cycle_j = bad.lift_per_watt =
-		bad.power_loading_g_per_w = (double)NAN;
+	bad.mean_power_w = bad.energy_per_cycle_j = bad.lift_per_watt = bad.power_loading_g_per_w =
+		(double)NAN;
 	a.software_version = "wingbench 9.9";
 	assert_int_equal(wb_store_analysis_add(s, id, &a, &bad, &keep, &e), 0);
 	assert_true(is_poisoned(&e));
@@ -1335,16 +1353,29 @@ static void test_analysis_result(void **state)
 	static const double lift_n[] = { 0.211, 0.219, 0.224, 0.208 };
 	static const double lift[] = { 1, 2, 3 }; /* stands for the ensemble: not kept */
 	const struct wb_result res = {
-		.mean_lift_n = 0.2155, .peak_lift_n = 0.61803398874989479,
-		.min_lift_n = -0.14142135623730951, .rep_sd_n = 0.0071, .ci95_n = 0.0113,
-		.mean_power_w = 1.25, .energy_per_cycle_j = 1.25 / 17.25,
-		.lift_per_watt = 0.2155 / 1.25, .power_loading_g_per_w = (double)NAN,
-		.peak_lift_ci95_n = 0.031, .lift_per_watt_ci95 = 0.0042,
+		.mean_lift_n = 0.2155,
+		.peak_lift_n = 0.61803398874989479,
+		.min_lift_n = -0.14142135623730951,
+		.rep_sd_n = 0.0071,
+		.ci95_n = 0.0113,
+		.mean_power_w = 1.25,
+		.energy_per_cycle_j = 1.25 / 17.25,
+		.lift_per_watt = 0.2155 / 1.25,
+		.power_loading_g_per_w = (double)NAN,
+		.peak_lift_ci95_n = 0.031,
+		.lift_per_watt_ci95 = 0.0042,
 		.power_loading_ci95_g_per_w = (double)NAN,
-		.cycles = 321, .samples_per_cycle = 64, .reps = 4,
+		.cycles = 321,
+		.samples_per_cycle = 64,
+		.reps = 4,
 		.freq_hz = 99, /* not stored: the run's is read back */
-		.order = 6, .atten_db = 55, .stopband_hz = 73.5, .ensemble_rate_hz = 1,
-		.rep_mean_lift_n = lift_n, .lift_n = lift, .lift_raw_n = lift,
+		.order = 6,
+		.atten_db = 55,
+		.stopband_hz = 73.5,
+		.ensemble_rate_hz = 1,
+		.rep_mean_lift_n = lift_n,
+		.lift_n = lift,
+		.lift_raw_n = lift,
 	};
 	const struct wb_store_analysis a = {
 		.filter_kind = "cheby2-zero-phase-cyclic",
@@ -1385,17 +1416,20 @@ static void test_analysis_result(void **state)
 
 		const struct wb_result *r = &rec.result;
 		const double got[] = {
-			r->mean_lift_n, r->peak_lift_n, r->min_lift_n, r->rep_sd_n, r->ci95_n,
-			r->mean_power_w, r->energy_per_cycle_j, r->lift_per_watt,
-			r->peak_lift_ci95_n, r->lift_per_watt_ci95, r->stopband_hz, r->atten_db,
+			r->mean_lift_n,        r->peak_lift_n,   r->min_lift_n,
+			r->rep_sd_n,           r->ci95_n,        r->mean_power_w,
+			r->energy_per_cycle_j, r->lift_per_watt, r->peak_lift_ci95_n,
+			r->lift_per_watt_ci95, r->stopband_hz,   r->atten_db,
 		};
 		const double want[] = {
-			res.mean_lift_n, res.peak_lift_n, res.min_lift_n, res.rep_sd_n, res.ci95_n,
-			res.mean_power_w, res.energy_per_cycle_j, res.lift_per_watt,
-			res.peak_lift_ci95_n, res.lift_per_watt_ci95, res.stopband_hz, res.atten_db,
+			res.mean_lift_n,        res.peak_lift_n,   res.min_lift_n,
+			res.rep_sd_n,           res.ci95_n,        res.mean_power_w,
+			res.energy_per_cycle_j, res.lift_per_watt, res.peak_lift_ci95_n,
+			res.lift_per_watt_ci95, res.stopband_hz,   res.atten_db,
 		};
 		assert_memory_equal(got, want, sizeof(want));
-		assert_true(isnan(r->power_loading_g_per_w) && isnan(r->power_loading_ci95_g_per_w));
+		assert_true(isnan(r->power_loading_g_per_w) &&
+		            isnan(r->power_loading_ci95_g_per_w));
 		assert_int_equal(r->cycles, 321);
 		assert_int_equal(r->samples_per_cycle, 64);
 		assert_int_equal(r->order, 6);
@@ -1575,9 +1609,9 @@ static void test_errors(void **state)
 
 /* ---- compare ------------------------------------------------------------ */
 
-#define NL 6  /* layouts */
-#define NV 4  /* vein pairs */
-#define NF 5  /* frequencies */
+#define NL 6 /* layouts */
+#define NV 4 /* vein pairs */
+#define NF 5 /* frequencies */
 #define MAX_RUNS 512
 
 static const char *const layouts[NL] = {
@@ -1602,9 +1636,8 @@ struct model {
 };
 
 /* The expected cell for (group g of grouping by, frequency f). */
-static const struct model_run *model_cell(const struct model *m, enum wb_store_group by,
-                                          int g, int f, unsigned *ret_n,
-                                          const char *only_layout)
+static const struct model_run *model_cell(const struct model *m, enum wb_store_group by, int g,
+                                          int f, unsigned *ret_n, const char *only_layout)
 {
 	const struct model_run *best = NULL;
 	unsigned n = 0;
@@ -1686,8 +1719,8 @@ static int compare_cb(const struct wb_store_compare_row *row, void *userdata)
 		for (int i = 0; i < NV; i++)
 			if (veins[i][0] == row->inner_mm && veins[i][1] == row->outer_mm)
 				g = i;
-		json_object_set_new(jrow, "veins_mm", json_pack("[f,f]", row->inner_mm,
-		                                                row->outer_mm));
+		json_object_set_new(jrow, "veins_mm",
+		                    json_pack("[f,f]", row->inner_mm, row->outer_mm));
 	}
 	assert_true(g >= 0);
 	/* Rows in order (layout names and vein pairs are listed sorted), each
@@ -1738,13 +1771,14 @@ static int compare_cb(const struct wb_store_compare_row *row, void *userdata)
 			assert_true(isnan(cell->ci95));
 		assert_true(cell->run_freq_hz == freqs[want->f]);
 		assert_string_equal(cell->layout, layouts[want->l]);
-		assert_true(cell->inner_mm == veins[want->v][0] && cell->outer_mm == veins[want->v][1]);
+		assert_true(cell->inner_mm == veins[want->v][0] &&
+		            cell->outer_mm == veins[want->v][1]);
 		jc = json_pack("{s:f,s:f,s:I,s:I,s:i}", "freq_hz", row->freqs_hz[c],
 		               wb_store_metric_name(acc->metric), cell->value, "run_id",
 		               (json_int_t)cell->run_id, "analysis_id",
 		               (json_int_t)cell->analysis_id, "n_runs", (int)cell->n_runs);
-		json_object_set_new(jc, "ci95", isnan(cell->ci95) ? json_null()
-		                                                  : json_real(cell->ci95));
+		json_object_set_new(jc, "ci95",
+		                    isnan(cell->ci95) ? json_null() : json_real(cell->ci95));
 		json_array_append_new(jcells, jc);
 	}
 	assert_true(any);
@@ -1761,11 +1795,17 @@ static size_t check_compare(wb_store *s, const struct model *m, enum wb_store_gr
 {
 	struct wb_store_run_filter filter = { .layout = only_layout };
 	struct compare_acc acc = {
-		.m = m, .by = by, .metric = metric, .cols = cols, .ncols = ncols,
-		.only_layout = only_layout, .last_group = -1, .doc = json_array(),
+		.m = m,
+		.by = by,
+		.metric = metric,
+		.cols = cols,
+		.ncols = ncols,
+		.only_layout = only_layout,
+		.last_group = -1,
+		.doc = json_array(),
 	};
-	int r = wb_store_compare(s, by, metric, &filter, asked, asked ? ncols : 0, compare_cb,
-	                         &acc, &e);
+	int r = wb_store_compare(s, by, metric, &filter, asked, asked ? ncols : 0, compare_cb, &acc,
+	                         &e);
 
 	if (r < 0)
 		fprintf(stderr, "# compare: %s\n", line_of(&e));
@@ -1810,8 +1850,10 @@ static void test_compare(void **state)
 	assert_non_null(m);
 	for (int l = 0; l < NL; l++)
 		for (int v = 0; v < NV; v++)
-			assert_int_equal(wb_store_wing_get_or_add(s, layouts[l], veins[v][0], veins[v][1],
-			                                          (double)NAN, &wings[l][v], NULL), 0);
+			assert_int_equal(wb_store_wing_get_or_add(s, layouts[l], veins[v][0],
+			                                          veins[v][1], (double)NAN,
+			                                          &wings[l][v], NULL),
+			                 0);
 
 	/* 0 to 3 runs per (layout, veins, frequency), made in a random order
 	 * (so run ids do not follow the cells), in random states, each with 0
@@ -1840,8 +1882,9 @@ static void test_compare(void **state)
 		mr->f = cell % NF;
 		/* A nominal frequency a hair off the column's still belongs to it. */
 		run = run_template(wings[mr->l][mr->v], &b, freqs[mr->f]);
-		run.state = kind < 7 ? WB_STORE_RUN_DONE
-		          : kind == 7 ? WB_STORE_RUN_RUNNING : WB_STORE_RUN_FAILED;
+		run.state = kind < 7    ? WB_STORE_RUN_DONE
+		            : kind == 7 ? WB_STORE_RUN_RUNNING
+		                        : WB_STORE_RUN_FAILED;
 		run.state_reason = run.state == WB_STORE_RUN_FAILED ? "overrun" : NULL;
 		mr->done = run.state == WB_STORE_RUN_DONE;
 		mr->id = add_run(s, &run);
@@ -1872,7 +1915,8 @@ static void test_compare(void **state)
 	for (int by = WB_STORE_BY_LAYOUT; by <= WB_STORE_BY_VEINS; by++)
 		for (int metric = 0; metric < WB_STORE_METRIC_MAX; metric++)
 			cells += check_compare(s, m, (enum wb_store_group)by,
-			                       (enum wb_store_metric)metric, asked, cols, nasked, NULL);
+			                       (enum wb_store_metric)metric, asked, cols, nasked,
+			                       NULL);
 	assert_true(cells > 0);
 
 	/* nfreqs 0: the frequencies of the qualifying runs, ascending. (With
@@ -1902,20 +1946,26 @@ static void test_compare(void **state)
 	int calls = 0;
 	double zero = 0;
 	check_fail(wb_store_compare(s, (enum wb_store_group)7, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
-	                            NULL, 0, stop_cb, &calls, &e), EINVAL, "unknown grouping 7");
+	                            NULL, 0, stop_cb, &calls, &e),
+	           EINVAL, "unknown grouping 7");
 	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MAX, NULL, NULL, 0,
-	                            stop_cb, &calls, &e), EINVAL, "unknown metric");
-	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
-	                            &zero, 1, stop_cb, &calls, &e), EINVAL, "frequency 0 Hz");
-	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
-	                            NULL, 0, stop_cb, &calls, &e), EINTR, "stopped by the callback");
+	                            stop_cb, &calls, &e),
+	           EINVAL, "unknown metric");
+	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, &zero,
+	                            1, stop_cb, &calls, &e),
+	           EINVAL, "frequency 0 Hz");
+	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, NULL,
+	                            0, stop_cb, &calls, &e),
+	           EINTR, "stopped by the callback");
 	assert_int_equal(calls, 1);
 
 	/* Metric names. */
 	enum wb_store_metric met;
 	for (int i = 0; i < WB_STORE_METRIC_MAX; i++) {
-		assert_int_equal(wb_store_metric_from_name(
-			wb_store_metric_name((enum wb_store_metric)i), &met), 0);
+		assert_int_equal(wb_store_metric_from_name(wb_store_metric_name(
+								   (enum wb_store_metric)i),
+		                                           &met),
+		                 0);
 		assert_int_equal(met, i);
 	}
 	assert_int_equal(wb_store_metric_from_name("mean_lift_n; DROP TABLE run", &met), -EINVAL);
@@ -1986,8 +2036,9 @@ static void writer(const char *path, int who, int fd, double seconds)
 			wb_store_rollback(s, NULL);
 		/* And outside a transaction. */
 		if (r == 0)
-			r = wb_store_wing_get_or_add(s, "Wing3535", 0.5 + 0.001 * (double)(count % 7),
-			                             0.8, (double)NAN, &wing, &err);
+			r = wb_store_wing_get_or_add(s, "Wing3535",
+			                             0.5 + 0.001 * (double)(count % 7), 0.8,
+			                             (double)NAN, &wing, &err);
 		if (r < 0) {
 			fprintf(stderr, "# writer %d: %d %s\n", who, r, line_of(&err));
 			wb_store_close(s);
@@ -2076,14 +2127,16 @@ static void test_two_writers(void **state)
 		assert_int_equal(read(fds[i][0], &counts[i], sizeof(counts[i])), sizeof(counts[i]));
 		close(fds[i][0]);
 		fprintf(stderr, "# writer %d committed %" PRId64 " runs\n", i, counts[i]);
-		snprintf(sql, sizeof(sql), "SELECT count(*) FROM run WHERE operator = 'writer-%d'", i);
+		snprintf(sql, sizeof(sql), "SELECT count(*) FROM run WHERE operator = 'writer-%d'",
+		         i);
 		assert_int_equal(raw_int(path, sql), counts[i]);
 	}
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM repetition"),
 	                 5 * (counts[0] + counts[1]));
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM run_result"), counts[0] + counts[1]);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM wing WHERE layout_id = "
-	                         "(SELECT id FROM layout WHERE name = 'Wing8235')"), 1);
+	                               "(SELECT id FROM layout WHERE name = 'Wing8235')"),
+	                 1);
 	assert_int_equal(raw_int(path, "SELECT count(*) FROM calibration"), 1);
 	char *ok = raw_text(path, "PRAGMA integrity_check");
 	assert_string_equal(ok, "ok");

@@ -98,8 +98,7 @@ static void spit(const char *path, const void *buf, size_t len)
 
 static uint32_t rd32(const uint8_t *p)
 {
-	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
-	       (uint32_t)p[3] << 24;
+	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
 static uint64_t rd64(const uint8_t *p)
@@ -203,10 +202,9 @@ static const char test_params[] =
 	"{\"wing\":\"Wing8235\",\"veins_mm\":[0.5,0.8],\"freq_hz\":20,"
 	"\"amplitude_deg\":45,\"k\":1.282,\"repetition\":3,\"tare_s\":0.5,"
 	"\"settle_s\":1.0,\"measure_s\":4.0}";
-static const char test_rig[] =
-	"# rig configuration \xc2\xb5 (UTF-8)\n[daq]\nrate_hz = 2000\n"
-	"[channels]\ngauges = 0,1,2,3,4,5\nmotor_voltage = 6\nshunt = 7\n"
-	"trigger = 8\n[sensor]\ncalibration = FT90017.cal\n";
+static const char test_rig[] = "# rig configuration \xc2\xb5 (UTF-8)\n[daq]\nrate_hz = 2000\n"
+			       "[channels]\ngauges = 0,1,2,3,4,5\nmotor_voltage = 6\nshunt = 7\n"
+			       "trigger = 8\n[sensor]\ncalibration = FT90017.cal\n";
 
 static void make_info(struct wb_trace_info *info, size_t nch, uint32_t fpb)
 {
@@ -241,8 +239,8 @@ static const struct wb_trace_writer_options *frozen_clock(struct fake_clock *f)
  * closes when ret_sha is not NULL. */
 static wb_trace_writer *write_trace(const char *path, const struct wb_trace_info *info,
                                     const struct wb_trace_writer_options *opts,
-                                    const double *frames, size_t nframes,
-                                    size_t max_chunk, uint8_t *ret_sha)
+                                    const double *frames, size_t nframes, size_t max_chunk,
+                                    uint8_t *ret_sha)
 {
 	wb_trace_writer *w = wb_trace_create(path, info, opts);
 
@@ -262,8 +260,7 @@ static wb_trace_writer *write_trace(const char *path, const struct wb_trace_info
 	return w;
 }
 
-static void check_info_equal(const struct wb_trace_info *got,
-                             const struct wb_trace_info *want)
+static void check_info_equal(const struct wb_trace_info *got, const struct wb_trace_info *want)
 {
 	assert_int_equal(got->n_channels, want->n_channels);
 	for (size_t c = 0; c < want->n_channels; c++) {
@@ -288,8 +285,7 @@ static void check_info_equal(const struct wb_trace_info *got,
 }
 
 /* The first nframes frames of t equal those given, bit for bit. */
-static void check_frames(const wb_trace *t, const double *frames, size_t nframes,
-                         size_t nch)
+static void check_frames(const wb_trace *t, const double *frames, size_t nframes, size_t nch)
 {
 	assert_int_equal(wb_trace_frames(t), nframes);
 	for (size_t c = 0; c < nch; c++) {
@@ -387,8 +383,8 @@ static int setup(void **state)
 	if (!mkdtemp(tmpdir))
 		return -1;
 	for (size_t c = 0; c < WB_TRACE_CHANNELS_MAX; c++) {
-		static const char *names[] = { "sg0", "sg1", "sg2", "sg3", "sg4",
-		                               "sg5", "v_motor", "v_shunt", "trigger" };
+		static const char *names[] = { "sg0", "sg1",     "sg2",     "sg3",    "sg4",
+			                       "sg5", "v_motor", "v_shunt", "trigger" };
 		if (c < 9)
 			snprintf(chan_pool[c].name, sizeof(chan_pool[c].name), "%s", names[c]);
 		else
@@ -475,8 +471,8 @@ static void test_layout(void **state)
 	assert_string_equal((const char *)b + 144, "trigger");
 	assert_int_equal(rd32(b + 144 + 48), 8);
 	size_t p = 80 + 2 * 64;
-	const char *texts[4] = { info.calibration_serial, info.software_version,
-	                         info.params_json, info.rig_text };
+	const char *texts[4] = { info.calibration_serial, info.software_version, info.params_json,
+		                 info.rig_text };
 	for (int k = 0; k < 4; k++) {
 		uint32_t n = rd32(b + p);
 		assert_int_equal(n, strlen(texts[k]));
@@ -696,7 +692,8 @@ static void test_sync_policy(void **state)
 				last_sync_time = f.mono_ns;
 			} else if (total > st.frames_synced) {
 				assert_true(f.mono_ns - last_sync_time < eff);
-				assert_true(wb_trace_writer_sync_deadline_ns(w) == last_sync_time + eff);
+				assert_true(wb_trace_writer_sync_deadline_ns(w) ==
+				            last_sync_time + eff);
 			}
 
 			/* the reader sees every whole block written, as truncated */
@@ -842,8 +839,8 @@ static void test_truncation_every_byte(void **state)
 			bool at_boundary = cut == H;
 			for (size_t k = 0; k < nb; k++)
 				at_boundary |= cut == offs[k];
-			assert_int_equal(st.tail, at_boundary ? WB_TRACE_TAIL_OPEN
-			                                      : WB_TRACE_TAIL_PARTIAL);
+			assert_int_equal(st.tail,
+			                 at_boundary ? WB_TRACE_TAIL_OPEN : WB_TRACE_TAIL_PARTIAL);
 			assert_int_equal(st.valid_bytes, whole ? offs[whole] : H);
 		}
 		uint8_t sha[32];
@@ -907,8 +904,10 @@ static void test_zero_tail(void **state)
 		check_frames(t, frames, 10, 2);
 		char msg[160], want[160];
 		wb_trace_format_tail(t, msg, sizeof(msg));
-		snprintf(want, sizeof(want), "truncated after block 3 of an unclosed trace: "
-		         "%zu zero bytes follow", extra[i]);
+		snprintf(want, sizeof(want),
+		         "truncated after block 3 of an unclosed trace: "
+		         "%zu zero bytes follow",
+		         extra[i]);
 		assert_string_equal(msg, want);
 		wb_trace_free(t);
 
@@ -973,13 +972,17 @@ static void test_bitflip_blocks(void **state)
 					assert_int_equal(err_block(&e), k);
 					assert_int_equal(err_offset(&e), offs[k]);
 					size_t rel = at - offs[k];
-					assert_string_equal(e.message, rel < 28 ? "block header checksum mismatch"
-					                                        : "checksum mismatch");
+					assert_string_equal(e.message,
+					                    rel < 28
+					                            ? "block header checksum mismatch"
+					                            : "checksum mismatch");
 					if (rel >= 32 && bit == lo) {
 						char msg[200], want[200];
 						format_as(&e, "rep.wbt", msg, sizeof(msg));
-						snprintf(want, sizeof(want), "rep.wbt: block %zu at byte %zu: "
-						         "checksum mismatch", k, offs[k]);
+						snprintf(want, sizeof(want),
+						         "rep.wbt: block %zu at byte %zu: "
+						         "checksum mismatch",
+						         k, offs[k]);
 						assert_string_equal(msg, want);
 					}
 					b[at] ^= (uint8_t)(1u << bit);
@@ -1005,8 +1008,10 @@ static void test_bitflip_blocks(void **state)
 		assert_int_equal(err_offset(d), offs[2]);
 		char msg[200], want[200];
 		wb_trace_format_tail(t, msg, sizeof(msg));
-		snprintf(want, sizeof(want), "damaged after block 1, salvaged 6 frames: block 2 "
-		         "at byte %zu: checksum mismatch", offs[2]);
+		snprintf(want, sizeof(want),
+		         "damaged after block 1, salvaged 6 frames: block 2 "
+		         "at byte %zu: checksum mismatch",
+		         offs[2]);
 		assert_string_equal(msg, want);
 		wb_trace_free(t);
 		b[at] ^= 0x10;
@@ -1145,8 +1150,8 @@ static void test_versions(void **state)
 
 /* A block with valid checksums, as a foreign writer might make it:
  * 32 header bytes then plen payload bytes at dst. Returns its size. */
-static size_t craft_block(uint8_t *dst, const char *type, uint32_t n, uint64_t seq,
-                          uint64_t first, const uint8_t *payload, size_t plen)
+static size_t craft_block(uint8_t *dst, const char *type, uint32_t n, uint64_t seq, uint64_t first,
+                          const uint8_t *payload, size_t plen)
 {
 	memcpy(dst, type, 4);
 	wr32(dst + 4, n);
@@ -1430,25 +1435,65 @@ static void test_invalid_info(void **state)
 		const struct wb_trace_writer_options *opts = NULL;
 		const char *p = path;
 		switch (k) {
-		case 0: bad.n_channels = 0; break;
-		case 1: bad.n_channels = WB_TRACE_CHANNELS_MAX + 1; break;
-		case 2: bad.channels = NULL; break;
-		case 3: c2[1].name[0] = '\0'; break;
-		case 4: memcpy(c2[1].name, "a", 2); break;                 /* twice "a" */
-		case 5: memset(c2[1].name, 'n', sizeof(c2[1].name)); break; /* no NUL */
-		case 6: memset(c2[1].unit, 'u', sizeof(c2[1].unit)); break;
-		case 7: memcpy(c2[1].name, "a,b", 4); break;               /* CSV-unsafe */
-		case 8: memcpy(c2[1].name, "a\nb", 4); break;
-		case 9: bad.sample_rate_hz = 0; break;
-		case 10: bad.sample_rate_hz = (double)NAN; break;
-		case 11: bad.sample_rate_hz = (double)INFINITY; break;
-		case 12: bad.oversampling = 0; break;
-		case 13: bad.frames_per_block = WB_TRACE_BLOCK_PAYLOAD_MAX; break;
-		case 14: bad.rig_text = big; break;
-		case 15: o.sync_interval_ns = -1; opts = &o; break;
-		case 16: o.sync_interval_ns = WB_TRACE_SYNC_INTERVAL_MAX_NS + 1; opts = &o; break;
-		case 17: p = NULL; break;
-		case 18: p = ""; break;
+		case 0:
+			bad.n_channels = 0;
+			break;
+		case 1:
+			bad.n_channels = WB_TRACE_CHANNELS_MAX + 1;
+			break;
+		case 2:
+			bad.channels = NULL;
+			break;
+		case 3:
+			c2[1].name[0] = '\0';
+			break;
+		case 4:
+			memcpy(c2[1].name, "a", 2);
+			break; /* twice "a" */
+		case 5:
+			memset(c2[1].name, 'n', sizeof(c2[1].name));
+			break; /* no NUL */
+		case 6:
+			memset(c2[1].unit, 'u', sizeof(c2[1].unit));
+			break;
+		case 7:
+			memcpy(c2[1].name, "a,b", 4);
+			break; /* CSV-unsafe */
+		case 8:
+			memcpy(c2[1].name, "a\nb", 4);
+			break;
+		case 9:
+			bad.sample_rate_hz = 0;
+			break;
+		case 10:
+			bad.sample_rate_hz = (double)NAN;
+			break;
+		case 11:
+			bad.sample_rate_hz = (double)INFINITY;
+			break;
+		case 12:
+			bad.oversampling = 0;
+			break;
+		case 13:
+			bad.frames_per_block = WB_TRACE_BLOCK_PAYLOAD_MAX;
+			break;
+		case 14:
+			bad.rig_text = big;
+			break;
+		case 15:
+			o.sync_interval_ns = -1;
+			opts = &o;
+			break;
+		case 16:
+			o.sync_interval_ns = WB_TRACE_SYNC_INTERVAL_MAX_NS + 1;
+			opts = &o;
+			break;
+		case 17:
+			p = NULL;
+			break;
+		case 18:
+			p = "";
+			break;
 		}
 		errno = 0;
 		assert_null(wb_trace_create(p, &bad, opts));
@@ -1633,8 +1678,7 @@ static int run_python(const char *const *args, const char *out, const char *err)
 }
 
 /* The same, failing the test with what it said unless it exits want. */
-static void expect_python(const char *const *args, const char *out, const char *err,
-                          int want)
+static void expect_python(const char *const *args, const char *out, const char *err, int want)
 {
 	int rc = run_python(args, out, err);
 
@@ -1644,9 +1688,8 @@ static void expect_python(const char *const *args, const char *out, const char *
 	}
 }
 
-
-static void write_csv(const char *path, const double *frames, size_t nframes,
-                      size_t nch, double rate_hz)
+static void write_csv(const char *path, const double *frames, size_t nframes, size_t nch,
+                      double rate_hz)
 {
 	FILE *f = fopen(path, "we");
 
@@ -1716,18 +1759,17 @@ static void test_python_reader(void **state)
 	assert_true(json_real_value(json_object_get(j, "sample_rate_hz")) == 2000.0);
 	assert_int_equal(json_integer_value(json_object_get(j, "oversampling")), 4);
 	assert_int_equal(json_integer_value(json_object_get(j, "frames_per_block")), 700);
-	assert_true(json_integer_value(json_object_get(j, "start_time_ns")) ==
-	            info.start_time_ns);
-	assert_string_equal(json_string_value(json_object_get(j, "calibration_serial")),
-	                    "FT90017");
+	assert_true(json_integer_value(json_object_get(j, "start_time_ns")) == info.start_time_ns);
+	assert_string_equal(json_string_value(json_object_get(j, "calibration_serial")), "FT90017");
 	char cal[65];
 	wb_sha256_to_hex(info.calibration_sha256, cal);
 	assert_string_equal(json_string_value(json_object_get(j, "calibration_sha256")), cal);
 	assert_string_equal(json_string_value(json_object_get(j, "software_version")),
 	                    info.software_version);
 	assert_string_equal(json_string_value(json_object_get(j, "params_json")), test_params);
-	assert_string_equal(json_string_value(json_object_get(json_object_get(j, "params"),
-	                                                      "wing")), "Wing8235");
+	assert_string_equal(json_string_value(
+				    json_object_get(json_object_get(j, "params"), "wing")),
+	                    "Wing8235");
 	assert_string_equal(json_string_value(json_object_get(j, "rig_text")), test_rig);
 	assert_int_equal(json_integer_value(json_object_get(j, "frames")), nframes);
 	assert_true(json_is_true(json_object_get(j, "closed")));

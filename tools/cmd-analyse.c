@@ -49,10 +49,19 @@ static void usage(FILE *f)
 
 int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 {
-	enum { OPT_RIG = 256, OPT_FREQ, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ, OPT_JSON, OPT_TRACE,
-	       OPT_TRUNC };
+	enum {
+		OPT_RIG = 256,
+		OPT_FREQ,
+		OPT_ORDER,
+		OPT_ATTEN,
+		OPT_MULT,
+		OPT_HZ,
+		OPT_JSON,
+		OPT_TRACE,
+		OPT_TRUNC
+	};
 	static const char *const filter_opts[] = { "--order", "--atten", "--cutoff-mult",
-	                                           "--cutoff-hz" };
+		                                   "--cutoff-hz" };
 	static const struct option options[] = {
 		{ "rig", required_argument, NULL, OPT_RIG },
 		{ "freq", required_argument, NULL, OPT_FREQ },
@@ -118,7 +127,8 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (!(freq > 0)) {
-		wb_errorf("analyse: --freq is required: the nominal flapping frequency in Hz, above 0");
+		wb_errorf(
+			"analyse: --freq is required: the nominal flapping frequency in Hz, above 0");
 		return WB_EXIT_BAD_INPUT;
 	}
 	/* The options are checked before any file is read. */
@@ -157,12 +167,13 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		json_t *o = wb_result_json(&res), *reps = json_object_get(o, "repetitions");
 		size_t i;
 		json_t *v;
-		json_array_foreach(reps, i, v) {
+		json_array_foreach (reps, i, v) {
 			json_object_set_new(v, "file", wb_json_text(argv[optind + (int)i]));
 			json_object_set_new(v, "file_rate_hz", json_real(file_rate[i]));
 		}
 		json_object_set_new(o, "calibration_serial",
-		                    wb_json_text(wb_atical_get_info(wb_pipeline_calibration(p))->serial));
+		                    wb_json_text(
+					    wb_atical_get_info(wb_pipeline_calibration(p))->serial));
 		rc = wb_report_json(o);
 		json_decref(o);
 	} else {

@@ -100,8 +100,8 @@ static int write_table(const char *path, const wb_atical *cal)
 	       in->calibrations, in->calibrations - 1);
 	field("File version", in->file_version[0] ? in->file_version : "(not given)");
 	/* units are known names, plain ASCII */
-	printf("%-14sforce %s, torque %s, distance %s, angles %s\n", "File units",
-	       in->force_units, in->torque_units, in->dist_units, in->angle_units);
+	printf("%-14sforce %s, torque %s, distance %s, angles %s\n", "File units", in->force_units,
+	       in->torque_units, in->dist_units, in->angle_units);
 	printf("%-14sN and N-mm; mm and degrees\n", "Shown in");
 
 	printf("\nWorking matrix, BasicTransform applied (Fx Fy Fz in N/V, Tx Ty Tz in N-mm/V)\n");
@@ -270,17 +270,18 @@ int wb_cmd_calibration(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 	if (optind >= argc) {
-		wb_errorf("calibration: missing command, e.g. show (see wingbench calibration --help)");
+		wb_errorf(
+			"calibration: missing command, e.g. show (see wingbench calibration --help)");
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (strcmp(argv[optind], "show") != 0) {
 		wb_errorf("calibration: unknown command \"%s\" (see wingbench calibration --help)",
-		         argv[optind]);
+		          argv[optind]);
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (argc - optind != 2) {
 		wb_errorf("calibration show: %s (see wingbench calibration --help)",
-		         argc - optind < 2 ? "missing FILE" : "one FILE only");
+		          argc - optind < 2 ? "missing FILE" : "one FILE only");
 		return WB_EXIT_BAD_INPUT;
 	}
 

@@ -46,7 +46,6 @@ static void usage(FILE *f)
 	      f);
 }
 
-
 static const char *const metric_units[WB_STORE_METRIC_MAX] = {
 	[WB_STORE_METRIC_MEAN_LIFT_N] = "N",
 	[WB_STORE_METRIC_PEAK_LIFT_N] = "N",
@@ -56,7 +55,7 @@ static const char *const metric_units[WB_STORE_METRIC_MAX] = {
 
 /* A row of the comparison, copied out of the callback. */
 struct row {
-	char *layout; /* BY_LAYOUT */
+	char *layout;              /* BY_LAYOUT */
 	double inner_mm, outer_mm; /* BY_VEINS */
 	struct wb_store_compare_cell *cells;
 };
@@ -165,17 +164,19 @@ static int print_json(const struct table *t, const char *metric)
 			double in, out;
 
 			cell_veins(row, c, &in, &out);
-			if (json_array_append_new(
-				    arr, json_pack("{so so so so so so so sI}",
-				                   "wing", wb_json_text(cell_layout(row, c)),
-				                   "veins_mm", isfinite(in) ? json_pack("[ff]", in, out)
-				                                            : json_null(),
-				                   "freq_hz", wb_json_real(t->freqs_hz[j]),
-				                   metric, wb_json_real(c->value),
-				                   "ci95", wb_json_real(c->ci95),
-				                   "run", wb_json_id(c->run_id),
-				                   "analysis", wb_json_id(c->analysis_id),
-				                   "n_runs", (json_int_t)c->n_runs)) < 0) {
+			if (json_array_append_new(arr,
+			                          json_pack("{so so so so so so so sI}", "wing",
+			                                    wb_json_text(cell_layout(row, c)),
+			                                    "veins_mm",
+			                                    isfinite(in)
+			                                            ? json_pack("[ff]", in, out)
+			                                            : json_null(),
+			                                    "freq_hz", wb_json_real(t->freqs_hz[j]),
+			                                    metric, wb_json_real(c->value), "ci95",
+			                                    wb_json_real(c->ci95), "run",
+			                                    wb_json_id(c->run_id), "analysis",
+			                                    wb_json_id(c->analysis_id), "n_runs",
+			                                    (json_int_t)c->n_runs)) < 0) {
 				json_decref(arr);
 				arr = NULL;
 			}
@@ -330,8 +331,9 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 		r = print_table(&t, by == WB_STORE_BY_LAYOUT, metric);
 	rc = WB_EXIT_FAILURE;
 	if (r < 0 || fflush(stdout) != 0 || ferror(stdout)) {
-		wb_errorf("compare: cannot write the comparison: %s",
-		         strerror(r == -ENOMEM ? ENOMEM : errno ? errno : EIO));
+		wb_errorf("compare: cannot write the comparison: %s", strerror(r == -ENOMEM ? ENOMEM
+		                                                               : errno      ? errno
+		                                                                            : EIO));
 		goto out;
 	}
 	rc = WB_EXIT_OK;

@@ -96,8 +96,8 @@ static int write_file(const char *dir, const char *name, fill_fn fill, const voi
 	r = fill(wb_atomic_file_stream(f), userdata);
 	if (r < 0) {
 		wb_atomic_file_abort(f);
-		wb_errorf("%s: %s", path, r == -EDOM ? "a sample is not a finite number"
-		                                      : strerror(-r));
+		wb_errorf("%s: %s", path,
+		          r == -EDOM ? "a sample is not a finite number" : strerror(-r));
 		free(path);
 		return WB_EXIT_FAILURE;
 	}
@@ -202,7 +202,8 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (optind + 1 < argc) {
-		wb_errorf("export: unexpected argument \"%s\": one run at a time", argv[optind + 1]);
+		wb_errorf("export: unexpected argument \"%s\": one run at a time",
+		          argv[optind + 1]);
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (wb_opt_run_id("RUN", argv[optind], &run_id) < 0)
@@ -266,7 +267,8 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 			goto nomem;
 		r = lstat(p, &sb) == 0 ? -EEXIST : errno == ENOENT ? 0 : -errno;
 		if (r < 0)
-			wb_errorf("%s: %s", p, r == -EEXIST ? "exists, not overwritten" : strerror(-r));
+			wb_errorf("%s: %s", p,
+			          r == -EEXIST ? "exists, not overwritten" : strerror(-r));
 		free(p);
 		if (r < 0) {
 			rc = r == -EEXIST ? WB_EXIT_BAD_INPUT : WB_EXIT_FAILURE;

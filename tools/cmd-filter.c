@@ -38,7 +38,8 @@ static void usage(FILE *f)
 	      "  --rate HZ        the sample rate of the rows\n"
 	      "  --causal         filter forwards only, from rest (the live view);\n"
 	      "                   default: zero-phase, forwards and backwards\n"
-	      "  -h, --help       this text\n", f);
+	      "  -h, --help       this text\n",
+	      f);
 }
 
 static void format_number(double x, char *buf)
@@ -94,8 +95,8 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	};
 	unsigned order = 0;
 	double atten_db = 0, stopband_hz = 0, rate_hz = 0;
-	bool have_order = false, have_atten = false, have_stopband = false,
-	     have_rate = false, causal = false;
+	bool have_order = false, have_atten = false, have_stopband = false, have_rate = false,
+	     causal = false;
 	wb_cheby2 *design = NULL;
 	wb_sosfilt *sos = NULL;
 	wb_filtfilt *ff = NULL;
@@ -139,19 +140,17 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 
-	static const char *const names[] = { "--order", "--atten", "--stopband",
-	                                     "--rate" };
+	static const char *const names[] = { "--order", "--atten", "--stopband", "--rate" };
 	const bool have[] = { have_order, have_atten, have_stopband, have_rate };
 	for (size_t i = 0; i < 4; i++) {
 		if (!have[i]) {
-			wb_errorf("filter: %s is required (see wingbench filter --help)",
-			         names[i]);
+			wb_errorf("filter: %s is required (see wingbench filter --help)", names[i]);
 			return WB_EXIT_BAD_INPUT;
 		}
 	}
 	if (argc - optind > 1) {
 		wb_errorf("filter: %d input files given, one at most (see wingbench filter --help)",
-		         argc - optind);
+		          argc - optind);
 		return WB_EXIT_BAD_INPUT;
 	}
 	enum wb_cheby2_param bad;
@@ -159,7 +158,7 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	if (wb_cheby2_check(order, atten_db, stopband_hz, rate_hz, &bad, &why) < 0) {
 		/* The options in the order of enum wb_cheby2_param. */
 		static const char *const option_of[] = { "", "--order", "--atten", "--stopband",
-		                                         "--rate" };
+			                                 "--rate" };
 		wb_errorf("%s: %s", option_of[bad], why);
 		return WB_EXIT_BAD_INPUT;
 	}
@@ -169,8 +168,7 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	const bool is_stdin = strcmp(path, "-") == 0;
 	const char *shown = is_stdin ? "stdin" : path;
 	wb_error err;
-	t = is_stdin ? wb_csv_read_fd(STDIN_FILENO, shown, &err)
-	             : wb_csv_read_file(path, &err);
+	t = is_stdin ? wb_csv_read_fd(STDIN_FILENO, shown, &err) : wb_csv_read_file(path, &err);
 	if (!t)
 		return wb_fail(&err);
 
@@ -201,10 +199,11 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 			goto fail_errno;
 		/* Four columns a thread, on the processors there are. */
 		long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-		wb_filtfilt_set_threads(ff, cpus < 1 ? 1 : cpus > WB_FILTFILT_MAX_THREADS ?
-		                                           WB_FILTFILT_MAX_THREADS : (unsigned)cpus);
-		int r = wb_filtfilt_run_multi(ff, (const double *const *)x, x, nx,
-		                              nrows);
+		wb_filtfilt_set_threads(ff, cpus < 1 ? 1
+		                            : cpus > WB_FILTFILT_MAX_THREADS
+		                                    ? WB_FILTFILT_MAX_THREADS
+		                                    : (unsigned)cpus);
+		int r = wb_filtfilt_run_multi(ff, (const double *const *)x, x, nx, nrows);
 		if (r < 0) {
 			errno = -r;
 			goto fail_errno;

@@ -58,8 +58,11 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
-	struct wb_run_params rp = { .mass_g = (double)NAN, .inner_mm = (double)NAN, .freq_hz = (double)NAN,
-	                            .amplitude_deg = (double)NAN, .k = (double)NAN };
+	struct wb_run_params rp = { .mass_g = (double)NAN,
+		                    .inner_mm = (double)NAN,
+		                    .freq_hz = (double)NAN,
+		                    .amplitude_deg = (double)NAN,
+		                    .k = (double)NAN };
 	const char *rig_path = NULL;
 	bool json = false;
 	wb_rig *rig = NULL;
@@ -111,8 +114,9 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 	}
 	if (!rig_path || !rp.wing || isnan(rp.inner_mm) || isnan(rp.freq_hz) ||
 	    isnan(rp.amplitude_deg) || isnan(rp.k)) {
-		wb_errorf("import: --rig, --wing, --veins, --freq, --amplitude and --k are required "
-		          "(see wingbench import --help)");
+		wb_errorf(
+			"import: --rig, --wing, --veins, --freq, --amplitude and --k are required "
+			"(see wingbench import --help)");
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (wb_run_params_check(&rp, &e) < 0)
@@ -139,7 +143,8 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 			json_object_set_new(o, "analysis", json_integer((json_int_t)rec.id));
 			json_object_set_new(o, "mean_lift_n", wb_json_real(rec.result.mean_lift_n));
 			json_object_set_new(o, "ci95_n", wb_json_real(rec.result.ci95_n));
-			json_object_set_new(o, "lift_per_watt", wb_json_real(rec.result.lift_per_watt));
+			json_object_set_new(o, "lift_per_watt",
+			                    wb_json_real(rec.result.lift_per_watt));
 			wb_store_analysis_record_clear(&rec);
 		}
 		rc = wb_report_json(o);

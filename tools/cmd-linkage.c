@@ -64,8 +64,7 @@ static void usage(FILE *f)
 struct request {
 	bool design, json;
 	double crank_mm, coupler_mm, rocker_mm, frame_mm, k, swing_deg;
-	bool have_crank, have_coupler, have_rocker, have_frame, have_k, have_swing,
-	     have_branch;
+	bool have_crank, have_coupler, have_rocker, have_frame, have_k, have_swing, have_branch;
 	enum wb_linkage_branch branch;
 };
 
@@ -105,8 +104,16 @@ static int opt_failed(int c, char **argv)
 /* Returns -1 to go on, or the exit status. */
 static int parse(int argc, char **argv, struct request *req)
 {
-	enum { OPT_CRANK = 0x100, OPT_COUPLER, OPT_ROCKER, OPT_FRAME, OPT_K,
-	       OPT_SWING, OPT_BRANCH, OPT_JSON };
+	enum {
+		OPT_CRANK = 0x100,
+		OPT_COUPLER,
+		OPT_ROCKER,
+		OPT_FRAME,
+		OPT_K,
+		OPT_SWING,
+		OPT_BRANCH,
+		OPT_JSON
+	};
 	static const struct option options[] = {
 		{ "crank", required_argument, NULL, OPT_CRANK },
 		{ "coupler", required_argument, NULL, OPT_COUPLER },
@@ -145,7 +152,8 @@ static int parse(int argc, char **argv, struct request *req)
 			r = opt_double("--k", optarg, &req->k);
 			if (r == 0 && !(req->k > 1)) {
 				wb_errorf("linkage: --k: expected a quick-return ratio above 1 "
-				         "(the slower stroke over the faster), got \"%s\"", optarg);
+				          "(the slower stroke over the faster), got \"%s\"",
+				          optarg);
 				r = -EINVAL;
 			}
 			req->have_k = true;
@@ -154,7 +162,8 @@ static int parse(int argc, char **argv, struct request *req)
 			r = opt_double("--swing", optarg, &req->swing_deg);
 			if (r == 0 && !(req->swing_deg > 0 && req->swing_deg < 180)) {
 				wb_errorf("linkage: --swing: expected an angle above 0 and below "
-				         "180 deg, got \"%s\"", optarg);
+				          "180 deg, got \"%s\"",
+				          optarg);
 				r = -EINVAL;
 			}
 			req->have_swing = true;
@@ -167,7 +176,7 @@ static int parse(int argc, char **argv, struct request *req)
 				req->branch = WB_LINKAGE_FAR;
 			} else {
 				wb_errorf("linkage: --branch: expected near or far, got \"%s\"",
-				         optarg);
+				          optarg);
 				r = -EINVAL;
 			}
 			break;
@@ -185,7 +194,7 @@ static int parse(int argc, char **argv, struct request *req)
 	}
 	if (optind < argc) {
 		wb_errorf("linkage: %s: unexpected argument (see wingbench linkage --help)",
-		         argv[optind]);
+		          argv[optind]);
 		return WB_EXIT_BAD_INPUT;
 	}
 
@@ -205,13 +214,13 @@ static int parse(int argc, char **argv, struct request *req)
 	for (size_t i = 0; i < sizeof(opts) / sizeof(opts[0]); i++) {
 		if (opts[i].have && !opts[i].allowed) {
 			wb_errorf("linkage: %s: only for %s (see wingbench linkage --help)",
-			         opts[i].name,
-			         req->design ? "the rod-length form" : "linkage design");
+			          opts[i].name,
+			          req->design ? "the rod-length form" : "linkage design");
 			return WB_EXIT_BAD_INPUT;
 		}
 		if (!opts[i].have && opts[i].required) {
 			wb_errorf("linkage: %s is required (see wingbench linkage --help)",
-			         opts[i].name);
+			          opts[i].name);
 			return WB_EXIT_BAD_INPUT;
 		}
 	}
@@ -233,8 +242,7 @@ static json_t *kinematics_json(const struct wb_linkage_kinematics *kin)
 	json_t *o = json_object();
 	if (!o)
 		return NULL;
-	if (set_real(o, "k", kin->k) < 0 ||
-	    set_real(o, "swing_deg", kin->swing_deg) < 0 ||
+	if (set_real(o, "k", kin->k) < 0 || set_real(o, "swing_deg", kin->swing_deg) < 0 ||
 	    set_real(o, "gamma_min_deg", kin->gamma_min_deg) < 0 ||
 	    set_real(o, "dead_centre_deg", kin->dead_centre_deg) < 0 ||
 	    set_real(o, "gamma_deg", kin->gamma_deg) < 0 ||
@@ -285,7 +293,7 @@ static int finish(void)
 static int analyse(const struct request *req)
 {
 	const struct wb_linkage l = { req->crank_mm, req->coupler_mm, req->rocker_mm,
-	                              req->frame_mm };
+		                      req->frame_mm };
 	struct wb_linkage_kinematics kin;
 	wb_error err;
 
@@ -296,8 +304,7 @@ static int analyse(const struct request *req)
 	if (req->json) {
 		/* the lengths, then what follows from them */
 		json_t *o = json_object(), *kj = kinematics_json(&kin);
-		if (!o || !kj ||
-		    json_object_set_new(o, "crank_mm", json_real(l.crank_mm)) < 0 ||
+		if (!o || !kj || json_object_set_new(o, "crank_mm", json_real(l.crank_mm)) < 0 ||
 		    json_object_set_new(o, "coupler_mm", json_real(l.coupler_mm)) < 0 ||
 		    json_object_set_new(o, "rocker_mm", json_real(l.rocker_mm)) < 0 ||
 		    json_object_set_new(o, "frame_mm", json_real(l.frame_mm)) < 0 ||
@@ -321,17 +328,17 @@ static int design(const struct request *req)
 	struct wb_linkage_kinematics kin;
 	wb_error err;
 
-	if (wb_linkage_design(req->crank_mm, req->rocker_mm, req->k, req->swing_deg,
-	                      req->branch, &l, &err) < 0) {
+	if (wb_linkage_design(req->crank_mm, req->rocker_mm, req->k, req->swing_deg, req->branch,
+	                      &l, &err) < 0) {
 		struct wb_linkage other;
 		enum wb_linkage_branch ob = req->branch == WB_LINKAGE_NEAR ? WB_LINKAGE_FAR
 		                                                           : WB_LINKAGE_NEAR;
 		bool hint = err.code == EDOM &&
-		            wb_linkage_design(req->crank_mm, req->rocker_mm, req->k,
-		                              req->swing_deg, ob, &other, NULL) == 0;
+		            wb_linkage_design(req->crank_mm, req->rocker_mm, req->k, req->swing_deg,
+		                              ob, &other, NULL) == 0;
 		if (hint)
 			wb_errorf("linkage: design: %s (the %s branch has one: --branch %s)",
-			         err.message, branch_name(ob), branch_name(ob));
+			          err.message, branch_name(ob), branch_name(ob));
 		else
 			wb_errorf("linkage: design: %s", err.message);
 		return WB_EXIT_BAD_INPUT;

@@ -58,7 +58,8 @@ void wb_plot_usage(FILE *f)
 	      "  --size WxH        size in pixels (default 1200x760)\n"
 	      "  -h, --help        this text\n"
 	      "\n"
-	      "Needs gnuplot in PATH (Debian: gnuplot-nox).\n", f);
+	      "Needs gnuplot in PATH (Debian: gnuplot-nox).\n",
+	      f);
 }
 
 int wb_cmd_plot(int argc, char **argv, const struct wb_globals *g)

@@ -102,7 +102,8 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		goto fail;
 	p = wb_stored_run_pipeline(run);
 	wb_pipeline_default_filter(p, &fs);
-	if (wb_filter_override_apply(&fo, &fs, &fs, &e) < 0 || wb_pipeline_run(p, &fs, &res, &e) < 0)
+	if (wb_filter_override_apply(&fo, &fs, &fs, &e) < 0 ||
+	    wb_pipeline_run(p, &fs, &res, &e) < 0)
 		goto fail;
 	if (trace_out) {
 		rc = wb_report_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
@@ -122,7 +123,7 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		json_decref(o);
 	} else {
 		const struct wb_store_run *info = wb_stored_run_info(run);
-		char (*labels)[32] = calloc(res.reps, sizeof(*labels));
+		char(*labels)[32] = calloc(res.reps, sizeof(*labels));
 		const char **files = calloc(res.reps, sizeof(*files));
 		if (!labels || !files) {
 			free(labels);

@@ -38,7 +38,6 @@ static void usage(FILE *f)
 	      f);
 }
 
-
 /* A run and its newest default analysis (analysis 0: none). */
 struct row {
 	struct wb_store_run run;
@@ -131,8 +130,8 @@ static void print_csv(const struct rows *rows)
 		const struct wb_store_run *u = &r->run;
 
 		printf("%" PRId64 ",%s,%s,", u->id, wb_store_run_state_name(u->state), u->layout);
-		const double nums[] = { u->inner_mm, u->outer_mm, u->mass_g, u->freq_hz,
-		                        u->amplitude_deg, u->k };
+		const double nums[] = { u->inner_mm, u->outer_mm,      u->mass_g,
+			                u->freq_hz,  u->amplitude_deg, u->k };
 		for (size_t k = 0; k < sizeof(nums) / sizeof(nums[0]); k++) {
 			wb_report_csv_number(nums[k]);
 			putchar(',');
@@ -221,9 +220,10 @@ static void print_table(const struct rows *rows)
 		 * does not know) shows when it was queued. */
 		when(u->started_at_ns ? u->started_at_ns : u->queued_at_ns, false, t, sizeof(t));
 		printf(TABLE_LINE, id, wb_store_run_state_name(u->state), u->layout, veins,
-		       num(u->mass_g, 5, b[0], sizeof(b[0])), num(u->freq_hz, 6, b[1], sizeof(b[1])),
-		       num(u->amplitude_deg, 6, b[2], sizeof(b[2])), num(u->k, 4, b[3], sizeof(b[3])),
-		       reps, lift,
+		       num(u->mass_g, 5, b[0], sizeof(b[0])),
+		       num(u->freq_hz, 6, b[1], sizeof(b[1])),
+		       num(u->amplitude_deg, 6, b[2], sizeof(b[2])),
+		       num(u->k, 4, b[3], sizeof(b[3])), reps, lift,
 		       num(r->analysis > 0 ? r->lift_per_watt : (double)NAN, 4, b[4], sizeof(b[4])),
 		       t[0] ? t : "-", u->operator_name ? u->operator_name : "-");
 	}
@@ -252,7 +252,8 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 		case OPT_WING:
 			if (wb_store_layout_parse(optarg, NULL, NULL) < 0) {
 				wb_errorf("--wing: expected a layout name such as Wing8235 or Wing00, "
-				         "got \"%s\"", optarg);
+				          "got \"%s\"",
+				          optarg);
 				return WB_EXIT_BAD_INPUT;
 			}
 			filter.layout = optarg;
@@ -265,7 +266,8 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 			if (wb_opt_double("--freq", optarg, &filter.freq_hz) < 0)
 				return WB_EXIT_BAD_INPUT;
 			if (!(filter.freq_hz > 0)) {
-				wb_errorf("--freq: expected a frequency above 0 Hz, got \"%s\"", optarg);
+				wb_errorf("--freq: expected a frequency above 0 Hz, got \"%s\"",
+				          optarg);
 				return WB_EXIT_BAD_INPUT;
 			}
 			break;

@@ -54,7 +54,8 @@ int wb_plot_parse_size(const char *arg, unsigned *ret_w, unsigned *ret_h)
 	*ret_h = (unsigned)h;
 	return 0;
 fail:
-	wb_errorf("--size: expected WIDTHxHEIGHT in pixels, 200x150 to 10000x10000, got \"%s\"", arg);
+	wb_errorf("--size: expected WIDTHxHEIGHT in pixels, 200x150 to 10000x10000, got \"%s\"",
+	          arg);
 	return -EINVAL;
 }
 
@@ -214,7 +215,7 @@ static int render(const struct wb_plot_output *o, const char *script, size_t scr
 		pid = -1;
 		if (r == ENOENT)
 			wb_errorf("plot: gnuplot not found in PATH: install gnuplot "
-			         "(Debian: gnuplot-nox) to draw pictures");
+			          "(Debian: gnuplot-nox) to draw pictures");
 		else
 			wb_errorf("plot: cannot run gnuplot: %s", strerror(r));
 		goto out;
@@ -252,10 +253,10 @@ static int render(const struct wb_plot_output *o, const char *script, size_t scr
 			wb_errorf("plot: gnuplot failed: killed by signal %d", WTERMSIG(status));
 		else if (WIFEXITED(status) && WEXITSTATUS(status) != 0)
 			wb_errorf("plot: gnuplot failed with exit status %d%s", WEXITSTATUS(status),
-			         ftell(errf) > 0 ? "; it said:" : "");
+			          ftell(errf) > 0 ? "; it said:" : "");
 		else
 			wb_errorf("plot: gnuplot stopped reading its script%s",
-			         ftell(errf) > 0 ? "; it said:" : "");
+			          ftell(errf) > 0 ? "; it said:" : "");
 		rewind(errf);
 		while (shown < 40 && fgets(line, sizeof(line), errf)) {
 			if (line[strspn(line, " \t\n")] == '\0')
@@ -300,7 +301,6 @@ const char *wb_plot_num_mm(double x, char buf[32])
 	snprintf(buf, 32, x == floor(x) && fabs(x) < 1e6 ? "%.1f" : "%.6g", x);
 	return buf;
 }
-
 
 FILE *wb_plot_script_begin(struct wb_plot_script *sc)
 {

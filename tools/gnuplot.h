@@ -32,8 +32,11 @@ struct wb_plot_output {
 enum { WB_PLOT_OPT_TITLE = 0x200, WB_PLOT_OPT_SIZE };
 #define WB_PLOT_OPTIONS \
 	{ "title", required_argument, NULL, WB_PLOT_OPT_TITLE }, \
-	{ "size", required_argument, NULL, WB_PLOT_OPT_SIZE }, \
-	{ "output", required_argument, NULL, 'o' }, { "help", no_argument, NULL, 'h' }, { 0 }
+		{ "size", required_argument, NULL, WB_PLOT_OPT_SIZE }, \
+		{ "output", required_argument, NULL, 'o' }, { "help", no_argument, NULL, 'h' }, \
+	{ \
+		0 \
+	}
 
 /* Takes getopt's answer c for --title, --size or -o: 0, or -EINVAL (said)
  * for a bad value; 1 for another c (the caller's own). */

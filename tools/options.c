@@ -201,7 +201,8 @@ int wb_opt_metric(const char *arg, int *ret_metric)
 
 	if (wb_store_metric_from_name(arg, &m) < 0) {
 		wb_errorf("--metric: expected mean_lift_n, peak_lift_n, lift_per_watt or "
-		          "power_loading_g_per_w, got \"%s\"", arg);
+		          "power_loading_g_per_w, got \"%s\"",
+		          arg);
 		return -EINVAL;
 	}
 	*ret_metric = (int)m;

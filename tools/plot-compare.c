@@ -143,7 +143,8 @@ static void script_compare(FILE *f, const struct wb_plot_output *o, const struct
 			bool seen = false;
 			any_ci |= isfinite(p->ci95);
 			for (size_t k = 0; k < nticks; k++)
-				seen |= fabs(ticks[k] - p->freq_hz) <= WB_STORE_REL_TOL * p->freq_hz;
+				seen |= fabs(ticks[k] - p->freq_hz) <=
+				        WB_STORE_REL_TOL * p->freq_hz;
 			if (!seen && nticks < MAX_FREQS)
 				ticks[nticks++] = p->freq_hz;
 		}
@@ -182,15 +183,19 @@ static void script_compare(FILE *f, const struct wb_plot_output *o, const struct
 		char title[1024], only[512] = "";
 		size_t len = 0;
 		if (flt->layout)
-			len += (size_t)snprintf(only + len, sizeof(only) - len, ", %s", flt->layout);
+			len += (size_t)snprintf(only + len, sizeof(only) - len, ", %s",
+			                        flt->layout);
 		if (flt->inner_mm > 0 && len < sizeof(only))
-			len += (size_t)snprintf(only + len, sizeof(only) - len, ", veins [%s, %s] mm",
-			                        wb_plot_num_mm(flt->inner_mm, a), wb_plot_num_mm(flt->outer_mm, b));
+			len += (size_t)snprintf(only + len, sizeof(only) - len,
+			                        ", veins [%s, %s] mm",
+			                        wb_plot_num_mm(flt->inner_mm, a),
+			                        wb_plot_num_mm(flt->outer_mm, b));
 		if (flt->amplitude_deg > 0 && len < sizeof(only))
 			len += (size_t)snprintf(only + len, sizeof(only) - len, ", amplitude %s°",
 			                        wb_plot_num(flt->amplitude_deg, a));
 		if (flt->k > 0 && len < sizeof(only))
-			snprintf(only + len, sizeof(only) - len, ", k = %s", wb_plot_num(flt->k, a));
+			snprintf(only + len, sizeof(only) - len, ", k = %s",
+			         wb_plot_num(flt->k, a));
 		snprintf(title, sizeof(title), "%s by %s%s\n%s", metric_title(metric),
 		         c->by == WB_STORE_BY_LAYOUT ? "wing layout" : "vein diameters", only,
 		         any_ci ? "newest run per frequency, default analysis; bars: 95 % CI (Student t)"
@@ -233,12 +238,15 @@ static void script_compare(FILE *f, const struct wb_plot_output *o, const struct
 		 * with points and bars where there are some (one repetition, or a
 		 * metric without an interval): a NaN would break the line. */
 		if (all_ci)
-			fprintf(f, "$s%zu using 1:2:3 with yerrorlines linestyle %zu title ", i + 1, ls);
+			fprintf(f, "$s%zu using 1:2:3 with yerrorlines linestyle %zu title ", i + 1,
+			        ls);
 		else
-			fprintf(f, "$s%zu using 1:2 with linespoints linestyle %zu title ", i + 1, ls);
+			fprintf(f, "$s%zu using 1:2 with linespoints linestyle %zu title ", i + 1,
+			        ls);
 		wb_gp_string(f, sr->label);
 		if (!all_ci && any_ci)
-			fprintf(f, ", \\\n     $s%zu using 1:2:3 with yerrorbars linestyle %zu notitle",
+			fprintf(f,
+			        ", \\\n     $s%zu using 1:2:3 with yerrorbars linestyle %zu notitle",
 			        i + 1, ls);
 	}
 	fputc('\n', f);
@@ -289,7 +297,8 @@ int wb_plot_compare(int argc, char **argv, const struct wb_globals *g)
 		case OPT_WING:
 			if (wb_store_layout_parse(optarg, NULL, NULL) < 0) {
 				wb_errorf("--wing: expected a layout name such as Wing8235 or Wing00, "
-				         "got \"%s\"", optarg);
+				          "got \"%s\"",
+				          optarg);
 				goto out;
 			}
 			flt.layout = optarg;
@@ -302,7 +311,8 @@ int wb_plot_compare(int argc, char **argv, const struct wb_globals *g)
 			if (wb_opt_double("--amplitude", optarg, &flt.amplitude_deg) < 0)
 				goto out;
 			if (!(flt.amplitude_deg > 0 && flt.amplitude_deg < 180)) {
-				wb_errorf("--amplitude: expected 0 < DEG < 180, got \"%s\"", optarg);
+				wb_errorf("--amplitude: expected 0 < DEG < 180, got \"%s\"",
+				          optarg);
 				goto out;
 			}
 			break;
@@ -354,9 +364,11 @@ int wb_plot_compare(int argc, char **argv, const struct wb_globals *g)
 		npoints += col.v[i].n;
 	if (npoints == 0) {
 		wb_errorf("plot compare: nothing to draw: no done run with a default analysis%s in %s",
-		         flt.layout || flt.inner_mm > 0 || flt.amplitude_deg > 0 || flt.k > 0 || nfreqs
-		                 ? " matches" : "",
-		         wb_store_path(s));
+		          flt.layout || flt.inner_mm > 0 || flt.amplitude_deg > 0 || flt.k > 0 ||
+		                          nfreqs
+		                  ? " matches"
+		                  : "",
+		          wb_store_path(s));
 		rc = WB_EXIT_BAD_INPUT;
 		goto out;
 	}
@@ -376,4 +388,3 @@ out:
 	wb_store_close(s);
 	return rc;
 }
-

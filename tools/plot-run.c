@@ -35,7 +35,8 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 
 	fputs("$lift << EOD\n", f);
 	for (size_t i = 0; i < npts; i++) {
-		double x = phase ? (double)i / (double)m : (double)i * 1000.0 / res->ensemble_rate_hz;
+		double x = phase ? (double)i / (double)m
+		                 : (double)i * 1000.0 / res->ensemble_rate_hz;
 		double y = res->lift_n[i];
 		double sd = band ? res->lift_sd_n[i] : (double)NAN;
 		wb_gp_number(f, x);
@@ -51,19 +52,21 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 
 	{
 		char title[1024], filter[256], inner[32], outer[32], freq[32], ampl[32], k[32],
-		        atten[32], edge[32], mult[32];
+			atten[32], edge[32], mult[32];
 		wb_plot_num(res->stopband_hz, edge);
 		if (fs->cutoff_hz > 0)
 			snprintf(filter, sizeof(filter), "%s Hz", edge);
 		else
-			snprintf(filter, sizeof(filter), "%s Hz (%s f)", edge, wb_plot_num(fs->cutoff_mult, mult));
+			snprintf(filter, sizeof(filter), "%s Hz (%s f)", edge,
+			         wb_plot_num(fs->cutoff_mult, mult));
 		snprintf(title, sizeof(title),
 		         "%s, veins [%s, %s] mm, %s Hz, amplitude %s°, k = %s (run %lld)\n"
 		         "Chebyshev II, order %u, %s dB from %s, zero-phase; %zu repetitions",
 		         run->layout ? run->layout : "?", wb_plot_num_mm(run->inner_mm, inner),
 		         wb_plot_num_mm(run->outer_mm, outer), wb_plot_num(run->freq_hz, freq),
-		         wb_plot_num(run->amplitude_deg, ampl), wb_plot_num(run->k, k), (long long)run_id, res->order,
-		         wb_plot_num(res->atten_db, atten), filter, res->reps);
+		         wb_plot_num(run->amplitude_deg, ampl), wb_plot_num(run->k, k),
+		         (long long)run_id, res->order, wb_plot_num(res->atten_db, atten), filter,
+		         res->reps);
 		wb_gp_title(f, o, title);
 	}
 
@@ -89,7 +92,8 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 	/* Under the plot, two columns: a lift curve fills the plot's width and
 	 * height, and one row would not fit. */
 	fputs("set key below center horizontal Left reverse maxcols 2 noopaque nobox width 2"
-	      " samplen 2.5\n", f);
+	      " samplen 2.5\n",
+	      f);
 	fputs("set style line 1 linetype 1 linewidth 2 linecolor rgb '#000000'\n"
 	      "set style line 2 linetype 1 linewidth 2 linecolor rgb '#4d4d4d' dashtype (9, 6)\n"
 	      "set style fill solid 1.0 noborder\n",
@@ -110,7 +114,8 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 		fputs(", \\\n     ", f);
 	}
 	fputs("$lift using 1:2 with lines linestyle 1 title 'Ensemble average', \\\n"
-	      "     mean_lift with lines linestyle 2 title ", f);
+	      "     mean_lift with lines linestyle 2 title ",
+	      f);
 	{
 		char label[128];
 		if (isfinite(res->ci95_n))
@@ -185,7 +190,7 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 	}
 	if (argc - optind != 1) {
 		wb_errorf("plot run: %s (see wingbench plot --help)",
-		         argc - optind < 1 ? "missing RUN, the run's id" : "one RUN only");
+		          argc - optind < 1 ? "missing RUN, the run's id" : "one RUN only");
 		return WB_EXIT_BAD_INPUT;
 	}
 	if (wb_opt_run_id("plot run: RUN", argv[optind], &run_id) < 0)
@@ -208,14 +213,15 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 	}
 	p = wb_stored_run_pipeline(sr);
 	wb_pipeline_default_filter(p, &fs);
-	if (wb_filter_override_apply(&fo, &fs, &fs, &e) < 0 || wb_pipeline_run(p, &fs, &res, &e) < 0) {
+	if (wb_filter_override_apply(&fo, &fs, &fs, &e) < 0 ||
+	    wb_pipeline_run(p, &fs, &res, &e) < 0) {
 		rc = wb_fail(&e);
 		goto out;
 	}
 	if (ncycles > res.cycles) {
 		wb_errorf("plot run: --cycles %u: run %lld has %zu whole cycles (the fewest of any "
-		         "repetition)",
-		         ncycles, (long long)run_id, res.cycles);
+		          "repetition)",
+		          ncycles, (long long)run_id, res.cycles);
 		rc = WB_EXIT_BAD_INPUT;
 		goto out;
 	}
@@ -230,4 +236,3 @@ out:
 	wb_store_close(s);
 	return rc;
 }
-

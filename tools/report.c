@@ -44,8 +44,8 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 {
 	int dof = (int)r->reps - 1;
 
-	printf("run           %zu repetitions, %zu whole cycles of %zu samples at %g Hz\n",
-	       r->reps, r->cycles, r->samples_per_cycle, r->freq_hz);
+	printf("run           %zu repetitions, %zu whole cycles of %zu samples at %g Hz\n", r->reps,
+	       r->cycles, r->samples_per_cycle, r->freq_hz);
 	printf("filter        Chebyshev II, order %u, %g dB from %g Hz", r->order, r->atten_db,
 	       r->stopband_hz);
 	if (!(fs->cutoff_hz > 0))
@@ -55,7 +55,8 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 		printf("mean lift          %12.6f N   +- %.6f N (95 %%, Student t, %d dof)\n",
 		       r->mean_lift_n, r->ci95_n, dof);
 	else
-		printf("mean lift          %12.6f N   (one repetition: no interval)\n", r->mean_lift_n);
+		printf("mean lift          %12.6f N   (one repetition: no interval)\n",
+		       r->mean_lift_n);
 	printf("peak lift          %12.6f N\n", r->peak_lift_n);
 	printf("min lift           %12.6f N\n", r->min_lift_n);
 	if (isfinite(r->rep_sd_n))
@@ -68,9 +69,10 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 	       "freq Hz", "file Hz", "saturated");
 	for (size_t i = 0; i < r->reps; i++) {
 		const char *base = strrchr(files[i], '/');
-		printf("%3zu  %-24s %12.6f %7zu %10.4f %10g %9zu\n", i + 1, base ? base + 1 : files[i],
-		       r->rep_mean_lift_n[i], r->rep[i].cycles, r->rep[i].freq_hz,
-		       file_rate ? file_rate[i] : (double)NAN, r->rep[i].saturated_samples);
+		printf("%3zu  %-24s %12.6f %7zu %10.4f %10g %9zu\n", i + 1,
+		       base ? base + 1 : files[i], r->rep_mean_lift_n[i], r->rep[i].cycles,
+		       r->rep[i].freq_hz, file_rate ? file_rate[i] : (double)NAN,
+		       r->rep[i].saturated_samples);
 	}
 }
 

@@ -23,16 +23,22 @@ static const struct command {
 	command_fn run;
 	const char *summary;
 } commands[] = {
-	{ "import", wb_cmd_import, "store a recorded run (CSV repetitions) and its default analysis" },
+	{ "import", wb_cmd_import,
+	  "store a recorded run (CSV repetitions) and its default analysis" },
 	{ "replay", wb_cmd_replay, "analyse a stored run again, after checking its traces" },
 	{ "runs", wb_cmd_runs, "list the stored runs, with mean lift +- ci95 and lift per watt" },
 	{ "compare", wb_cmd_compare, "compare wing layouts or vein diameters across frequencies" },
-	{ "export", wb_cmd_export, "write a stored run's traces as CSV, with its rig and calibration" },
-	{ "plot", wb_cmd_plot, "pictures (PNG, SVG) of a run's lift over its cycles, or of a comparison" },
-	{ "analyse", wb_cmd_analyse, "analyse one run's CSV repetitions: lift, power, lift per watt, ci95" },
+	{ "export", wb_cmd_export,
+	  "write a stored run's traces as CSV, with its rig and calibration" },
+	{ "plot", wb_cmd_plot,
+	  "pictures (PNG, SVG) of a run's lift over its cycles, or of a comparison" },
+	{ "analyse", wb_cmd_analyse,
+	  "analyse one run's CSV repetitions: lift, power, lift per watt, ci95" },
 	{ "filter", wb_cmd_filter, "run the columns of a CSV through a Chebyshev II low-pass" },
-	{ "linkage", wb_cmd_linkage, "four-bar kinematics: k, swing, transmission angle; or design b, d" },
-	{ "calibration", wb_cmd_calibration, "what an ATI calibration file holds: units, matrix, rated loads" },
+	{ "linkage", wb_cmd_linkage,
+	  "four-bar kinematics: k, swing, transmission angle; or design b, d" },
+	{ "calibration", wb_cmd_calibration,
+	  "what an ATI calibration file holds: units, matrix, rated loads" },
 };
 
 #define N_COMMANDS (sizeof(commands) / sizeof(commands[0]))
@@ -50,7 +56,8 @@ static void usage(FILE *f)
 	      "  -h, --help     this text\n"
 	      "  --version      the version\n"
 	      "\n"
-	      "Commands:\n", f);
+	      "Commands:\n",
+	      f);
 	for (size_t i = 0; i < N_COMMANDS; i++)
 		fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
 	fputs("\n'wingbench COMMAND --help' tells more about a command.\n", f);

@@ -13,9 +13,9 @@
 #include <unistd.h>
 
 struct wb_atomic_file {
-	char *target;  /* as named */
-	char *dest;    /* what the rename replaces: target, or its link's target */
-	char *tmp;     /* the temporary file; NULL when writing in place */
+	char *target; /* as named */
+	char *dest;   /* what the rename replaces: target, or its link's target */
+	char *tmp;    /* the temporary file; NULL when writing in place */
 	FILE *stream;
 	unsigned flags;
 	bool is_stdout;
@@ -55,7 +55,8 @@ static int create_temp(wb_atomic_file *f, int *ret_fd)
 		int fd;
 
 		if (getrandom(&rnd, sizeof(rnd), GRND_NONBLOCK) != (ssize_t)sizeof(rnd))
-			rnd ^= (uint64_t)getpid() << 32 ^ (uint64_t)(uintptr_t)&rnd ^ (uint64_t)attempt;
+			rnd ^= (uint64_t)getpid() << 32 ^ (uint64_t)(uintptr_t)&rnd ^
+			       (uint64_t)attempt;
 		if (asprintf(&tmp, "%.*s.%s.%06llx", dirlen, f->dest, base,
 		             (unsigned long long)(rnd & 0xffffff)) < 0)
 			return -ENOMEM;
@@ -170,9 +171,9 @@ wb_atomic_file *wb_atomic_file_open(const char *path, unsigned flags, wb_error *
 			           "is neither a regular file, a FIFO nor a character device");
 			goto fail;
 		}
-		if (exists && ((st.st_mode & 0222) == 0 ||
-		               (geteuid() != 0 &&
-		                faccessat(AT_FDCWD, f->dest, W_OK, AT_EACCESS) < 0))) {
+		if (exists &&
+		    ((st.st_mode & 0222) == 0 ||
+		     (geteuid() != 0 && faccessat(AT_FDCWD, f->dest, W_OK, AT_EACCESS) < 0))) {
 			r = refuse(ret_err, EACCES, path, "read-only: not replaced");
 			goto fail;
 		}

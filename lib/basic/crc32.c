@@ -51,4 +51,3 @@ uint32_t wb_crc32(const void *data, size_t n)
 		c = (c >> 8) ^ crc_table[0][(c ^ *p++) & 0xff];
 	return ~c;
 }
-

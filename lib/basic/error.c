@@ -122,8 +122,7 @@ void wb_error_prefix(wb_error *e, const char *fmt, ...)
 	vsnprintf(pre, sizeof(pre), fmt, ap);
 	va_end(ap);
 	memcpy(msg, e->message, sizeof(msg));
-	if (snprintf(e->message, sizeof(e->message), "%s: %s", pre, msg) >=
-	    (int)sizeof(e->message))
+	if (snprintf(e->message, sizeof(e->message), "%s: %s", pre, msg) >= (int)sizeof(e->message))
 		memcpy(e->message + sizeof(e->message) - 4, "...", 4);
 }
 
@@ -140,9 +139,8 @@ int wb_error_format(const wb_error *e, char *buf, size_t size)
 		return snprintf(buf, size, "unknown error");
 	if (e->line > 0)
 		snprintf(line, sizeof(line), e->file[0] ? ":%zu" : "line %zu", e->line);
-	return snprintf(buf, size, "%s%s%s%s%s%s", e->file, line,
-	                e->file[0] || line[0] ? ": " : "", e->field, e->field[0] ? ": " : "",
-	                e->message);
+	return snprintf(buf, size, "%s%s%s%s%s%s", e->file, line, e->file[0] || line[0] ? ": " : "",
+	                e->field, e->field[0] ? ": " : "", e->message);
 }
 
 void wb_error_print(FILE *f, const char *program, const wb_error *e)

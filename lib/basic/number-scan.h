@@ -96,9 +96,8 @@ static inline const char *wb_number_scan_digits(const char *p, const char *end, 
  * exponent, more than 19 digits, large or tiny values. p is after the
  * mantissa digits_start.. and m holds them when there are at most 19.
  */
-int wb_number_scan_rest(const char **pp, const char *p, const char *end,
-                        const char *digits_start, uint64_t m, size_t ndig, size_t nfrac,
-                        bool neg, double *ret_value);
+int wb_number_scan_rest(const char **pp, const char *p, const char *end, const char *digits_start,
+                        uint64_t m, size_t ndig, size_t nfrac, bool neg, double *ret_value);
 
 /*
  * Reads one number starting at *pp (not beyond end) and leaves *pp after

@@ -22,8 +22,8 @@ const double wb_number_pow10_exact[23] = {
  * strtod(). Correctly rounded, as the fast path is, so the result is the
  * one strtod() gives for the original text.
  */
-static int slow_number(const char *s, const char *end, bool neg,
-                       int64_t exp_given, double *ret_value)
+static int slow_number(const char *s, const char *end, bool neg, int64_t exp_given,
+                       double *ret_value)
 {
 	char small[128];
 	char *buf = small;
@@ -83,8 +83,7 @@ static int slow_number(const char *s, const char *end, bool neg,
  * the first 19 of them in *ret_m, with *ret_e10 the decimal exponent that
  * goes with them. Returns how many there are, 20 meaning more than 19.
  */
-static int significant_digits(const char *s, const char *end, uint64_t *ret_m,
-                              int64_t *ret_e10)
+static int significant_digits(const char *s, const char *end, uint64_t *ret_m, int64_t *ret_e10)
 {
 	uint64_t m = 0;
 	int64_t e10 = 0;
@@ -115,9 +114,8 @@ static int significant_digits(const char *s, const char *end, uint64_t *ret_m,
 	return nsig;
 }
 
-int wb_number_scan_rest(const char **pp, const char *p, const char *end,
-                 const char *digits_start, uint64_t m, size_t ndig,
-                 size_t nfrac, bool neg, double *ret_value)
+int wb_number_scan_rest(const char **pp, const char *p, const char *end, const char *digits_start,
+                        uint64_t m, size_t ndig, size_t nfrac, bool neg, double *ret_value)
 {
 	const char *digits_end = p;
 	int64_t exp_given = 0;
@@ -206,7 +204,6 @@ int wb_number_parse(const char *s, size_t len, double *ret_value)
 	return 0;
 }
 
-
 /*
  * printf's %g writes the locale's decimal point; the format wants '.'.
  * Whatever is not a digit, a sign or the 'e' is that point: one run of
@@ -215,14 +212,12 @@ int wb_number_parse(const char *s, size_t len, double *ret_value)
 static int c_locale_point(char *s, int n)
 {
 	int i = 0;
-	while (i < n && (wb_number_is_digit(s[i]) || s[i] == '-' || s[i] == '+' ||
-	                 s[i] == 'e'))
+	while (i < n && (wb_number_is_digit(s[i]) || s[i] == '-' || s[i] == '+' || s[i] == 'e'))
 		i++;
-	if (i == n || (s[i] == '.' ))
+	if (i == n || (s[i] == '.'))
 		return n;
 	int j = i;
-	while (j < n && !(wb_number_is_digit(s[j]) || s[j] == '-' || s[j] == '+' ||
-	                  s[j] == 'e'))
+	while (j < n && !(wb_number_is_digit(s[j]) || s[j] == '-' || s[j] == '+' || s[j] == 'e'))
 		j++;
 	s[i] = '.';
 	memmove(s + i + 1, s + j, (size_t)(n - j) + 1);
@@ -256,8 +251,7 @@ int wb_number_format(double x, char *buf, size_t size)
 		n = c_locale_point(tmp, n);
 		if (prec >= 17)
 			break;
-		if (wb_number_parse(tmp, (size_t)n, &back) == 0 &&
-		    same_double(back, x))
+		if (wb_number_parse(tmp, (size_t)n, &back) == 0 && same_double(back, x))
 			break;
 	}
 	if ((size_t)n >= size)

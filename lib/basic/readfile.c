@@ -111,11 +111,12 @@ int wb_open_regular(const char *path, wb_error *ret_err)
 		return wb_error_errno(ret_err, e, path);
 	}
 	if (!S_ISREG(st.st_mode)) {
-		const char *what = S_ISDIR(st.st_mode) ? "a folder" :
-		                   S_ISFIFO(st.st_mode) ? "a FIFO" :
-		                   S_ISCHR(st.st_mode) ? "a character device" :
-		                   S_ISBLK(st.st_mode) ? "a block device" :
-		                   S_ISSOCK(st.st_mode) ? "a socket" : "not a file";
+		const char *what = S_ISDIR(st.st_mode)    ? "a folder"
+		                   : S_ISFIFO(st.st_mode) ? "a FIFO"
+		                   : S_ISCHR(st.st_mode)  ? "a character device"
+		                   : S_ISBLK(st.st_mode)  ? "a block device"
+		                   : S_ISSOCK(st.st_mode) ? "a socket"
+		                                          : "not a file";
 		int code = S_ISDIR(st.st_mode) ? EISDIR : EINVAL;
 		close(fd);
 		wb_error_set(ret_err, code, path, 0, NULL, "not a regular file: %s", what);
@@ -126,8 +127,7 @@ int wb_open_regular(const char *path, wb_error *ret_err)
 	return fd;
 }
 
-int wb_read_file(const char *path, size_t max, char **ret_buf, size_t *ret_len,
-                 wb_error *ret_err)
+int wb_read_file(const char *path, size_t max, char **ret_buf, size_t *ret_len, wb_error *ret_err)
 {
 	int fd, r;
 

@@ -33,8 +33,7 @@ int wb_read_fd(int fd, const char *name, size_t max, char **ret_buf, size_t *ret
  * Anything else is refused as bad input with -EINVAL ("not a regular file:
  * a FIFO"), a folder with -EISDIR; a missing file is -ENOENT.
  */
-int wb_read_file(const char *path, size_t max, char **ret_buf, size_t *ret_len,
-                 wb_error *ret_err);
+int wb_read_file(const char *path, size_t max, char **ret_buf, size_t *ret_len, wb_error *ret_err);
 
 /*
  * Opens path for reading as wb_read_file() would (O_CLOEXEC, never

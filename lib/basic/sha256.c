@@ -17,25 +17,24 @@
 
 struct wb_sha256 {
 	uint32_t h[8];
-	uint64_t length_bytes;      /* message length so far */
-	uint8_t block[BLOCK_SIZE];  /* the incomplete block */
-	size_t fill;                /* bytes in block, < BLOCK_SIZE */
+	uint64_t length_bytes;     /* message length so far */
+	uint8_t block[BLOCK_SIZE]; /* the incomplete block */
+	size_t fill;               /* bytes in block, < BLOCK_SIZE */
 };
 
 /* 4.2.2: the first 32 bits of the fractional parts of the cube roots of
  * the first 64 primes. */
 static const uint32_t K[64] = {
-	0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1,
-	0x923f82a4, 0xab1c5ed5, 0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3,
-	0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786,
-	0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
-	0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147,
-	0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13,
-	0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b,
-	0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
-	0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a,
-	0x5b9cca4f, 0x682e6ff3, 0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208,
-	0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2,
+	0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4,
+	0xab1c5ed5, 0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe,
+	0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f,
+	0x4a7484aa, 0x5cb0a9dc, 0x76f988da, 0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7,
+	0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc,
+	0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b,
+	0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070, 0x19a4c116,
+	0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
+	0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7,
+	0xc67178f2,
 };
 
 /* 5.3.3: the first 32 bits of the fractional parts of the square roots of
@@ -90,8 +89,7 @@ static void compress(uint32_t h[8], const uint8_t m[BLOCK_SIZE])
 		w[t] = (uint32_t)m[4 * t] << 24 | (uint32_t)m[4 * t + 1] << 16 |
 		       (uint32_t)m[4 * t + 2] << 8 | (uint32_t)m[4 * t + 3];
 	for (unsigned t = 16; t < 64; t++)
-		w[t] = small_sigma1(w[t - 2]) + w[t - 7] + small_sigma0(w[t - 15]) +
-		       w[t - 16];
+		w[t] = small_sigma1(w[t - 2]) + w[t - 7] + small_sigma0(w[t - 15]) + w[t - 16];
 
 	uint32_t a = h[0], b = h[1], c = h[2], d = h[3];
 	uint32_t e = h[4], f = h[5], g = h[6], hh = h[7];
@@ -139,9 +137,9 @@ static void compress_ni(uint32_t h[8], const uint8_t *p, size_t blocks)
 	__m128i s1 = _mm_loadu_si128((const __m128i *)&h[4]); /* e f g h */
 	__m128i s0, w[4];
 
-	t = _mm_shuffle_epi32(t, 0xB1);   /* b a d c */
-	s1 = _mm_shuffle_epi32(s1, 0x1B); /* h g f e */
-	s0 = _mm_alignr_epi8(t, s1, 8);   /* f e b a: ABEF */
+	t = _mm_shuffle_epi32(t, 0xB1);    /* b a d c */
+	s1 = _mm_shuffle_epi32(s1, 0x1B);  /* h g f e */
+	s0 = _mm_alignr_epi8(t, s1, 8);    /* f e b a: ABEF */
 	s1 = _mm_blend_epi16(s1, t, 0xF0); /* h g d c: CDGH */
 
 	for (; blocks--; p += BLOCK_SIZE) {
@@ -149,10 +147,13 @@ static void compress_ni(uint32_t h[8], const uint8_t *p, size_t blocks)
 		for (unsigned j = 0; j < 16; j++) {
 			__m128i *cur = &w[j % 4], m;
 			if (j < 4)
-				*cur = _mm_shuffle_epi8(_mm_loadu_si128((const __m128i *)(p + 16 * j)), swap);
+				*cur = _mm_shuffle_epi8(_mm_loadu_si128(
+								(const __m128i *)(p + 16 * j)),
+				                        swap);
 			else {
 				__m128i x = _mm_sha256msg1_epu32(w[j % 4], w[(j + 1) % 4]);
-				x = _mm_add_epi32(x, _mm_alignr_epi8(w[(j + 3) % 4], w[(j + 2) % 4], 4));
+				x = _mm_add_epi32(x, _mm_alignr_epi8(w[(j + 3) % 4], w[(j + 2) % 4],
+				                                     4));
 				*cur = _mm_sha256msg2_epu32(x, w[(j + 3) % 4]);
 			}
 			m = _mm_add_epi32(*cur, _mm_loadu_si128((const __m128i *)&K[4 * j]));
@@ -285,8 +286,7 @@ void wb_sha256_final(wb_sha256 *h, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
 	wb_sha256_reset(h);
 }
 
-void wb_sha256_digest(const void *data, size_t len,
-                      uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
+void wb_sha256_digest(const void *data, size_t len, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
 {
 	wb_sha256 h;
 
@@ -337,8 +337,7 @@ int wb_sha256_file(const char *path, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
 	return r;
 }
 
-void wb_sha256_to_hex(const uint8_t digest[WB_SHA256_DIGEST_SIZE],
-                      char ret_hex[WB_SHA256_HEX_SIZE])
+void wb_sha256_to_hex(const uint8_t digest[WB_SHA256_DIGEST_SIZE], char ret_hex[WB_SHA256_HEX_SIZE])
 {
 	static const char digits[] = "0123456789abcdef";
 
@@ -360,8 +359,7 @@ static int hex_value(char c)
 	return -1;
 }
 
-int wb_sha256_from_hex(const char *hex, size_t len,
-                       uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
+int wb_sha256_from_hex(const char *hex, size_t len, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE])
 {
 	uint8_t d[WB_SHA256_DIGEST_SIZE];
 

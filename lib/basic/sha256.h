@@ -43,8 +43,7 @@ void wb_sha256_update(wb_sha256 *h, const void *data, size_t len);
 void wb_sha256_final(wb_sha256 *h, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE]);
 
 /* One-shot: the digest of len bytes at data, without allocating. */
-void wb_sha256_digest(const void *data, size_t len,
-                      uint8_t ret_digest[WB_SHA256_DIGEST_SIZE]);
+void wb_sha256_digest(const void *data, size_t len, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE]);
 
 /*
  * The digest of the whole file at path, read in 64 KiB chunks (so a file
@@ -67,8 +66,7 @@ void wb_sha256_to_hex(const uint8_t digest[WB_SHA256_DIGEST_SIZE],
  * when len is not 64 or a character is not a hexadecimal digit;
  * ret_digest is untouched on failure.
  */
-int wb_sha256_from_hex(const char *hex, size_t len,
-                       uint8_t ret_digest[WB_SHA256_DIGEST_SIZE]);
+int wb_sha256_from_hex(const char *hex, size_t len, uint8_t ret_digest[WB_SHA256_DIGEST_SIZE]);
 
 /*
  * On processors with the SHA extensions the compression uses them; this

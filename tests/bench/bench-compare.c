@@ -41,7 +41,7 @@ extern char **environ;
 #define TRIES 5
 
 static const char *const layouts[NL] = {
-	"Wing00", "Wing3535", "Wing5035", "Wing5065", "Wing6535",
+	"Wing00",   "Wing3535", "Wing5035", "Wing5065", "Wing6535",
 	"Wing6550", "Wing6565", "Wing7832", "Wing8235", "Wing8638",
 };
 static const double veins[NV][2] = {
@@ -191,22 +191,38 @@ static void fill(wb_store *s, unsigned per_cell, size_t *ret_runs, size_t *ret_a
 		size_t cell = i % ((size_t)NL * NV * NF);
 		int l = (int)(cell / (NV * NF)), v = (int)(cell / NF % NV), f = (int)(cell % NF);
 		struct wb_store_run run = {
-			.wing_id = wings[l][v], .calibration_id = cal_id, .rig_id = rig_id,
-			.freq_hz = 5 + f, .amplitude_deg = 45, .k = 1.282, .reps_planned = REPS,
-			.tare_s = 2, .settle_s = 1, .measure_s = 30, .operator_name = "bench",
+			.wing_id = wings[l][v],
+			.calibration_id = cal_id,
+			.rig_id = rig_id,
+			.freq_hz = 5 + f,
+			.amplitude_deg = 45,
+			.k = 1.282,
+			.reps_planned = REPS,
+			.tare_s = 2,
+			.settle_s = 1,
+			.measure_s = 30,
+			.operator_name = "bench",
 			.state = WB_STORE_RUN_DONE,
 		};
 		struct wb_store_analysis a = {
-			.is_default = true, .filter_kind = "cheby2-zero-phase-cyclic",
+			.is_default = true,
+			.filter_kind = "cheby2-zero-phase-cyclic",
 			.filter = { .order = 4, .atten_db = 40, .cutoff_mult = 8 },
 			.padding = "cyclic",
 		};
 		double lift = uniform(0.05, 0.3), means[REPS];
 		struct wb_result res = {
-			.mean_lift_n = lift, .peak_lift_n = 2 * lift, .min_lift_n = -lift,
-			.rep_sd_n = 0.01, .ci95_n = 0.007, .mean_power_w = uniform(1, 2),
-			.cycles = 300, .samples_per_cycle = 100, .reps = REPS,
-			.stopband_hz = 8.0 * (5 + f), .rep_mean_lift_n = means,
+			.mean_lift_n = lift,
+			.peak_lift_n = 2 * lift,
+			.min_lift_n = -lift,
+			.rep_sd_n = 0.01,
+			.ci95_n = 0.007,
+			.mean_power_w = uniform(1, 2),
+			.cycles = 300,
+			.samples_per_cycle = 100,
+			.reps = REPS,
+			.stopband_hz = 8.0 * (5 + f),
+			.rep_mean_lift_n = means,
 		};
 		int64_t id, aid;
 
@@ -222,8 +238,9 @@ static void fill(wb_store *s, unsigned per_cell, size_t *ret_runs, size_t *ret_a
 		if (r < 0)
 			die("run", r);
 		for (unsigned k = 1; k <= REPS; k++) {
-			struct wb_store_rep rep = { .rep = k, .samples = 64000, .measured_freq_hz =
-			                            run.freq_hz };
+			struct wb_store_rep rep = { .rep = k,
+				                    .samples = 64000,
+				                    .measured_freq_hz = run.freq_hz };
 			char rel[64];
 			uint8_t d[WB_SHA256_DIGEST_SIZE];
 
@@ -299,10 +316,9 @@ int main(int argc, char **argv)
 	t = now_s() - t;
 	stat(path, &st);
 	printf("database: %zu runs (%d wings x %d frequencies x %u), %zu repetitions, "
-	       "%zu analyses, %.1f MB\n", runs, NL * NV, NF, per_cell, runs * REPS, analyses,
-	       (double)st.st_size / 1e6);
-	printf("fill: %.2f s through the store's API (%zu transactions)\n", t,
-	       (runs + 999) / 1000);
+	       "%zu analyses, %.1f MB\n",
+	       runs, NL * NV, NF, per_cell, runs * REPS, analyses, (double)st.st_size / 1e6);
+	printf("fill: %.2f s through the store's API (%zu transactions)\n", t, (runs + 999) / 1000);
 	wb_store_close(s);
 
 	/* In this process: a fresh connection, as the command has. */
@@ -310,7 +326,8 @@ int main(int argc, char **argv)
 	if (!s)
 		die("open", -errno);
 	printf("\nwb_store_compare(), best and median of %d calls (the first on a fresh "
-	       "connection):\n", TRIES);
+	       "connection):\n",
+	       TRIES);
 	for (size_t k = 0; k < sizeof(jobs) / sizeof(jobs[0]); k++) {
 		double times[TRIES];
 		size_t counts[2];
@@ -320,8 +337,9 @@ int main(int argc, char **argv)
 		double first = times[0];
 		qsort(times, TRIES, sizeof(times[0]), cmp_double);
 		printf("  %-66s best %6.2f ms  median %6.2f ms  first %6.2f ms  (%zu rows, "
-		       "%zu cells)\n", jobs[k].what, times[0] * 1e3, times[TRIES / 2] * 1e3,
-		       first * 1e3, counts[0], counts[1]);
+		       "%zu cells)\n",
+		       jobs[k].what, times[0] * 1e3, times[TRIES / 2] * 1e3, first * 1e3, counts[0],
+		       counts[1]);
 	}
 	wb_store_close(s);
 

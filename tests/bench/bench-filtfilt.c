@@ -65,7 +65,9 @@ int main(int argc, char **argv)
 	f = wb_cheby2_new(ORDER, ATTEN_DB, STOPBAND_HZ, RATE_HZ);
 	z = wb_filtfilt_new(f, n);
 	long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-	unsigned threads = cpus < 1 ? 1 : cpus > WB_FILTFILT_MAX_THREADS ? WB_FILTFILT_MAX_THREADS : (unsigned)cpus;
+	unsigned threads = cpus < 1                         ? 1
+	                   : cpus > WB_FILTFILT_MAX_THREADS ? WB_FILTFILT_MAX_THREADS
+	                                                    : (unsigned)cpus;
 	if (!z || wb_filtfilt_set_threads(z, threads) < 0) {
 		perror("bench-filtfilt");
 		return 1;
@@ -118,7 +120,8 @@ int main(int argc, char **argv)
 	printf("zero-phase Chebyshev II, order %d, As %g dB, edge %g Hz at %g Hz; %d channels x %zu samples\n",
 	       ORDER, ATTEN_DB, STOPBAND_HZ, RATE_HZ, CHANNELS, n);
 	printf("wingbench  %8.4f s  %8.2f Msamples/s  (1 thread)\n", best1, total / best1 / 1e6);
-	printf("wingbench  %8.4f s  %8.2f Msamples/s  (%u threads)\n", best, total / best / 1e6, threads);
+	printf("wingbench  %8.4f s  %8.2f Msamples/s  (%u threads)\n", best, total / best / 1e6,
+	       threads);
 	printf("scipy      %8.4f s  %8.2f Msamples/s\n", scipy_s, total / scipy_s / 1e6);
 	printf("ratio      %8.2f x   (target >= 5)\n", scipy_s / best);
 	printf("max |wingbench - scipy| = %.3g of peak\n", err / peak);

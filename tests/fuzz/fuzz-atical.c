@@ -95,8 +95,8 @@ static void check_cal(wb_atical *cal, unsigned index)
 	}
 
 	wb_atical_saturation sat;
-	if (wb_atical_saturation_count(cal, gv, 3, NULL, -10, 10, &sat) != 0 ||
-	    sat.samples > 3 || sat.rail > sat.samples || sat.overload > sat.samples)
+	if (wb_atical_saturation_count(cal, gv, 3, NULL, -10, 10, &sat) != 0 || sat.samples > 3 ||
+	    sat.rail > sat.samples || sat.overload > sat.samples)
 		abort();
 
 	wb_atical_transform t = { { 1, -2, 3 }, { 10, 20, 30 } };

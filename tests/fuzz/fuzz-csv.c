@@ -45,8 +45,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	}
 
 	size_t ncols = wb_csv_columns(t), nrows = wb_csv_rows(t);
-	if (ncols == 0 || nrows == 0 || wb_csv_column(t, ncols) ||
-	    wb_csv_column_name(t, ncols))
+	if (ncols == 0 || nrows == 0 || wb_csv_column(t, ncols) || wb_csv_column_name(t, ncols))
 		abort();
 	for (size_t c = 0; c < ncols; c++) {
 		const char *name = wb_csv_column_name(t, c);

@@ -65,9 +65,8 @@ static void check_rig(const wb_rig *r, const uint8_t *data, size_t size)
 	if (!r->sensor.calibration != !r->sensor.calibration_path)
 		abort();
 	if (r->sensor.calibration &&
-	    (!*r->sensor.calibration ||
-	     (r->sensor.calibration[0] != '/' &&
-	      strncmp(r->sensor.calibration_path, "fuzz/", 5) != 0)))
+	    (!*r->sensor.calibration || (r->sensor.calibration[0] != '/' &&
+	                                 strncmp(r->sensor.calibration_path, "fuzz/", 5) != 0)))
 		abort();
 	if (r->sensor.calibration_index > 63 || !wb_rig_axis_name(r->sensor.lift_axis) ||
 	    (r->sensor.lift_sign != 1 && r->sensor.lift_sign != -1))

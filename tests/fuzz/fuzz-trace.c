@@ -64,8 +64,7 @@ static void check_trace(const wb_trace *t, const uint8_t *data, size_t size)
 	wb_trace_get_status(t, &st);
 	if (info->n_channels < 1 || info->n_channels > WB_TRACE_CHANNELS_MAX)
 		abort();
-	if (!(info->sample_rate_hz > 0) || info->oversampling < 1 ||
-	    info->frames_per_block < 1)
+	if (!(info->sample_rate_hz > 0) || info->oversampling < 1 || info->frames_per_block < 1)
 		abort();
 	for (size_t c = 0; c < info->n_channels; c++) {
 		const struct wb_trace_channel *ch = &info->channels[c];
@@ -89,8 +88,8 @@ static void check_trace(const wb_trace *t, const uint8_t *data, size_t size)
 	    !info->software_version)
 		abort();
 
-	if (st.frames != wb_trace_frames(t) || st.file_bytes != size ||
-	    st.valid_bytes > size || st.truncated != (st.tail != WB_TRACE_TAIL_CLOSED) ||
+	if (st.frames != wb_trace_frames(t) || st.file_bytes != size || st.valid_bytes > size ||
+	    st.truncated != (st.tail != WB_TRACE_TAIL_CLOSED) ||
 	    st.truncated != wb_trace_truncated(t) || st.version_major != 1)
 		abort();
 	if (st.frames < st.blocks || st.frames > st.blocks * info->frames_per_block)
@@ -118,8 +117,7 @@ static void check_same(const wb_trace *a, const wb_trace *b)
 	const struct wb_trace_info *x = wb_trace_get_info(a), *y = wb_trace_get_info(b);
 
 	if (x->n_channels != y->n_channels || wb_trace_frames(a) != wb_trace_frames(b) ||
-	    strcmp(x->rig_text, y->rig_text) != 0 ||
-	    strcmp(x->params_json, y->params_json) != 0)
+	    strcmp(x->rig_text, y->rig_text) != 0 || strcmp(x->params_json, y->params_json) != 0)
 		abort();
 	for (size_t c = 0; c < x->n_channels; c++)
 		if (memcmp(wb_trace_channel(a, c), wb_trace_channel(b, c),
@@ -141,8 +139,7 @@ static uint32_t crc32_ref(const uint8_t *p, size_t n)
 
 static uint32_t rd32(const uint8_t *p)
 {
-	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
-	       (uint32_t)p[3] << 24;
+	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
 static void wr32(uint8_t *p, uint32_t v)
@@ -163,7 +160,8 @@ static bool fix_crcs(uint8_t *b, size_t size)
 	size_t nch = rd32(b + 20), p = h;
 	while (size - p >= 32) {
 		wr32(b + p + 24, crc32_ref(b + p, 24));
-		size_t payload = memcmp(b + p, "WBEN", 4) == 0 ? 16 : (size_t)rd32(b + p + 4) * nch * 8;
+		size_t payload = memcmp(b + p, "WBEN", 4) == 0 ? 16
+		                                               : (size_t)rd32(b + p + 4) * nch * 8;
 		if (nch > 256 || payload > size - p - 32)
 			break;
 		wr32(b + p + 28, crc32_ref(b + p + 32, payload));
@@ -209,9 +207,9 @@ static int one_input(const uint8_t *data, size_t size)
 			struct wb_trace_status st;
 			const wb_error *d = wb_trace_damage(s);
 			wb_trace_get_status(s, &st);
-			if (st.tail != WB_TRACE_TAIL_DAMAGED || !d || strcmp(d->field, e.field) != 0 ||
-			    strcmp(d->message, e.message) != 0 || st.valid_bytes != offset ||
-			    st.blocks != block)
+			if (st.tail != WB_TRACE_TAIL_DAMAGED || !d ||
+			    strcmp(d->field, e.field) != 0 || strcmp(d->message, e.message) != 0 ||
+			    st.valid_bytes != offset || st.blocks != block)
 				abort();
 			check_trace(s, data, size);
 		}
