@@ -142,3 +142,8 @@ if groff.found()
       suite : 'unit')
   endforeach
 endif
+
+# The tree is formatted as .clang-format says.
+if find_program('clang-format', required : false).found()
+  test('clang-format', find_program('lint-format.sh'), suite : 'lint', env : test_env)
+endif

@@ -50,8 +50,9 @@ static void usage(FILE *f)
 	      "                                           fraction of the tolerance, 0..1\n"
 	      "  -h, --help  this text\n"
 	      "\n"
-	      "Exit status: 0; 1 when FILE cannot be read; 2 for bad options or a file\n"
-	      "that is not a usable calibration (the message gives file:line: element).\n",
+	      "Exit status: 0; 2 for bad options, a FILE that does not exist or that is not a\n"
+	      "usable calibration (the message gives file:line: element); 1 when it cannot\n"
+	      "be read for another reason (permissions, I/O).\n",
 	      f);
 }
 

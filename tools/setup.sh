@@ -5,8 +5,9 @@
 #   tools/setup.sh            install and build only
 #   tools/setup.sh demo       ... then run the main job: until the daemon
 #                             exists, the analysis of the golden run
-#   tools/setup.sh test       ... then run the whole test suite (normal and
-#                             ASan+UBSan builds) and print "N passed, N failed"
+#   tools/setup.sh test       ... then run the whole test suite (gcc, gcc
+#                             with ASan+UBSan, clang -Werror with the
+#                             libFuzzer targets) and print "N passed, N failed"
 #
 # Idempotent: packages already present are left alone, an existing build
 # folder is reused. Run as root, or with sudo available, on Debian 12.
@@ -21,7 +22,7 @@ packages=(
 	libsystemd-dev systemd libjansson-dev libexpat1-dev libinih-dev
 	libcmocka-dev
 	python3 python3-numpy python3-scipy
-	valgrind clang libclang-rt-14-dev
+	valgrind clang libclang-rt-14-dev clang-format
 	gnuplot-nox groff-base
 )
 
@@ -74,7 +75,9 @@ PY
 }
 
 install_packages
-build build --buildtype=debugoptimized
+# localstatedir=/var: the daemon's state folder is /var/lib/wingbench, as
+# systemd's StateDirectory= makes it (lib/paths.h).
+build build --buildtype=debugoptimized -Dlocalstatedir=/var
 
 case "${1:-}" in
 "")
@@ -87,17 +90,27 @@ demo)
 	;;
 test)
 	rc=0
-	rm -f build/meson-logs/testlog.json build-asan/meson-logs/testlog.json
+	logs=(build/meson-logs/testlog.json build-asan/meson-logs/testlog.json
+	      build-clang/meson-logs/testlog.json)
+	rm -f "${logs[@]}"
 	meson test -C build --print-errorlogs --num-processes 2 || rc=1
 	# The unit, golden, command-line and fuzz-corpus tests once more with
-	# AddressSanitizer and UBSan;
-	# any report aborts the test and so fails it.
-	build build-asan --buildtype=debug -Db_sanitize=address,undefined -Db_lundef=false
+	# AddressSanitizer and UBSan; any report aborts the test and so fails it.
+	build build-asan --buildtype=debug -Db_sanitize=address,undefined -Db_lundef=false \
+		-Dlocalstatedir=/var
 	ASAN_OPTIONS=abort_on_error=1:detect_leaks=1 \
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
 		meson test -C build-asan --suite unit --suite golden --suite cli --suite fuzz \
 			--print-errorlogs --num-processes 2 || rc=1
-	summarise build/meson-logs/testlog.json build-asan/meson-logs/testlog.json || rc=1
+	# clang, warnings as errors, with the libFuzzer targets (-Dfuzz=true)
+	# and the sanitizers: builds everything, runs the unit and fuzz suites.
+	CC=clang build build-clang --buildtype=debugoptimized -Dwerror=true -Dfuzz=true \
+		-Db_sanitize=address,undefined -Db_lundef=false -Dlocalstatedir=/var
+	ASAN_OPTIONS=abort_on_error=1:detect_leaks=1 \
+	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+		meson test -C build-clang --suite unit --suite fuzz --print-errorlogs \
+			--num-processes 2 || rc=1
+	summarise "${logs[@]}" || rc=1
 	exit $rc
 	;;
 *)
