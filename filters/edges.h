@@ -18,6 +18,11 @@
  * and "low" otherwise. The position of an edge is always the
  * interpolation above, between the two samples around thr_v.
  *
+ * With a minimum pulse width, an edge counts only when the signal stays
+ * high (at or above thr_v - hyst_v) for at least that many samples after
+ * it: a narrow spike of noise on a low trigger is no revolution. A pulse
+ * still high when the trace ends counts.
+ *
  * Stateless: works on the caller's buffers, allocates nothing.
  */
 
@@ -27,7 +32,7 @@
  * Finds the rising edges of x[0..n) (volts) through thr_v and writes their
  * positions (fractional sample indices into x, increasing) to pos.
  *
- * hyst_v >= 0 (0: none). Only edges at positions >= start_smp count
+ * hyst_v >= 0 (0: none); min_high_smp >= 0 samples (0: none). Only edges at positions >= start_smp count
  * (start_smp in samples, e.g. (tare_s + settle_s) * rate_hz); the
  * hysteresis state still follows the signal before start_smp, so the
  * result is exactly the edges of the whole signal from start_smp on.
@@ -42,10 +47,10 @@
  * *ret_n = 0 and returns 0.
  *
  * Returns 0, or -EINVAL (nothing written, *ret_n untouched) when a
- * sample, thr_v, hyst_v or start_smp is NaN, a sample or thr_v or hyst_v
- * is infinite, hyst_v < 0, x is NULL with n > 0, pos is NULL with
+ * sample, thr_v, hyst_v, min_high_smp or start_smp is NaN, a sample or
+ * thr_v or hyst_v or min_high_smp is infinite, hyst_v or min_high_smp < 0, x is NULL with n > 0, pos is NULL with
  * cap > 0, or ret_n is NULL. A NaN in a trigger trace means a broken
  * recording: no guess about where its edges were is safe.
  */
-int wb_edges_find(const double *x, size_t n, double thr_v, double hyst_v, double start_smp,
-                  double *pos, size_t cap, size_t *ret_n);
+int wb_edges_find(const double *x, size_t n, double thr_v, double hyst_v, double min_high_smp,
+                  double start_smp, double *pos, size_t cap, size_t *ret_n);

@@ -6,6 +6,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include <soxr.h>
 
@@ -229,5 +230,60 @@ int wb_resample_trace(double in_rate_hz, double out_rate_hz, enum wb_resample_qu
 
 fail:
 	wb_resample_free(r);
+	return e;
+}
+
+int wb_resample_trace_held(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
+                           const double *x, size_t n, double *y, size_t y_cap, size_t *ret_n)
+{
+	size_t len, pad_in, pad_out, plen, got;
+	double ratio = out_rate_hz / in_rate_hz;
+	double *px = NULL, *py = NULL;
+	int e;
+
+	if ((!x && n) || !y || !ret_n)
+		return -EINVAL;
+	e = wb_resample_len(in_rate_hz, out_rate_hz, n, &len);
+	if (e < 0)
+		return e;
+	if (len > y_cap)
+		return -ENOBUFS;
+	if (n == 0 || ratio == 1)
+		return wb_resample_trace(in_rate_hz, out_rate_hz, quality, x, n, y, y_cap, ret_n);
+	/* An extension of pad_in input samples that is pad_out output
+	 * samples, a whole number, so that cropping keeps the time axis. */
+	size_t first = (size_t)ceil(WB_RESAMPLE_HOLD / (ratio < 1 ? ratio : 1.0));
+	pad_in = first;
+	for (size_t p = first; p < first + 100000; p++) {
+		double k = (double)p * ratio;
+		if (fabs(k - round(k)) < 1e-6 * k) {
+			pad_in = p;
+			break;
+		}
+	}
+	pad_out = (size_t)llround((double)pad_in * ratio);
+	px = malloc((n + 2 * pad_in) * sizeof(double));
+	e = px ? wb_resample_len(in_rate_hz, out_rate_hz, n + 2 * pad_in, &plen) : -ENOMEM;
+	if (e == 0 && plen < pad_out + len)
+		e = -EIO;
+	if (e == 0 && !(py = malloc(plen * sizeof(double))))
+		e = -ENOMEM;
+	if (e < 0)
+		goto out;
+	for (size_t i = 0; i < pad_in; i++) {
+		px[i] = x[0];
+		px[pad_in + n + i] = x[n - 1];
+	}
+	memcpy(px + pad_in, x, n * sizeof(double));
+	e = wb_resample_trace(in_rate_hz, out_rate_hz, quality, px, n + 2 * pad_in, py, plen, &got);
+	if (e == 0 && got < pad_out + len)
+		e = -EIO;
+	if (e == 0) {
+		memcpy(y, py + pad_out, len * sizeof(double));
+		*ret_n = len;
+	}
+out:
+	free(px);
+	free(py);
 	return e;
 }

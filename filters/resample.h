@@ -71,6 +71,23 @@ int wb_resample_len(double in_rate_hz, double out_rate_hz, size_t n, size_t *ret
 int wb_resample_trace(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
                       const double *x, size_t n, double *y, size_t y_cap, size_t *ret_n);
 
+/*
+ * The same with no start-up or end transient: x is extended at both ends
+ * by its first and last values for the length of the resampler's filter
+ * (at least WB_RESAMPLE_HOLD output samples), resampled, and cropped back
+ * to the wb_resample_len() samples of x, time-aligned as above. A trace
+ * whose ends are steady (a tare window with the motor off) comes out
+ * without the ringing of a cut-off trace (DESIGN.md, analysis step 5).
+ * The extension is chosen so that it is a whole number of output samples
+ * (exact for rates whose ratio is a fraction of numbers below 10^5, all a
+ * rig uses); otherwise the output is shifted by the remainder, less than
+ * half an output sample, the same for every channel of a repetition.
+ * Allocates the extended trace. Returns as wb_resample_trace().
+ */
+#define WB_RESAMPLE_HOLD 256
+int wb_resample_trace_held(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
+                           const double *x, size_t n, double *y, size_t y_cap, size_t *ret_n);
+
 typedef struct wb_resample wb_resample;
 
 /*

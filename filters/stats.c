@@ -3,6 +3,7 @@
 #include <float.h>
 #include <math.h>
 #include <stdbool.h>
+#include <stdlib.h>
 
 #include "stats.h"
 
@@ -40,6 +41,25 @@ int wb_stats_mean(const double *x, size_t n, double *ret_mean)
 	if (!x || n == 0 || !ret_mean)
 		return -EINVAL;
 	*ret_mean = sum(x, n) / (double)n;
+	return 0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+int wb_stats_median(double *x, size_t n, double *ret_median)
+{
+	if (!x || n == 0 || !ret_median)
+		return -EINVAL;
+	for (size_t i = 0; i < n; i++)
+		if (isnan(x[i]))
+			return -EINVAL;
+	qsort(x, n, sizeof(*x), cmp_double);
+	*ret_median = n % 2 ? x[n / 2] : x[n / 2 - 1] + (x[n / 2] - x[n / 2 - 1]) / 2;
 	return 0;
 }
 

@@ -16,6 +16,13 @@
 int wb_stats_mean(const double *x, size_t n, double *ret_mean);
 
 /*
+ * Median of x[0..n), which it sorts in place (ascending); of an even n,
+ * the mean of the two middle values. Returns 0, or -EINVAL when n = 0, a
+ * pointer is NULL or a value is NaN (no order).
+ */
+int wb_stats_median(double *x, size_t n, double *ret_median);
+
+/*
  * Sample standard deviation of x[0..n) (ddof = 1: divides by n - 1), two
  * passes about the mean. Returns 0, or -EINVAL when n < 2 (undefined) or
  * a pointer is NULL.

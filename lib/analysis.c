@@ -34,6 +34,23 @@ struct wb_analysis {
 	double *ens, *pens, *filtered, *lift_sd;
 };
 
+size_t wb_analysis_tare_samples(double tare_s, double rate_hz)
+{
+	double n = floor(tare_s * rate_hz + 1e-9);
+
+	return n >= 1 && n < 0x1p53 ? (size_t)n : 0;
+}
+
+int wb_analysis_freq_tolerance_check(double pct, wb_error *ret_err)
+{
+	if (!(pct > 0 && pct <= 50))
+		return wb_error_invalid(ret_err, "freq_tolerance_pct",
+		                        "expected a frequency tolerance above 0 and at most 50 %%, "
+		                        "got %g",
+		                        pct);
+	return 0;
+}
+
 int wb_analysis_setup_check(const struct wb_analysis_setup *s, wb_error *ret_err)
 {
 	if (!s)
@@ -46,7 +63,8 @@ int wb_analysis_setup_check(const struct wb_analysis_setup *s, wb_error *ret_err
 		                        "flapping frequency %g Hz: it must be above 0 Hz "
 		                        "and at most a quarter of the sample rate (%g Hz)",
 		                        s->freq_hz, s->rate_hz / 4);
-	if (!isfinite(s->tare_s) || s->tare_s <= 0 || !(s->tare_s * s->rate_hz >= 1))
+	if (!isfinite(s->tare_s) || s->tare_s <= 0 ||
+	    wb_analysis_tare_samples(s->tare_s, s->rate_hz) < 1)
 		return wb_error_invalid(ret_err, "tare_s",
 		                        "tare window must be at least one sample long");
 	if (!isfinite(s->settle_s) || s->settle_s < 0)
@@ -71,7 +89,10 @@ int wb_analysis_setup_check(const struct wb_analysis_setup *s, wb_error *ret_err
 	if (!isfinite(s->hysteresis_v) || s->hysteresis_v < 0)
 		return wb_error_invalid(ret_err, "hysteresis_v",
 		                        "trigger hysteresis must be 0 V or more");
-	return 0;
+	if (!isfinite(s->min_pulse_s) || s->min_pulse_s < 0)
+		return wb_error_invalid(ret_err, "min_pulse_s",
+		                        "minimum trigger pulse must be 0 s or more");
+	return wb_analysis_freq_tolerance_check(s->freq_tolerance_pct, ret_err);
 }
 
 wb_analysis *wb_analysis_new(const struct wb_analysis_setup *setup, wb_error *ret_err)
@@ -134,6 +155,44 @@ static bool all_finite(const double *x, size_t n)
 	return true;
 }
 
+/*
+ * Step 4's checks: every cycle within WB_ANALYSIS_CYCLE_SPREAD of the
+ * median length (spurious or missed edges), then the measured frequency
+ * within the tolerance of the nominal one (a wrong --freq).
+ */
+static int check_cycles(const struct wb_analysis_setup *s, size_t idx, const double *edges,
+                        size_t nedges, double freq_hz, wb_error *ret_err)
+{
+	size_t ncyc = nedges - 1;
+	double med, *len = malloc(ncyc * sizeof(double));
+	int r;
+
+	if (!len)
+		return -ENOMEM;
+	for (size_t j = 0; j < ncyc; j++)
+		len[j] = edges[j + 1] - edges[j];
+	r = wb_stats_median(len, ncyc, &med);
+	free(len);
+	if (r < 0)
+		return r;
+	for (size_t j = 0; j < ncyc; j++) {
+		double d = edges[j + 1] - edges[j];
+		if (fabs(d - med) > WB_ANALYSIS_CYCLE_SPREAD * med)
+			return wb_error_invalid(ret_err, NULL,
+			                        "repetition %zu: cycle %zu lasts %.1f samples, beyond "
+			                        "+-%.0f %% of the median %.1f: spurious or missed crank "
+			                        "trigger edges (the rig's trigger.hysteresis_v and "
+			                        "trigger.min_pulse_s reject noise)",
+			                        idx, j + 1, d, 100 * WB_ANALYSIS_CYCLE_SPREAD, med);
+	}
+	if (fabs(freq_hz - s->freq_hz) > s->freq_tolerance_pct / 100 * s->freq_hz)
+		return wb_error_invalid(ret_err, NULL,
+		                        "repetition %zu: measured at %.4g Hz, more than %g %% from "
+		                        "the nominal %g Hz",
+		                        idx, freq_hz, s->freq_tolerance_pct, s->freq_hz);
+	return 0;
+}
+
 int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 {
 	const struct wb_analysis_setup *s = &a->s;
@@ -161,18 +220,33 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 			                        "repetition %zu: channel %d has a sample that is not a finite number",
 			                        idx, c);
 	}
-	ntare = (size_t)llround(s->tare_s * s->rate_hz);
+	ntare = wb_analysis_tare_samples(s->tare_s, s->rate_hz);
 	if (n < ntare + 2)
 		return wb_error_invalid(ret_err, NULL,
 		                        "repetition %zu: %zu samples, shorter than its tare window (%zu)",
 		                        idx, n, ntare);
 
-	/* Step 1: tare. */
-	for (int g = 0; g < WB_GAUGES; g++) {
-		double sum = 0;
-		for (size_t i = 0; i < ntare; i++)
-			sum += rep->gauge[g][i];
-		r.r.bias_v[g] = sum / (double)ntare;
+	/* Step 1: tare, from the samples as recorded. */
+	{
+		const double *const *tg = rep->tare_gauge[0] ? rep->tare_gauge : rep->gauge;
+		size_t nt = ntare;
+		if (rep->tare_gauge[0]) {
+			nt = wb_analysis_tare_samples(s->tare_s, rep->tare_rate_hz);
+			for (int g = 0; g < WB_GAUGES; g++)
+				if (!rep->tare_gauge[g] || !all_finite(rep->tare_gauge[g], nt))
+					nt = 0;
+			if (nt == 0 || nt > rep->tare_n)
+				return wb_error_invalid(ret_err, NULL,
+				                        "repetition %zu: its tare window at %g Hz is not "
+				                        "in its %zu recorded samples",
+				                        idx, rep->tare_rate_hz, rep->tare_n);
+		}
+		for (int g = 0; g < WB_GAUGES; g++) {
+			double sum = 0;
+			for (size_t i = 0; i < nt; i++)
+				sum += tg[g][i];
+			r.r.bias_v[g] = sum / (double)nt;
+		}
 	}
 
 	lift = malloc(n * sizeof(double));
@@ -202,7 +276,8 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 
 	/* Step 4: crank cycles after tare + settle. */
 	ret = wb_edges_find(rep->trigger, n, s->threshold_v, s->hysteresis_v,
-	                    (s->tare_s + s->settle_s) * s->rate_hz, edges, n / 2 + 1, &nedges);
+	                    s->min_pulse_s * s->rate_hz, (s->tare_s + s->settle_s) * s->rate_hz,
+	                    edges, n / 2 + 1, &nedges);
 	if (ret < 0)
 		goto fail;
 	if (nedges < 2) {
@@ -216,6 +291,9 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 	r.r.edges = nedges;
 	r.r.cycles = ncyc;
 	r.r.freq_hz = s->rate_hz * (double)ncyc / (edges[nedges - 1] - edges[0]);
+	ret = check_cycles(s, idx, edges, nedges, r.r.freq_hz, ret_err);
+	if (ret < 0)
+		goto fail;
 
 	/* Step 5: phase-normalise both channels on the same edges. */
 	r.lift = malloc(ncyc * a->m * sizeof(double));

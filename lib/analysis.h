@@ -31,7 +31,14 @@ struct wb_analysis_setup {
 	double shunt_gain;        /* shunt amplifier gain, > 0 */
 	double threshold_v;       /* crank trigger threshold */
 	double hysteresis_v;      /* >= 0, 0 = none */
+	double min_pulse_s;       /* >= 0, 0 = none: shorter trigger pulses are no edge */
+	double freq_tolerance_pct; /* above 0, at most 50: how far a repetition's measured
+	                            * frequency may lie from freq_hz */
 };
+
+/* How far a cycle's length may stray from the median of its repetition's
+ * (DESIGN.md step 4), as a fraction. */
+#define WB_ANALYSIS_CYCLE_SPREAD 0.25
 
 /* One repetition: the channels in volts, n samples at the setup's rate. */
 struct wb_rep {
@@ -40,7 +47,22 @@ struct wb_rep {
 	const double *v_shunt;
 	const double *trigger;
 	size_t n;
+	/* For a repetition recorded at another rate and resampled to the
+	 * setup's: the gauges as recorded, tare_n samples at tare_rate_hz,
+	 * which the bias comes from (DESIGN.md step 1). NULL (and 0): the
+	 * channels above. */
+	const double *tare_gauge[WB_GAUGES];
+	size_t tare_n;
+	double tare_rate_hz;
 };
+
+/* A frequency tolerance, %: 0, or -EINVAL with *ret_err (may be NULL),
+ * field "freq_tolerance_pct", unless above 0 and at most 50. */
+int wb_analysis_freq_tolerance_check(double pct, wb_error *ret_err);
+
+/* The tare window of a repetition at rate_hz: its first
+ * floor(tare_s * rate_hz) samples, with 1e-9 of round-off allowed. */
+size_t wb_analysis_tare_samples(double tare_s, double rate_hz);
 
 typedef struct wb_analysis wb_analysis;
 
@@ -58,8 +80,10 @@ wb_analysis *wb_analysis_free(wb_analysis *a);
 /*
  * Steps 1-5 for one repetition: its inputs are not kept. Returns 0, or
  * -EINVAL (bad input) when the repetition cannot be analysed (shorter than
- * the tare window, no whole crank cycle after tare + settle, a non-finite
- * sample, a NULL channel), -ENOMEM; *ret_err then says why, its message
+ * the tare window, no whole crank cycle after tare + settle, a cycle whose
+ * length strays beyond WB_ANALYSIS_CYCLE_SPREAD of the median, a measured
+ * frequency beyond the tolerance from freq_hz, a non-finite sample, a
+ * NULL channel), -ENOMEM; *ret_err then says why, its message
  * beginning "repetition N: " (no file: the caller knows it).
  */
 int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err);

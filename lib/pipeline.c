@@ -17,6 +17,9 @@
 struct rep_extra {
 	double file_rate_hz;
 	size_t saturated;
+	/* Of the samples as recorded: the same repetition given twice. */
+	uint8_t sha256[WB_SHA256_DIGEST_SIZE];
+	char *name;
 };
 
 struct wb_pipeline {
@@ -50,6 +53,8 @@ static void setup_from_rig(const wb_rig *rig, const wb_atical *cal, double freq_
 	ret->shunt_gain = rig->power.shunt_gain;
 	ret->threshold_v = rig->trigger.threshold_v;
 	ret->hysteresis_v = rig->trigger.hysteresis_v;
+	ret->min_pulse_s = rig->trigger.min_pulse_s;
+	ret->freq_tolerance_pct = rig->run.freq_tolerance_pct;
 }
 
 wb_pipeline *wb_pipeline_new(const wb_rig *rig, const char *cal_text, size_t cal_len,
@@ -148,6 +153,8 @@ wb_pipeline *wb_pipeline_free(wb_pipeline *p)
 	wb_analysis_free(p->a);
 	wb_atical_free(p->cal);
 	free(p->cal_text);
+	for (size_t i = 0; i < p->nreps; i++)
+		free(p->extra[i].name);
 	free(p->extra);
 	free(p->rep_out);
 	free(p);
@@ -186,11 +193,54 @@ double wb_pipeline_rate_hz(const wb_pipeline *p)
 	return p->rig->daq.rate_hz;
 }
 
+/* The SHA-256 of t's samples as recorded, channel after channel. */
+static void samples_sha256(const struct wb_repfile *t, uint8_t ret[WB_SHA256_DIGEST_SIZE])
+{
+	wb_sha256 *h = wb_sha256_new();
+
+	if (!h) {
+		/* Only the check of duplicates is lost; 0 matches nothing real. */
+		memset(ret, 0, WB_SHA256_DIGEST_SIZE);
+		return;
+	}
+	for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
+		wb_sha256_update(h, t->file_ch[c], t->file_n * sizeof(double));
+	wb_sha256_final(h, ret);
+	wb_sha256_free(h);
+}
+
+/* A repetition given twice would make the spread 0 and a false +-0
+ * interval: refused, naming both. */
+static int check_duplicate(const wb_pipeline *p, const uint8_t sha[WB_SHA256_DIGEST_SIZE],
+                           const char *name, wb_error *ret_err)
+{
+	static const uint8_t none[WB_SHA256_DIGEST_SIZE];
+
+	if (memcmp(sha, none, sizeof(none)) == 0)
+		return 0;
+	for (size_t j = 0; j < p->nreps; j++) {
+		const char *other = p->extra[j].name;
+		if (memcmp(p->extra[j].sha256, sha, WB_SHA256_DIGEST_SIZE) != 0)
+			continue;
+		if (name && other && strcmp(name, other) == 0)
+			return wb_error_set(ret_err, EINVAL, name, 0, NULL,
+			                    "repetition %zu: the same file given twice (repetition %zu)",
+			                    p->nreps + 1, j + 1);
+		return wb_error_set(ret_err, EINVAL, name, 0, NULL,
+		                    "repetition %zu: the same samples as %s (repetition %zu): a "
+		                    "repetition given twice",
+		                    p->nreps + 1, other ? other : "another", j + 1);
+	}
+	return 0;
+}
+
 int wb_pipeline_add(wb_pipeline *p, const struct wb_repfile *t, const char *name, wb_error *ret_err)
 {
 	struct wb_rep rep = wb_repfile_rep(t);
 	wb_atical_saturation sat = { 0 };
 	size_t i = wb_analysis_reps(p->a);
+	uint8_t sha[WB_SHA256_DIGEST_SIZE];
+	char *copy = NULL;
 	int r;
 
 	if (p->nreps == p->cap) {
@@ -201,16 +251,33 @@ int wb_pipeline_add(wb_pipeline *p, const struct wb_repfile *t, const char *name
 		p->extra = e;
 		p->cap = cap;
 	}
+	samples_sha256(t, sha);
+	r = check_duplicate(p, sha, name, ret_err);
+	if (r < 0)
+		return r;
+	if (name && !(copy = strdup(name)))
+		return wb_error_errno(ret_err, ENOMEM, name);
 	r = wb_analysis_add(p->a, &rep, ret_err);
 	if (r < 0) {
+		free(copy);
 		wb_error_set_file(ret_err, name);
 		return r;
 	}
-	r = wb_atical_saturation_count(p->cal, rep.gauge, rep.n, wb_analysis_rep(p->a, i)->bias_v,
-	                               -p->rig->daq.range_v, p->rig->daq.range_v, &sat);
-	if (r < 0)
+	/* Saturation is of the samples as recorded, not of their resampling. */
+	r = wb_atical_saturation_count(p->cal, rep.tare_gauge[0] ? rep.tare_gauge : rep.gauge,
+	                               rep.tare_gauge[0] ? rep.tare_n : rep.n,
+	                               wb_analysis_rep(p->a, i)->bias_v, -p->rig->daq.range_v,
+	                               p->rig->daq.range_v, &sat);
+	if (r < 0) {
+		/* The analysis has it now: keep the records in step. */
+		free(copy);
 		return wb_error_errno(ret_err, -r, name);
-	p->extra[p->nreps++] = (struct rep_extra){ t->file_rate_hz, sat.samples };
+	}
+	p->extra[p->nreps] = (struct rep_extra){ .file_rate_hz = t->file_rate_hz,
+		                                 .saturated = sat.samples,
+		                                 .name = copy };
+	memcpy(p->extra[p->nreps].sha256, sha, sizeof(sha));
+	p->nreps++;
 	return 0;
 }
 

@@ -93,6 +93,9 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 	t->file_rate_hz = frate;
 	t->rate_hz = rate_hz;
 	t->resampled = fabs(frate - rate_hz) > 1e-6 * rate_hz;
+	t->file_n = n;
+	for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
+		t->file_ch[c] = src[c];
 	if (!t->resampled) {
 		t->n = n;
 		for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
@@ -108,8 +111,8 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 		t->ch[c] = t->own[c] = malloc((t->n ? t->n : 1) * sizeof(double));
 		if (!t->own[c])
 			return wb_error_errno(ret_err, ENOMEM, name);
-		r = wb_resample_trace(frate, rate_hz, WB_RESAMPLE_VHQ, src[c], n, t->own[c], t->n,
-		                      &got);
+		r = wb_resample_trace_held(frate, rate_hz, WB_RESAMPLE_VHQ, src[c], n, t->own[c],
+		                           t->n, &got);
 		if (r < 0 || got != t->n)
 			return wb_error_set(ret_err, r < 0 ? -r : EIO, name, 0, NULL,
 			                    "resampling from %g Hz to %g Hz failed", frate,
@@ -368,6 +371,10 @@ struct wb_rep wb_repfile_rep(const struct wb_repfile *t)
 	rep.v_shunt = t->ch[7];
 	rep.trigger = t->ch[8];
 	rep.n = t->n;
+	for (int k = 0; k < WB_GAUGES; k++)
+		rep.tare_gauge[k] = t->resampled ? t->file_ch[k] : NULL;
+	rep.tare_n = t->resampled ? t->file_n : 0;
+	rep.tare_rate_hz = t->resampled ? t->file_rate_hz : 0;
 	return rep;
 }
 

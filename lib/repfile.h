@@ -11,7 +11,10 @@
  *    channels of those names.
  *
  * A file recorded at another rate than the rig's goes through libsoxr
- * (very high quality preset) to the rig's rate when it is loaded.
+ * (very high quality preset) to the rig's rate when it is loaded, each
+ * channel held at its first and last values beyond its ends so that no
+ * start-up transient enters it (DESIGN.md, analysis step 5); the samples
+ * as recorded stay at hand for the tare (step 1).
  */
 
 #include <stdbool.h>
@@ -39,6 +42,11 @@ struct wb_repfile {
 	/* sg0..sg5, v_motor, v_shunt, trigger: into the table as read, or
 	 * into own[] when converted. */
 	const double *ch[WB_REPFILE_CHANNELS];
+	/* The channels as recorded, file_n samples at file_rate_hz (the same
+	 * as ch[] unless resampled): the tare and the saturation count read
+	 * these. */
+	const double *file_ch[WB_REPFILE_CHANNELS];
+	size_t file_n;
 	wb_csv *csv;
 	wb_trace *trace; /* a trace file's, with its header and SHA-256 */
 	double *own[WB_REPFILE_CHANNELS];
@@ -108,7 +116,7 @@ int wb_repfile_load_all(size_t n, unsigned threads, wb_repfile_load_fn load,
                         wb_repfile_take_fn take, void *user, wb_error *ret_err);
 
 /* The repetition as the analysis takes it: t's channels, not copied (valid
- * while t is). */
+ * while t is), and, when resampled, its gauges as recorded for the tare. */
 struct wb_rep wb_repfile_rep(const struct wb_repfile *t);
 
 /*

@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 #include <time.h>
@@ -147,6 +148,34 @@ json_t *wb_run_params_json(const struct wb_run_params *p)
 	bad |= json_object_set_new(o, "amplitude_deg", wb_json_real(p->amplitude_deg));
 	bad |= json_object_set_new(o, "k", wb_json_real(p->k));
 	bad |= json_object_set_new(o, "operator", wb_json_text(p->operator_name));
+	if (bad) {
+		json_decref(o);
+		return NULL;
+	}
+	return o;
+}
+
+json_t *wb_analysis_record_json(const struct wb_store_analysis_record *rec)
+{
+	const struct wb_store_analysis *a = &rec->settings;
+	bool by_hz = a->filter.cutoff_hz > 0;
+	json_t *o = wb_result_json(&rec->result), *f;
+	int bad = !o;
+
+	if (!o)
+		return NULL;
+	/* The filter as asked, with the edge as used. */
+	f = json_pack("{s:s, s:i, s:o, s:o, s:o}", "kind", a->filter_kind ? a->filter_kind : "",
+	              "order", (int)a->filter.order, "atten_db", wb_json_real(a->filter.atten_db),
+	              by_hz ? "cutoff_hz" : "cutoff_mult",
+	              wb_json_real(by_hz ? a->filter.cutoff_hz : a->filter.cutoff_mult),
+	              "stopband_hz", wb_json_real(rec->result.stopband_hz));
+	bad |= json_object_set_new(o, "filter", f);
+	bad |= json_object_set_new(o, "id", json_integer((json_int_t)rec->id));
+	bad |= json_object_set_new(o, "default", json_boolean(a->is_default));
+	bad |= json_object_set_new(o, "padding", wb_json_text(a->padding));
+	bad |= json_object_set_new(o, "software_version", wb_json_text(a->software_version));
+	bad |= json_object_set_new(o, "analysed_at", wb_json_time(a->analysed_at_ns));
 	if (bad) {
 		json_decref(o);
 		return NULL;

@@ -41,6 +41,14 @@ json_t *wb_run_json(const struct wb_store_run *run);
  * wing_mass_g, amplitude_deg, k. 0 or -ENOMEM. */
 int wb_json_add_wing(json_t *o, const struct wb_store_run *run);
 
+/*
+ * A stored analysis: "id", "default", "filter" ({"kind", "order",
+ * "atten_db", "cutoff_mult" or "cutoff_hz" as asked, "stopband_hz"}),
+ * "padding", "software_version", "analysed_at", and its results as
+ * wb_result_json() gives them (no repetition details). NULL on ENOMEM.
+ */
+json_t *wb_analysis_record_json(const struct wb_store_analysis_record *rec);
+
 struct wb_run_params;
 
 /* A run's parameters as they are asked for: wing, veins_mm, wing_mass_g,

@@ -105,11 +105,13 @@ static const struct key keys[] = {
 
 	DBL(trigger, threshold_v, -100, CLOSED, 100, CLOSED, "V"),
 	DBL(trigger, hysteresis_v, 0, CLOSED, 100, CLOSED, "V"),
+	DBL(trigger, min_pulse_s, 0, CLOSED, 10, CLOSED, "s"),
 
 	DBL(run, tare_s, 0, OPEN, 60, CLOSED, "s"),
 	DBL(run, settle_s, 0, CLOSED, 600, CLOSED, "s"),
 	DBL(run, measure_s, 0, OPEN, 3600, CLOSED, "s"),
 	UNS(run, repetitions, 1, 1000),
+	DBL(run, freq_tolerance_pct, 0, OPEN, 50, CLOSED, "%"),
 
 	UNS(filter, order, 1, 16),
 	DBL(filter, atten_db, 0, OPEN, 200, CLOSED, "dB"),
@@ -794,10 +796,12 @@ static int set_defaults(wb_rig *r)
 	r->power.shunt_gain = 20;
 	r->trigger.threshold_v = 2.5;
 	r->trigger.hysteresis_v = 0;
+	r->trigger.min_pulse_s = 0;
 	r->run.tare_s = 0.5;
 	r->run.settle_s = 1.0;
 	r->run.measure_s = 4.0;
 	r->run.repetitions = 10;
+	r->run.freq_tolerance_pct = 10;
 	r->filter.order = 4;
 	r->filter.atten_db = 40;
 	r->filter.cutoff_mult = 8;

@@ -43,9 +43,9 @@
  *              lift_sign (1), tool_dx_mm tool_dy_mm tool_dz_mm (0),
  *              tool_rx_deg tool_ry_deg tool_rz_deg (0)
  *   [power]    shunt_ohm (0.1), shunt_gain (20)
- *   [trigger]  threshold_v (2.5), hysteresis_v (0)
+ *   [trigger]  threshold_v (2.5), hysteresis_v (0), min_pulse_s (0)
  *   [run]      tare_s (0.5), settle_s (1.0), measure_s (4.0),
- *              repetitions (10)
+ *              repetitions (10), freq_tolerance_pct (10)
  *   [filter]   order (4), atten_db (40), cutoff_mult (8) or cutoff_hz
  *   [motor]    drive_subdevice (1), drive_channel (0), volts_per_hz (0.2),
  *              max_v (10)
@@ -173,6 +173,10 @@ typedef struct wb_rig {
 		 * signal must fall below threshold_v - hysteresis_v, which must
 		 * lie above -range_v. Default 0 (none). */
 		double hysteresis_v;
+		/* Shortest pulse that is a crank revolution, s, 0..10: a rise
+		 * that falls again (below threshold_v - hysteresis_v) sooner is
+		 * noise. Default 0 (none). */
+		double min_pulse_s;
 	} trigger;
 
 	/* One repetition: tare window (motor off), settle, measurement. */
@@ -186,6 +190,10 @@ typedef struct wb_rig {
 		double measure_s;
 		/* Repetitions per parameter set, 1..1000. Default 10. */
 		unsigned repetitions;
+		/* How far a repetition's measured flapping frequency may lie
+		 * from the nominal one, %, above 0, at most 50; beyond it the
+		 * repetition is refused (a wrong frequency given). Default 10. */
+		double freq_tolerance_pct;
 	} run;
 
 	/* The analysis's Chebyshev type II low-pass (DESIGN.md step 7). */

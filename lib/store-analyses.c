@@ -288,3 +288,57 @@ int wb_store_analysis_newest(wb_store *s, int64_t run_id, bool default_only,
 {
 	return store_done(s, analysis_newest(s, run_id, default_only, ret), ret_err);
 }
+
+static int analyses_get(wb_store *s, int64_t run_id, struct wb_store_analysis_record **ret,
+                        size_t *ret_n)
+{
+	struct wb_store_analysis_record *recs = NULL;
+	int64_t *ids = NULL;
+	size_t n = 0, cap = 0, got = 0;
+	sqlite3_stmt *st;
+	int r, rc = SQLITE_DONE;
+
+	r = store_run_exists(s, run_id);
+	if (r == 0)
+		r = store_stmt(s, ST_ANALYSES_OF_RUN, VALUES(sv_int(run_id)), &st);
+	if (r < 0)
+		return r;
+	/* The ids first: the records are read by another statement. */
+	while (r == 0 && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+		if (!store_grow(&ids, &cap, n, 8, sizeof(*ids)))
+			r = store_fail(s, -ENOMEM, "out of memory");
+		else
+			ids[n++] = sqlite3_column_int64(st, 0);
+	}
+	if (r == 0 && rc != SQLITE_DONE)
+		r = store_fail_sqlite(s, rc, "run %" PRId64 ": analyses", run_id);
+	sqlite3_reset(st);
+	if (r == 0 && n > 0 && !(recs = calloc(n, sizeof(*recs))))
+		r = store_fail(s, -ENOMEM, "out of memory");
+	for (; r == 0 && got < n; got++)
+		r = store_get_by_id(s, ST_ANALYSIS_GET, ids[got], "analysis", analysis_from_row,
+		                    &recs[got]);
+	free(ids);
+	if (r < 0) {
+		wb_store_analyses_free(recs, got);
+		return r;
+	}
+	*ret = recs;
+	*ret_n = n;
+	return 0;
+}
+
+int wb_store_analyses_get(wb_store *s, int64_t run_id, struct wb_store_analysis_record **ret,
+                          size_t *ret_n, wb_error *ret_err)
+{
+	return store_done(s, analyses_get(s, run_id, ret, ret_n), ret_err);
+}
+
+struct wb_store_analysis_record *wb_store_analyses_free(struct wb_store_analysis_record *recs,
+                                                        size_t n)
+{
+	for (size_t i = 0; recs && i < n; i++)
+		wb_store_analysis_record_clear(&recs[i]);
+	free(recs);
+	return NULL;
+}

@@ -45,7 +45,13 @@
  * and column the newest run (max id) and how many there were. Then only
  * the winners' analyses are read, through run_default_analysis.
  */
-#define COMPARE_SQL(GROUP, ORDER) \
+/* A row is one wing (a layout and a vein pair; its mass aside): by layout
+ * the vein pairs come first, so that each pair's layouts are together, by
+ * veins the layouts. The analysis: with ?8 NULL the default one; with ?8
+ * set the newest whose settings are the default's with those given laid
+ * over (?9 order, ?10 attenuation, ?11 cut-off multiple, ?12 cut-off in
+ * Hz; NULL: the default's), NULL where the run has none. */
+#define COMPARE_SQL(ORDER) \
 	"WITH col(pos, hz) AS (SELECT CAST(key AS INTEGER), value FROM json_each(?1)), " \
 	"cell AS (SELECT col.pos AS pos, max(r.id) AS run_id, count(*) AS n_runs " \
 	"FROM col CROSS JOIN run AS r " \
@@ -54,14 +60,21 @@
 	"WHERE r.state = 'done' " \
 	"AND r.freq_hz BETWEEN col.hz - col.hz * ?2 AND col.hz + col.hz * ?2 " \
 	"AND EXISTS (SELECT 1 FROM analysis AS x WHERE x.run_id = r.id AND x.is_default = 1) " \
-	"AND " FILTER_WHERE "GROUP BY " GROUP ", col.pos) " \
+	"AND " FILTER_WHERE "GROUP BY w.layout_id, w.inner_vein_mm, w.outer_vein_mm, col.pos) " \
 	"SELECT cell.pos, l.name, w.inner_vein_mm, w.outer_vein_mm, r.id, r.freq_hz, a.id, " \
 	"a.mean_lift_n, a.ci95_n, a.peak_lift_n, a.lift_per_watt, a.power_loading_g_per_w, " \
 	"cell.n_runs, a.peak_lift_ci95_n, a.lift_per_watt_ci95, a.power_loading_ci95_g_per_w " \
 	"FROM cell JOIN run AS r ON r.id = cell.run_id " \
 	"JOIN wing AS w ON w.id = r.wing_id " \
 	"JOIN layout AS l ON l.id = w.layout_id " \
-	"JOIN run_default_analysis AS a ON a.run_id = r.id " \
+	"JOIN run_default_analysis AS d ON d.run_id = r.id " \
+	"LEFT JOIN analysis AS a ON a.id = (SELECT max(x.id) FROM analysis AS x " \
+	"WHERE x.run_id = r.id AND ((?8 IS NULL AND x.id = d.id) OR (?8 IS NOT NULL " \
+	"AND x.filter_order = coalesce(?9, d.filter_order) " \
+	"AND x.atten_db = coalesce(?10, d.atten_db) " \
+	"AND CASE WHEN ?11 IS NOT NULL THEN x.cutoff_mult IS ?11 " \
+	"WHEN ?12 IS NOT NULL THEN x.cutoff_hz IS ?12 " \
+	"ELSE x.cutoff_mult IS d.cutoff_mult AND x.cutoff_hz IS d.cutoff_hz END))) " \
 	"ORDER BY " ORDER ", cell.pos"
 
 const char *const wb_store_sql[ST_MAX] = {
@@ -154,6 +167,7 @@ const char *const wb_store_sql[ST_MAX] = {
 	[ST_ANALYSIS_GET] = ANALYSIS_COLUMNS "WHERE id = ?1",
 	[ST_ANALYSIS_NEWEST] = ANALYSIS_COLUMNS "WHERE run_id = ?1 AND (?2 = 0 OR is_default = 1) "
 						"ORDER BY id DESC LIMIT 1",
+	[ST_ANALYSES_OF_RUN] = "SELECT id FROM analysis WHERE run_id = ?1 ORDER BY id",
 	[ST_ANALYSIS_REPS] = "SELECT mean_lift_n FROM analysis_rep WHERE analysis_id = ?1 "
 			     "ORDER BY rep",
 	[ST_COMPARE_FREQS] = "SELECT DISTINCT r.freq_hz FROM run AS r "
@@ -162,7 +176,6 @@ const char *const wb_store_sql[ST_MAX] = {
 			     "WHERE r.state = 'done' AND EXISTS (SELECT 1 FROM analysis AS a "
 			     "WHERE a.run_id = r.id AND a.is_default = 1) AND " FILTER_WHERE
 			     "ORDER BY r.freq_hz",
-	[ST_COMPARE_LAYOUT] = COMPARE_SQL("w.layout_id", "l.name"),
-	[ST_COMPARE_VEINS] = COMPARE_SQL("w.inner_vein_mm, w.outer_vein_mm",
-	                                 "w.inner_vein_mm, w.outer_vein_mm"),
+	[ST_COMPARE_LAYOUT] = COMPARE_SQL("w.inner_vein_mm, w.outer_vein_mm, l.name"),
+	[ST_COMPARE_VEINS] = COMPARE_SQL("l.name, w.inner_vein_mm, w.outer_vein_mm"),
 };

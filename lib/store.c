@@ -823,9 +823,66 @@ static int set_wal(wb_store *s)
 	return 0;
 }
 
+/*
+ * A database a user may only read, in a folder they may not write: SQLite
+ * cannot make the -shm file every reader of a WAL database needs. When
+ * there is no -shm (no one has it open) and no write-ahead log to read
+ * (none, or empty: its last writer closed it), the file is read as
+ * immutable, through a "file:" URI; *ret_uri is then that URI (malloc'd).
+ * 0, or -ENOMEM.
+ */
+static int immutable_uri(const char *path, char **ret_uri)
+{
+	char *aux = NULL, *dir, *slash;
+	struct stat st;
+	bool writable, wal;
+	FILE *m;
+	size_t len;
+
+	*ret_uri = NULL;
+	if (asprintf(&aux, "%s-shm", path) < 0)
+		return -ENOMEM;
+	if (access(aux, F_OK) == 0) {
+		free(aux);
+		return 0;
+	}
+	free(aux);
+	dir = strdup(path);
+	if (!dir)
+		return -ENOMEM;
+	slash = strrchr(dir, '/');
+	if (slash)
+		*(slash == dir ? slash + 1 : slash) = '\0';
+	writable = access(slash ? dir : ".", W_OK) == 0;
+	free(dir);
+	if (asprintf(&aux, "%s-wal", path) < 0)
+		return -ENOMEM;
+	wal = stat(aux, &st) == 0 && st.st_size > 0;
+	free(aux);
+	if (writable || wal)
+		return 0;
+	m = open_memstream(ret_uri, &len);
+	if (!m)
+		return -ENOMEM;
+	fputs("file:", m);
+	for (const unsigned char *p = (const unsigned char *)path; *p; p++)
+		if (*p == '%' || *p == '?' || *p == '#' || *p < 0x21 || *p > 0x7e)
+			fprintf(m, "%%%02X", *p);
+		else
+			fputc(*p, m);
+	fputs("?immutable=1", m);
+	if (fclose(m) != 0) {
+		free(*ret_uri);
+		*ret_uri = NULL;
+		return -ENOMEM;
+	}
+	return 0;
+}
+
 static int open_connection(wb_store *s, const struct wb_store_migration *m, size_t n,
                            unsigned flags)
 {
+	char *uri = NULL;
 	int64_t version, fk = 0;
 	int oflags, r, rc;
 
@@ -840,12 +897,17 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 		                     "database schema (store-migrations.h)");
 
 	oflags = SQLITE_OPEN_NOMUTEX;
-	if (s->readonly)
+	if (s->readonly) {
 		oflags |= SQLITE_OPEN_READONLY;
-	else
+		if (immutable_uri(s->path, &uri) < 0)
+			return store_fail_at(s, -ENOMEM, s->path, "out of memory");
+		if (uri)
+			oflags |= SQLITE_OPEN_URI;
+	} else
 		oflags |= SQLITE_OPEN_READWRITE |
 		          ((flags & WB_STORE_CREATE) ? SQLITE_OPEN_CREATE : 0);
-	rc = sqlite3_open_v2(s->path, &s->db, oflags, NULL);
+	rc = sqlite3_open_v2(uri ? uri : s->path, &s->db, oflags, NULL);
+	free(uri);
 	if (rc != SQLITE_OK) {
 		int e = s->db ? sqlite3_system_errno(s->db) : 0;
 		if (!s->db)

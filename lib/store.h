@@ -46,6 +46,8 @@
 #include "result.h"
 #include "sha256.h"
 
+struct wb_filter_override; /* lib/params.h */
+
 typedef struct wb_store wb_store;
 
 /* wb_store_open() flags. */
@@ -383,11 +385,19 @@ int wb_store_analysis_newest(wb_store *s, int64_t run_id, bool default_only,
 
 void wb_store_analysis_record_clear(struct wb_store_analysis_record *rec);
 
+/* Every analysis of run run_id, oldest first: *ret (malloc'd, freed by
+ * wb_store_analyses_free()) and their number (0 and NULL for none).
+ * -ENOENT without the run. */
+int wb_store_analyses_get(wb_store *s, int64_t run_id, struct wb_store_analysis_record **ret,
+                          size_t *ret_n, wb_error *ret_err);
+struct wb_store_analysis_record *wb_store_analyses_free(struct wb_store_analysis_record *recs,
+                                                        size_t n);
+
 /* ---- comparisons ------------------------------------------------------ */
 
 enum wb_store_group {
-	WB_STORE_BY_LAYOUT, /* one row per layout */
-	WB_STORE_BY_VEINS,  /* one row per (inner, outer) vein pair */
+	WB_STORE_BY_LAYOUT, /* layouts compared, within each vein pair */
+	WB_STORE_BY_VEINS,  /* (inner, outer) vein pairs compared, within each layout */
 };
 
 enum wb_store_metric {
@@ -404,32 +414,28 @@ const char *wb_store_metric_name(enum wb_store_metric metric);
 /* The metric of that name; -EINVAL for any other string. */
 int wb_store_metric_from_name(const char *name, enum wb_store_metric *ret_metric);
 
-/* One cell: the group at one column frequency. */
+/* One cell: the row's wing at one column frequency. */
 struct wb_store_compare_cell {
-	/* The newest done run of the group at that frequency that has a
-	 * default analysis, and that analysis; 0 when the group has none
-	 * there (the other fields are then NaN, NULL or 0). */
+	/* The newest done run of the wing at that frequency that has a
+	 * default analysis, and the analysis used; 0 when the wing has none
+	 * there (the other fields are then NaN or 0). */
 	int64_t run_id;
 	int64_t analysis_id;
 	double value; /* the metric */
-	/* The 95 % confidence interval half-width of the metric, for
-	 * mean_lift_n (ci95_n); NaN for the other metrics (the database keeps
-	 * no per-repetition power or peak) and with one repetition. */
+	/* The 95 % confidence interval half-width of the metric; NaN with
+	 * one repetition. */
 	double ci95;
 	double run_freq_hz; /* the run's nominal frequency */
-	/* The run's wing: for BY_LAYOUT its veins, for BY_VEINS its layout. */
-	const char *layout;
-	double inner_mm;
-	double outer_mm;
 	/* How many runs qualified for the cell; only the newest is shown. */
 	unsigned n_runs;
 };
 
-/* One row: a group and a cell per column. Valid during the call only;
- * as with wb_store_runs_list(), the callback must not call the store. */
+/* One row: one wing, a layout with one vein pair (whatever its mass), and
+ * a cell per column. Valid during the call only; as with
+ * wb_store_runs_list(), the callback must not call the store. */
 struct wb_store_compare_row {
-	const char *layout; /* BY_LAYOUT: the group; BY_VEINS: NULL */
-	double inner_mm;    /* BY_VEINS: the group; BY_LAYOUT: NaN */
+	const char *layout;
+	double inner_mm;
 	double outer_mm;
 	size_t ncols;
 	const double *freqs_hz;                    /* the columns' frequencies */
@@ -439,21 +445,34 @@ struct wb_store_compare_row {
 typedef int (*wb_store_compare_fn)(const struct wb_store_compare_row *row, void *userdata);
 
 /*
- * The comparison of the paper's Figs. 13 and 14: one row per layout (by
- * name) or per vein pair (by inner, then outer diameter) that has at least
- * one cell, one column per frequency. Each cell is the metric from the
- * newest default analysis (run_default_analysis) of the NEWEST done run
- * (highest id) of that group at that frequency among those the filter
- * (NULL: all) lets through; older runs are not averaged in, only counted
- * (n_runs). Columns are freqs_hz[0..nfreqs) in that order (finite, > 0,
- * matched within WB_STORE_REL_TOL), or with nfreqs 0 the nominal
- * frequencies of the qualifying runs, ascending, those within the
+ * The comparison of the paper's Figs. 13 and 14, which never mixes the
+ * factor it does not compare: one row per wing (layout and vein pair)
+ * that has at least one cell, one column per frequency. By layout, the
+ * rows come vein pair by vein pair (inner, then outer diameter), each
+ * pair's layouts by name: a table per vein pair, the layouts compared
+ * within it; by veins, layout by layout, its vein pairs in order.
+ * wb_store_compare_same_table() tells where a table ends. Each cell is
+ * the metric of the NEWEST done run (highest id) of that wing at that
+ * frequency among those the filter (NULL: all) lets through; older runs
+ * are not averaged in, only counted (n_runs). The analysis: with fo NULL
+ * the run's default one; with fo, the run's newest analysis with its
+ * default settings with fo's laid over them, and when some cell's run has
+ * none, nothing is handed out and it fails with -ENOENT (bad input),
+ * naming those runs. Columns are freqs_hz[0..nfreqs) in that order
+ * (finite, > 0, matched within WB_STORE_REL_TOL), or with nfreqs 0 the
+ * nominal frequencies of the qualifying runs, ascending, those within the
  * tolerance of each other merged. fn's negative return stops and is
- * returned. -EINVAL for a bad group, metric or frequency.
+ * returned. -EINVAL for a bad group, metric, frequency or fo.
  */
 int wb_store_compare(wb_store *s, enum wb_store_group by, enum wb_store_metric metric,
                      const struct wb_store_run_filter *filter, const double *freqs_hz,
-                     size_t nfreqs, wb_store_compare_fn fn, void *userdata, wb_error *ret_err);
+                     size_t nfreqs, const struct wb_filter_override *fo, wb_store_compare_fn fn,
+                     void *userdata, wb_error *ret_err);
+
+/* Whether rows a and b of a comparison by `by` belong to one table: the
+ * same vein pair (by layout) or the same layout (by veins). */
+bool wb_store_compare_same_table(enum wb_store_group by, const struct wb_store_compare_row *a,
+                                 const struct wb_store_compare_row *b);
 
 /* ---- for the tests ---------------------------------------------------- */
 

@@ -32,11 +32,19 @@ else
 		energy_per_cycle_j lift_per_watt power_loading_g_per_w cycles samples_per_cycle freq_hz; do
 		grep -q "\"$key\":" json || fail "JSON lacks $key"
 	done
-	[ "$(head -1 lift.csv)" = lift_n ] || fail "trace-out header is not lift_n"
+	[ "$(head -1 lift.csv)" = phase,t_s,lift_n ] || fail "trace-out header is not phase,t_s,lift_n"
 	cycles=$(awk -F': *' '/"cycles":/ { gsub(/,/, "", $2); print $2; exit }' json)
 	m=$(awk -F': *' '/"samples_per_cycle":/ { gsub(/,/, "", $2); print $2; exit }' json)
 	lines=$(($(wc -l <lift.csv) - 1))
 	[ "$lines" -eq $((cycles * m)) ] || fail "trace-out has $lines values, expected $cycles x $m"
+	# Its time base: phase i / M cycles, t_s i / (M f) seconds at 20 Hz.
+	awk -F, -v m="$m" 'NR > 1 { i = NR - 2; if ($1 + 0 != i / m || ($2 - i / (m * 20)) ^ 2 > 1e-24) bad++ }
+		END { exit bad > 0 }' lift.csv || fail "trace-out: phase or t_s is not i/M, i/(M f)"
+	# "-" is standard output, the trace alone.
+	# shellcheck disable=SC2086
+	wb analyse --rig rig.ini --freq 20 --trace-out - $REPS >stdout.csv 2>err || fail "--trace-out -: $(cat err)"
+	cmp -s stdout.csv lift.csv || fail "--trace-out - is not the trace file's text"
+	[ ! -e ./- ] || fail "--trace-out - made a file named -"
 fi
 # The filter options change the peak, never the mean.
 # shellcheck disable=SC2086
@@ -115,6 +123,73 @@ head -300 rep01.csv >short.csv
 refused 2 'short\.csv: .*shorter than its tare window' analyse --rig rig.ini --freq 20 short.csv
 refused 2 'gone\.csv: No such file' analyse --rig rig.ini --freq 20 rep01.csv gone.csv
 
+# --- the analysis's checks, on runs of the simulated rig ------------------------------
+# reps_of FILE.json: the repetitions' mean lifts, one a line.
+reps_of() {
+	awk '/"rep_mean_lift_n": \[/ { on = 1; next } on && /\]/ { exit } on { x = $1; sub(/,$/, "", x); print x }' "$1"
+}
+
+# Another rate: a file recorded at another rate analyses, repetition by
+# repetition, as it does at its own rate (DESIGN.md steps 1 and 5: the
+# tare from the file's own samples, the channels held at their ends for
+# the resampler). A start-up transient in the tare window shifted the
+# bias by up to 0.3 % of the lift here.
+for c in 1 2 3; do
+	choose rate 1000 1500 2500 3000 4410 5000 8000 10000
+	draw freq 8 25
+	sim "rate$c" "$freq" rate="$rate" reps=3 seed="$c$SEED" >/dev/null || fail "simrun at $rate Hz"
+	sed -i "s/^rate_hz = .*/rate_hz = $rate/" "rate$c/rig.ini"
+	wb analyse --rig "rate$c/rig.ini" --freq "$freq" --json "rate$c"/rep*.csv >own.json 2>err ||
+		fail "analyse at its own rate $rate Hz: $(cat err)"
+	wb analyse --rig rig.ini --freq "$freq" --json "rate$c"/rep*.csv >conv.json 2>err ||
+		fail "analyse of $rate Hz at 2000 Hz: $(cat err)"
+	checks=$((checks + 1))
+	paste <(reps_of own.json) <(reps_of conv.json) | awk -v r="$rate" -v f="$freq" '
+		{ n++; d = ($2 - $1) / $1; if (d < 0) d = -d; if (d > 5e-4) { print "rep " n ": " $2 " at 2000 Hz, " $1 " at " r " Hz"; bad++ } }
+		END { exit bad > 0 || n != 3 }' || fail "a $rate Hz file at $freq Hz analysed at 2000 Hz strays from its own rate's analysis"
+done
+
+# A wrong nominal frequency: refused, naming the repetition and both
+# frequencies; a few percent off is analysed as before; the tolerance is a
+# rig key and an option.
+sim f20 20 reps=2 >/dev/null || fail "simrun at 20 Hz"
+refused 2 '^wingbench: f20/rep01\.csv: repetition 1: measured at 2[0-9.]* Hz, more than 10 % from the nominal 40 Hz' \
+	analyse --rig rig.ini --freq 40 f20/rep*.csv
+refused 2 'repetition 1: measured at .* more than 10 % from the nominal 15 Hz' \
+	analyse --rig rig.ini --freq 15 f20/rep*.csv
+checks=$((checks + 1))
+wb analyse --rig rig.ini --freq 21 f20/rep*.csv >/dev/null 2>err || fail "5 % off refused: $(cat err)"
+refused 2 'more than 4 % from the nominal 21 Hz' analyse --rig rig.ini --freq 21 --freq-tolerance 4 f20/rep*.csv
+checks=$((checks + 1))
+wb analyse --rig rig.ini --freq 15 --freq-tolerance 40 f20/rep*.csv >/dev/null 2>err ||
+	fail "--freq-tolerance 40: $(cat err)"
+sed 's/^\[run\]$/[run]\nfreq_tolerance_pct = 3/' rig.ini >tol.ini
+refused 2 'more than 3 % from the nominal 21 Hz' analyse --rig tol.ini --freq 21 f20/rep*.csv
+for bad in 0 -1 51 x 1e999; do
+	refused 2 '^wingbench: --freq-tolerance: .*above 0 and at most 50' \
+		analyse --rig rig.ini --freq 20 --freq-tolerance "$bad" f20/rep*.csv
+done
+
+# A noisy trigger: 0.9 V rms on the 5 V pulses. Refused for its cycles
+# without the rig's means of rejecting noise; with hysteresis and a minimum
+# pulse width it analyses to the clean trigger's result.
+sim noisy 20 reps=2 trigger_noise=0.9 >/dev/null || fail "simrun with trigger noise"
+refused 2 'repetition 1: cycle [0-9]+ lasts .* beyond \+-25 % of the median .*spurious or missed crank trigger edges' \
+	analyse --rig rig.ini --freq 20 noisy/rep*.csv
+sed 's/^threshold_v = .*/threshold_v = 2.5\nhysteresis_v = 2\nmin_pulse_s = 0.002/' rig.ini >schmitt.ini
+wb analyse --rig schmitt.ini --freq 20 --json noisy/rep*.csv >noisy.json 2>err || fail "noisy trigger with hysteresis: $(cat err)"
+wb analyse --rig rig.ini --freq 20 --json f20/rep*.csv >clean.json 2>err || fail "clean trigger: $(cat err)"
+checks=$((checks + 1))
+paste <(reps_of noisy.json) <(reps_of clean.json) | awk '
+	{ n++; d = ($2 - $1) / $2; if (d < 0) d = -d; if (d > 0.005) bad++ } END { exit bad > 0 || n != 2 }' ||
+	fail "the noisy trigger with hysteresis and a minimum pulse strays from the clean one: $(reps_of noisy.json | tr '\n' ' ') vs $(reps_of clean.json | tr '\n' ' ')"
+sed 's/^threshold_v = .*/threshold_v = 2.5\nmin_pulse_s = -1/' rig.ini >badpulse.ini
+refused 2 'badpulse\.ini:[0-9]+: trigger\.min_pulse_s: ' analyse --rig badpulse.ini --freq 20 f20/rep01.csv
+
+# The same repetition twice, or two files of the same samples: refused.
+cp f20/rep01.csv same.csv
+refused 2 'f20/rep01\.csv.*twice' analyse --rig rig.ini --freq 20 f20/rep01.csv f20/rep02.csv f20/rep01.csv
+refused 2 'same\.csv: repetition 2: the same samples as f20/rep01\.csv' analyse --rig rig.ini --freq 20 f20/rep01.csv same.csv
 # --- trace files ---------------------------------------------------------------------
 # The daemon's own trace files give the same numbers as the CSVs they hold;
 # damaged or cut-short ones are refused, a cut-short one used on request.

@@ -19,6 +19,35 @@ wb() {
 	${WB_WRAPPER:-} "$WINGBENCH" "$@"
 }
 
+# The generated cases' seed: WB_SEED=<n> replays a failure (as the unit
+# tests' tests/testutil.h; the default is fixed).
+SEED=${WB_SEED:-20261212}
+echo "# WB_SEED=$SEED"
+RANDOM=$SEED
+
+# choose VAR WORD...: VAR = one of the words. draw VAR LO HI: VAR = a
+# number in [LO, HI), 4 decimals. Both from the seeded $RANDOM of this
+# shell (never call them in $(...): a subshell reseeds it).
+choose() {
+	local var=$1
+	shift
+	shift $((RANDOM % $#))
+	printf -v "$var" '%s' "$1"
+}
+draw() {
+	local r=$RANDOM
+	printf -v "$1" '%s' "$(awk -v lo="$2" -v hi="$3" -v r="$r" 'BEGIN { printf "%.4f", lo + (hi - lo) * r / 32768 }')"
+}
+
+# sim DIR FREQ [key=value...]: a run recorded on the simulated rig
+# (tests/simrun.c) into DIR, beside the golden run's rig file and
+# calibration (what the simulated rig's built-in calibration is); prints
+# its truth, "mean_lift_n mean_power_w crank_hz".
+sim() {
+	: "${SIMRUN:?SIMRUN must name tests/simrun}"
+	mkdir -p "$1" && cp "$RUN/rig.ini" "$RUN/FT90017.cal" "$1/" && "$SIMRUN" "$@"
+}
+
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/${1:-cli}.XXXXXX") || exit 1
 # Closed trace files are read-only: make them removable first.
 trap 'chmod -R u+w "$tmp" 2>/dev/null; rm -rf "$tmp"' EXIT INT TERM

@@ -90,7 +90,8 @@ drawn() {
 		fail "$*: exit $?: $(cat err)"
 		return 1
 	fi
-	[ -s outp ] && fail "$*: wrote to stdout: $(head -3 outp)"
+	# What it wrote, one line, as export says it.
+	[ "$(cat outp)" = "$f" ] || fail "$*: printed '$(head -3 outp)', expected the path $f"
 	[ -s err ] && fail "$*: wrote to stderr: $(head -3 err)"
 	[ -f "$f" ] || { fail "$*: made no $f"; return 1; }
 	[ "$(stat -c %s "$f")" -gt 8000 ] || fail "$*: $f is only $(stat -c %s "$f") bytes"
@@ -107,10 +108,10 @@ drawn() {
 drawn out/run1.png plot run "$id1" -o out/run1.png && png out/run1.png 1200 760
 drawn out/run3.svg plot run "$id1" --cycles 3 -o out/run3.svg &&
 	svg out/run3.svg 'Time (ms)' 'Lift (N)' Wing8235 '[0.5, 0.8] mm' '20 Hz' '45°' 'k = 1.282' \
-		'Chebyshev II, order 4, 40 dB' '10 reps' 'Ensemble average' 'Mean 0.2'
+		'Chebyshev II, order 4, 40 dB' '10 repetitions' 'Ensemble average' 'Mean 0.2'
 drawn out/run3.png plot run "$id1" --cycles 3 -o out/run3.png && png out/run3.png 1200 760
 drawn out/phase.svg plot run "$id2" --cycles 2 --phase -o out/phase.svg &&
-	svg out/phase.svg 't / T' 'Lift (N)' Wing6535 '[0.5, 1.0] mm' '4 reps'
+	svg out/phase.svg 't / T' 'Lift (N)' Wing6535 '[0.5, 1.0] mm' '4 repetitions'
 drawn out/filter.svg plot run "$id1" --order 6 --atten 60 --cutoff-mult 5 -o out/filter.svg &&
 	svg out/filter.svg 'order 6, 60 dB from 100 Hz (5 f)'
 drawn out/hz.png plot run "$id1" --cutoff-hz 120 --size 800x500 -o out/hz.png &&
@@ -131,16 +132,33 @@ mkdir "out/it's a \"folder\""
 drawn "out/it's a \"folder\"/lift \\ 1.PNG" plot run "$id1" -o "out/it's a \"folder\"/lift \\ 1.PNG" &&
 	png "out/it's a \"folder\"/lift \\ 1.PNG" 1200 760
 
+# The SVG's own title is the figure's, not gnuplot's "Gnuplot".
+checks=$((checks + 1))
+grep -q '<title>Wing8235, veins \[0.5, 0.8\] mm, 20 Hz' out/run3.svg ||
+	fail "run3.svg: its <title> is $(grep -o '<title>[^<]*' out/run3.svg | head -1)"
+checks=$((checks + 1))
+grep -q '<title>Fig. 9: lift of Wing8235</title>' out/titled.svg || fail "titled.svg: <title> not the --title"
+# The sd across the repetitions has a panel of its own, on its own scale.
+svg out/run3.svg 'sd (N)' '±1 sd (below: its width)'
+
 # --- plot compare -------------------------------------------------------------------
-drawn out/layout.png plot compare --by layout -o out/layout.png && png out/layout.png 1200 760
+# The two wings have different vein pairs: by layout, a panel per pair,
+# never one line mixing them; by veins, a panel per layout.
+drawn out/layout.png plot compare --by layout -o out/layout.png && png out/layout.png 1200 1140
 drawn out/layout.svg plot compare --by layout -o out/layout.svg &&
-	svg out/layout.svg 'Flapping frequency (Hz)' 'Mean lift (N)' Wing8235 Wing6535 '95 % CI'
+	svg out/layout.svg 'Flapping frequency (Hz)' 'Mean lift (N)' Wing8235 Wing6535 '95 % CI' \
+		'veins: inner 0.5 mm, outer 0.8 mm' 'veins: inner 0.5 mm, outer 1.0 mm' \
+		'<title>Mean lift by wing layout</title>'
+drawn out/one.png plot compare --by layout --veins 0.5,0.8 -o out/one.png && png out/one.png 1200 760
 drawn out/veins.svg plot compare --by veins --freq 20 -o out/veins.svg &&
-	svg out/veins.svg 'Mean lift by vein diameters' '[0.5, 0.8] mm' '[0.5, 1.0] mm'
+	svg out/veins.svg 'Mean lift by vein diameters' 'inner 0.5 mm, outer 0.8 mm' \
+		'inner 0.5 mm, outer 1.0 mm'
 drawn out/lpw.svg plot compare --by veins --wing Wing8235 --metric lift_per_watt -o out/lpw.svg &&
-	svg out/lpw.svg 'Lift per watt (N/W)' '[0.5, 0.8] mm'
+	svg out/lpw.svg 'Lift per watt (N/W)' 'inner 0.5 mm, outer 0.8 mm'
 drawn out/pl.png plot compare --by layout --metric power_loading_g_per_w --freq 20,25 \
-	--amplitude 45 --k 1.282 -o out/pl.png && png out/pl.png 1200 760
+	--amplitude 45 --k 1.282 -o out/pl.png && png out/pl.png 1200 1140
+# Refused: --veins with --by veins, --wing with --by layout (they fix the
+# factor that is compared).
 
 checks=$((checks + 1))
 [ "$(sha256sum "$DB")" = "$db_sum" ] || fail "plotting changed the database"
@@ -195,7 +213,11 @@ refused 2 '\-\-frob: unknown option' plot run "$id1" --frob -o out/new.png
 refused 2 '-o: missing value' plot run "$id1" -o
 refused 2 'expected run or compare' plot
 refused 2 'draw: expected run or compare' plot draw
-refused 2 '\-\-by layout or \-\-by veins is required' plot compare -o out/new.png
+refused 2 '\-\-by is required' plot compare -o out/new.png
+refused 2 '^wingbench: --wing: plot compare --by layout compares layouts' plot compare --by layout --wing Wing8235 -o out/new.png
+refused 2 '^wingbench: --veins: plot compare --by veins compares vein pairs' plot compare --by veins --veins 0.5,0.8 -o out/new.png
+refused 2 'out/keep\.png: exists, not overwritten \(--force replaces it\)' plot run "$id1" -o out/keep.png
+refused 2 'out/keep\.png: exists, not overwritten' plot compare --by layout -o out/keep.png
 refused 2 '\-\-by: expected layout or veins' plot compare --by wing -o out/new.png
 refused 2 '\-\-metric: expected mean_lift_n' plot compare --by layout --metric lift -o out/new.png
 refused 2 '\-\-freq: expected frequencies above 0 Hz, got "20,,25"' plot compare --by layout --freq 20,,25 -o out/new.png
@@ -232,7 +254,7 @@ gone() {
 	fi
 }
 gone /nonexistent 'gnuplot not found' plot run "$id1" -o out/new.png
-gone /nonexistent 'gnuplot not found' plot compare --by layout -o out/keep.png
+gone /nonexistent 'gnuplot not found' plot compare --by layout --force -o out/keep.png
 
 # Fake gnuplots, shell builtins only: one that draws half a picture into the
 # file it is told to and fails, one that fails without reading its script
@@ -254,10 +276,20 @@ printf '#!/bin/bash\nexit 3\n' >early/gnuplot
 printf '#!/bin/bash\nwhile read -r line; do :; done\nexit 0\n' >none/gnuplot
 chmod +x half/gnuplot early/gnuplot none/gnuplot
 gone "$tmp/half:$PATH" 'gnuplot failed with exit status 1' plot run "$id1" -o out/new.png
-gone "$tmp/half:$PATH" 'simulated failure' plot run "$id1" -o out/keep.png
+gone "$tmp/half:$PATH" 'simulated failure' plot run "$id1" --force -o out/keep.png
 gone "$tmp/half:$PATH" 'gnuplot failed' plot compare --by layout -o out/new.svg
 gone "$tmp/early:$PATH" 'gnuplot failed with exit status 3' plot run "$id1" \
 	--cycles "${cycles:-1}" -o out/new.png
-gone "$tmp/none:$PATH" 'without drawing' plot run "$id1" -o out/keep.png
+gone "$tmp/none:$PATH" 'without drawing' plot run "$id1" --force -o out/keep.png
+
+# A point without an error bar (a run of one repetition) is explained in
+# the legend. (After the checks that the database is only read.)
+wb --db "$DB" import --rig rig.ini --wing Wing6535 --veins 0.5,0.8 --freq 20 \
+	--amplitude 45 --k 1.282 rep05.csv >/dev/null 2>err || fail "import of one repetition: $(cat err)"
+drawn out/onerep.svg plot compare --by layout --veins 0.5,0.8 -o out/onerep.svg &&
+	svg out/onerep.svg 'no bar: 1 repetition' Wing6535 Wing8235
+
+# --force replaces a picture; without it the old one stays (above).
+drawn out/keep.png plot run "$id1" --force -o out/keep.png && png out/keep.png 1200 760
 
 finish

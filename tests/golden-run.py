@@ -31,9 +31,18 @@ def check(label, got, want, rel):
 
 
 def read_trace(path):
+    """The golden traces' one column (lift_n), or --trace-out's three."""
     with open(path) as f:
-        assert f.readline().strip() == "lift_n", path
-        return [float(line) for line in f]
+        header = f.readline().strip()
+        if header == "lift_n":
+            return [float(line) for line in f]
+        assert header == "phase,t_s,lift_n", path
+        rows = [[float(x) for x in line.split(",")] for line in f]
+    # The time base: phase in cycles from the first edge, t_s in seconds.
+    m = next(i for i, r in enumerate(rows) if i > 0 and r[0] >= 1) if len(rows) > 1 else 1
+    for i, (ph, t, _) in enumerate(rows):
+        assert abs(ph - i / m) < 1e-12 * max(1, i) and abs(t - rows[1][1] * i) <= 1e-12 * max(1, i), path
+    return [r[2] for r in rows]
 
 
 def check_all(how, a, tmp):

@@ -28,6 +28,7 @@ unit_tests = [
   'repfile',
   'store',
   'pipeline',
+  'simrig',
 ]
 
 foreach t : unit_tests
@@ -70,6 +71,9 @@ endif
 csv2trace = executable('csv2trace', 'csv2trace.c',
   include_directories : config_inc, dependencies : [lib_dep])
 test_env.set('CSV2TRACE', csv2trace.full_path())
+simrun = executable('simrun', 'simrun.c',
+  include_directories : config_inc, dependencies : [lib_dep])
+test_env.set('SIMRUN', simrun.full_path())
 cli_tests = [
   'filter',
   'calibration',
@@ -81,7 +85,7 @@ cli_tests = [
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),
-    suite : 'cli', env : test_env, depends : [wingbench_exe, csv2trace], timeout : 300)
+    suite : 'cli', env : test_env, depends : [wingbench_exe, csv2trace, simrun], timeout : 300)
 endforeach
 
 # Cross-checks against SciPy on cases generated across the working range.
@@ -147,3 +151,11 @@ endif
 if find_program('clang-format', required : false).found()
   test('clang-format', find_program('lint-format.sh'), suite : 'lint', env : test_env)
 endif
+
+# The Comedi code against the kernel's comedi_test driver, in a QEMU guest
+# (TCG; tests/vm/README.md). Needs qemu-system-x86, busybox-static and cpio;
+# skips (77) when the kernel package cannot be downloaded. Not in the
+# sanitizer builds: the probe is built by the test itself.
+test('comedi-vm', find_program('vm/test-comedi-probe.sh'),
+  args : [meson.current_build_dir()],
+  suite : 'comedi', timeout : 120)

@@ -38,8 +38,8 @@ failures = []
 
 def trace(path):
     with open(path) as f:
-        assert f.readline().strip() == "lift_n"
-        return [float(x) for x in f]
+        assert f.readline().strip() == "phase,t_s,lift_n"
+        return [float(line.split(",")[2]) for line in f]
 
 
 for i, (freq, units, ver, csv_rate, axis, sign, tool, filt) in enumerate(cases):

@@ -2,7 +2,7 @@
 frequencies (tests/ref/simrun.py), imported one by one: every cell must be
 the mean lift (or lift per watt) and ci95 that the independent SciPy
 analysis (tests/ref/analyse_scipy.py) gives for the newest run of that
-group and frequency, and name that run.
+wing (layout and vein pair) and frequency, and name that run.
 
 Environment: WINGBENCH, WB_SOURCE; WB_SEED (optional).
 """
@@ -58,15 +58,22 @@ with tempfile.TemporaryDirectory() as d:
             failures.append(f"compare --by {by}: {p.stderr.strip()}")
             return
         cells = [c for c in json.loads(p.stdout) if c.get(metric) is not None]
-        groups = layouts if by == "layout" else veins
-        if len(cells) != len(groups) * len(freqs):
-            failures.append(f"compare --by {by}: {len(cells)} cells, expected {len(groups) * len(freqs)}")
+        # A cell is one wing, a layout with one vein pair: never two mixed.
+        if len(cells) != len(layouts) * len(veins) * len(freqs):
+            failures.append(f"compare --by {by}: {len(cells)} cells, expected "
+                            f"{len(layouts) * len(veins) * len(freqs)}")
+        # By layout the vein pairs come first (a table each), by veins the layouts.
+        order = [(tuple(c["veins_mm"]), c["wing"]) if by == "layout" else (c["wing"], tuple(c["veins_mm"]))
+                 for c in cells]
+        if order != sorted(order):
+            failures.append(f"compare --by {by}: rows not table by table: {order}")
         for c in cells:
-            key = c["wing"] if by == "layout" else tuple(c["veins_mm"])
-            # The newest run of the group at that frequency, over the other attribute.
-            cands = [(rid, r) for (lay, v, f), (rid, r) in want.items()
-                     if (lay if by == "layout" else v) == key and abs(f - c["freq_hz"]) < 1e-9]
-            rid, r = max(cands, key=lambda x: x[0])
+            key = (c["wing"], tuple(c["veins_mm"]))
+            f = next((f for f in freqs if abs(f - c["freq_hz"]) < 1e-9), None)
+            if (key[0], key[1], f) not in want:
+                failures.append(f"{by} {key} {c['freq_hz']} Hz: no such run made")
+                continue
+            rid, r = want[(key[0], key[1], f)]
             if c["run"] != rid:
                 failures.append(f"{by} {key} {c['freq_hz']} Hz: run {c['run']}, newest is {rid}")
                 continue

@@ -34,6 +34,7 @@ struct truth {
 	double cal[6][6], inv[6][6], bias[6];
 	unsigned axis;
 	double sign;
+	double duty, trig_noise_v; /* trigger: high for duty of a cycle; gaussian noise */
 };
 
 static void invert6(double a[6][6], double out[6][6])
@@ -90,6 +91,7 @@ static void make_truth(struct truth *t)
 		t->bias[g] = tu_uniform(-0.3, 0.3);
 	t->axis = tu_int(0, 5);
 	t->sign = tu_int(0, 1) ? 1 : -1;
+	t->duty = 0.1;
 }
 
 static double lift_at(const struct truth *t, double phase, double offset)
@@ -140,7 +142,9 @@ static void make_rep(const struct truth *t, double tare_s, double total_s, doubl
 		/* trigger: 0 V, rising linearly to 5 V over the first 2 samples of
 		 * a cycle, high for a tenth of it */
 		double into = phase / t->true_freq_hz * t->rate_hz; /* samples into the cycle */
-		g->ch[8][i] = !on ? 0 : into < 2 ? 2.5 * into : phase < 0.1 ? 5 : 0;
+		g->ch[8][i] = !on ? 0 : into < 2 ? 2.5 * into : phase < t->duty ? 5 : 0;
+		if (t->trig_noise_v > 0)
+			g->ch[8][i] += t->trig_noise_v * tu_gauss();
 	}
 }
 
@@ -164,11 +168,13 @@ static void setup_from(const struct truth *t, struct wb_analysis_setup *s)
 	s->shunt_gain = 20;
 	s->threshold_v = 2.5;
 	s->hysteresis_v = 0.5;
+	s->freq_tolerance_pct = 10;
 }
 
 static struct wb_rep rep_of(const struct gen *g)
 {
 	struct wb_rep r;
+	memset(&r, 0, sizeof(r));
 	for (int c = 0; c < 6; c++)
 		r.gauge[c] = g->ch[c];
 	r.v_motor = g->ch[6];
@@ -389,11 +395,237 @@ static void test_bad_input(void **state)
 	wb_analysis_free(a);
 }
 
+/*
+ * The tare window is the first floor(tare_s * rate) samples (DESIGN.md
+ * step 1), whole or not: gauges that step by a volt at sample floor(x)
+ * give the bias of the samples before it exactly, and one sample more
+ * would show.
+ */
+static void test_tare_window(void **state)
+{
+	for (int c = 0; c < 200; c++) {
+		struct truth t;
+		struct wb_analysis_setup s;
+		struct gen g;
+		make_truth(&t);
+		setup_from(&t, &s);
+		/* Whole products half the time, fractional ones otherwise. */
+		double x = c % 2 ? (double)tu_int(1, 4000) : tu_uniform(1, 4000);
+		s.tare_s = x / t.rate_hz;
+		size_t nt = (size_t)floor(s.tare_s * t.rate_hz + 1e-9);
+		assert_int_equal(wb_analysis_tare_samples(s.tare_s, t.rate_hz), nt);
+		if (c % 2)
+			assert_int_equal(nt, (size_t)x);
+		make_rep(&t, s.tare_s, s.tare_s + 3, 0, &g);
+		for (int k = 0; k < 6; k++)
+			for (size_t i = nt; i < g.n; i++)
+				g.ch[k][i] += 1.0;
+		wb_analysis *a = wb_analysis_new(&s, NULL);
+		assert_non_null(a);
+		struct wb_rep rp = rep_of(&g);
+		wb_error e;
+		if (wb_analysis_add(a, &rp, &e) < 0)
+			fail_msg("tare %.17g s at %g Hz: %s", s.tare_s, t.rate_hz, e.message);
+		for (int k = 0; k < 6; k++)
+			if (fabs(wb_analysis_rep(a, 0)->bias_v[k] - t.bias[k]) > 1e-12)
+				fail_msg("tare %.17g s at %g Hz (%zu samples): bias %.15g, truth %.15g",
+				         s.tare_s, t.rate_hz, nt, wb_analysis_rep(a, 0)->bias_v[k],
+				         t.bias[k]);
+		wb_analysis_free(a);
+		free_rep(&g);
+	}
+	/* Known products: 0.33335 s at 2 kHz is 666 samples; 0.1 s (not a
+	 * binary fraction) at 2 kHz is 200; under one sample is refused. */
+	assert_int_equal(wb_analysis_tare_samples(0.33335, 2000), 666);
+	assert_int_equal(wb_analysis_tare_samples(0.1, 2000), 200);
+	assert_int_equal(wb_analysis_tare_samples(0.3, 10000), 3000);
+	assert_int_equal(wb_analysis_tare_samples(0.0004, 2000), 0);
+}
+
+/* With tare_gauge given, the bias comes from those samples at their own
+ * rate, not from the channels analysed. */
+static void test_tare_of_recording(void **state)
+{
+	struct truth t;
+	struct wb_analysis_setup s;
+	struct gen g, rec;
+	make_truth(&t);
+	setup_from(&t, &s);
+	make_rep(&t, 0.5, 3, 0, &g);
+	/* "Recorded" at another rate: only its tare matters here. */
+	struct truth t2 = t;
+	t2.rate_hz = 1234.5;
+	for (int k = 0; k < 6; k++)
+		t2.bias[k] = t.bias[k] + 0.25;
+	make_rep(&t2, 0.5, 1, 0, &rec);
+	wb_analysis *a = wb_analysis_new(&s, NULL);
+	struct wb_rep rp = rep_of(&g);
+	for (int k = 0; k < 6; k++)
+		rp.tare_gauge[k] = rec.ch[k];
+	rp.tare_n = rec.n;
+	rp.tare_rate_hz = t2.rate_hz;
+	assert_int_equal(wb_analysis_add(a, &rp, NULL), 0);
+	for (int k = 0; k < 6; k++)
+		assert_true(fabs(wb_analysis_rep(a, 0)->bias_v[k] - t2.bias[k]) < 1e-12);
+	/* A recording shorter than its tare window is refused. */
+	wb_error e;
+	rp.tare_n = 100;
+	assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+	assert_non_null(strstr(e.message, "tare window"));
+	wb_analysis_free(a);
+	free_rep(&g);
+	free_rep(&rec);
+}
+
+/*
+ * A repetition measured more than the tolerance from the nominal
+ * frequency is refused, naming it and both frequencies; one within it is
+ * analysed. Over the working range and tolerances of 1-50 %.
+ */
+static void test_freq_tolerance(void **state)
+{
+	for (int c = 0; c < 60; c++) {
+		struct truth t;
+		struct wb_analysis_setup s;
+		struct gen g;
+		wb_error e;
+		make_truth(&t);
+		setup_from(&t, &s);
+		s.freq_tolerance_pct = c == 0 ? 10 : tu_uniform(1, 50);
+		double tol = s.freq_tolerance_pct / 100;
+		/* Off by 0.9 or 1.1 of the tolerance, above or below. */
+		bool out = c % 2;
+		double off = (out ? 1.1 : 0.9) * tol * (tu_int(0, 1) ? 1 : -1);
+		s.freq_hz = t.true_freq_hz / (1 + off);
+		if (s.freq_hz > s.rate_hz / 4 || s.freq_hz < 1)
+			continue;
+		make_rep(&t, 0.5, 4, 0, &g);
+		wb_analysis *a = wb_analysis_new(&s, &e);
+		assert_non_null(a);
+		struct wb_rep rp = rep_of(&g);
+		/* A first repetition that passes, so the message names the second. */
+		if (out) {
+			struct wb_analysis_setup s0 = s;
+			s0.freq_hz = t.true_freq_hz;
+			wb_analysis *a0 = wb_analysis_new(&s0, NULL);
+			assert_int_equal(wb_analysis_add(a0, &rp, NULL), 0);
+			wb_analysis_free(a0);
+			memset(&e, 0, sizeof(e));
+			assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+			char want[64];
+			assert_non_null(strstr(e.message, "repetition 1: measured at "));
+			snprintf(want, sizeof(want), "from the nominal %g Hz", s.freq_hz);
+			assert_non_null(strstr(e.message, want));
+			snprintf(want, sizeof(want), "%.4g Hz", t.true_freq_hz);
+			assert_non_null(strstr(e.message, want));
+			assert_int_equal(e.kind, WB_ERROR_INPUT);
+		} else if (wb_analysis_add(a, &rp, &e) < 0) {
+			fail_msg("%g %% off with %g %% allowed: %s", off * 100, tol * 100,
+			         e.message);
+		}
+		wb_analysis_free(a);
+		free_rep(&g);
+	}
+	/* The tolerance must be above 0 and at most 50 %. */
+	struct truth t;
+	struct wb_analysis_setup s;
+	wb_error e;
+	make_truth(&t);
+	setup_from(&t, &s);
+	const double badtol[] = { 0, -1, 50.0001, (double)NAN, HUGE_VAL };
+	for (size_t i = 0; i < sizeof(badtol) / sizeof(badtol[0]); i++) {
+		s.freq_tolerance_pct = badtol[i];
+		assert_int_equal(wb_analysis_setup_check(&s, &e), -EINVAL);
+		assert_string_equal(e.field, "freq_tolerance_pct");
+	}
+	s.freq_tolerance_pct = 50;
+	assert_int_equal(wb_analysis_setup_check(&s, NULL), 0);
+	const double badpulse[] = { -1e-9, (double)NAN, HUGE_VAL };
+	for (size_t i = 0; i < sizeof(badpulse) / sizeof(badpulse[0]); i++) {
+		s.min_pulse_s = badpulse[i];
+		assert_int_equal(wb_analysis_setup_check(&s, &e), -EINVAL);
+		assert_string_equal(e.field, "min_pulse_s");
+	}
+}
+
+/*
+ * A trigger with 0.9 V of noise on 5 V pulses: with a little hysteresis
+ * and no minimum pulse its spurious edges make cycles of the wrong length,
+ * and the repetition is refused for it; with the hysteresis and minimum
+ * pulse a rig can set, the same repetition is analysed to the clean
+ * trigger's answer. A missed edge (a pulse lost) is refused too.
+ */
+static void test_noisy_trigger(void **state)
+{
+	for (int c = 0; c < 12; c++) {
+		struct truth t;
+		struct wb_analysis_setup s;
+		struct gen g, clean;
+		wb_error e;
+		make_truth(&t);
+		t.rate_hz = 2000;
+		t.freq_hz = tu_uniform(5, 25);
+		t.true_freq_hz = t.freq_hz;
+		t.duty = 0.4;
+		setup_from(&t, &s);
+		make_rep(&t, 0.5, 4, 0, &clean);
+		t.trig_noise_v = 0.9;
+		make_rep(&t, 0.5, 4, 0, &g);
+
+		wb_analysis *a = wb_analysis_new(&s, NULL);
+		struct wb_rep rp = rep_of(&g);
+		memset(&e, 0, sizeof(e));
+		assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+		if (!strstr(e.message, "spurious or missed crank trigger edges"))
+			fail_msg("%s", e.message);
+		assert_non_null(strstr(e.message, "of the median"));
+		wb_analysis_free(a);
+
+		/* Hysteresis 2 V (re-arm below 0.5 V: 5.5 sd from 5 V) and a
+		 * pulse of at least a tenth of a cycle (a noise spike from 0 V
+		 * stays above 0.5 V for k samples with probability 0.29^k). */
+		s.hysteresis_v = 2;
+		s.min_pulse_s = 0.1 / t.freq_hz;
+		a = wb_analysis_new(&s, NULL);
+		if (wb_analysis_add(a, &rp, &e) < 0)
+			fail_msg("%g Hz: %s", t.freq_hz, e.message);
+		wb_analysis *b = wb_analysis_new(&s, NULL);
+		struct wb_rep rc = rep_of(&clean);
+		assert_int_equal(wb_analysis_add(b, &rc, NULL), 0);
+		struct wb_filter_settings fs = { 4, 40, 8, 0 };
+		struct wb_result ra, rb;
+		assert_int_equal(wb_analysis_run(a, &fs, &ra, NULL), 0);
+		double noisy = ra.mean_lift_n;
+		assert_int_equal(wb_analysis_run(b, &fs, &rb, NULL), 0);
+		/* The noise moves each edge by a fraction of a sample. */
+		if (fabs(noisy - rb.mean_lift_n) > 0.01 * fabs(rb.mean_lift_n))
+			fail_msg("%g Hz: mean lift %g with the noisy trigger, %g clean", t.freq_hz,
+			         noisy, rb.mean_lift_n);
+		assert_int_equal(wb_analysis_rep(a, 0)->cycles, wb_analysis_rep(b, 0)->cycles);
+		wb_analysis_free(a);
+		wb_analysis_free(b);
+
+		/* Pulses lost: two cycles' worth of trigger at 0 V removes at
+		 * least one edge, wherever it starts. */
+		size_t from = (size_t)((0.5 + 1.5 + tu_unit() / t.freq_hz) * t.rate_hz);
+		for (size_t i = from; i < from + (size_t)(2 * t.rate_hz / t.freq_hz); i++)
+			clean.ch[8][i] = 0;
+		a = wb_analysis_new(&s, NULL);
+		rc = rep_of(&clean);
+		assert_int_equal(wb_analysis_add(a, &rc, &e), -EINVAL);
+		assert_non_null(strstr(e.message, "spurious or missed"));
+		wb_analysis_free(a);
+		free_rep(&g);
+		free_rep(&clean);
+	}
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_known_runs),
-		cmocka_unit_test(test_bad_input),
+		cmocka_unit_test(test_known_runs),     cmocka_unit_test(test_bad_input),
+		cmocka_unit_test(test_tare_window),    cmocka_unit_test(test_tare_of_recording),
+		cmocka_unit_test(test_freq_tolerance), cmocka_unit_test(test_noisy_trigger),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);

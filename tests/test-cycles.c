@@ -398,7 +398,7 @@ static void test_pipeline(void **state)
 			trig[s] = v;
 			lift[s] = off + sin(2.0 * M_PI * ph);
 		}
-		assert_int_equal(wb_edges_find(trig, n, 2.5, 0.5, start, found, 64, &got), 0);
+		assert_int_equal(wb_edges_find(trig, n, 2.5, 0.5, 0.0, start, found, 64, &got), 0);
 		check(got >= 2 && got <= cyc + 1, "rep %zu: %zu edges", i, got);
 		for (size_t k = 0; k < got; k++)
 			check(fabs(found[k] - e[cyc + 1 - got + k]) < 1e-9,

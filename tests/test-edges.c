@@ -94,7 +94,8 @@ static void test_ramps_exact(void **state)
 		size_t n, ne, got = 0;
 
 		ne = make_trigger(x, &n, e, thr_v, slope_v, 0.0, 5.0);
-		assert_int_equal(wb_edges_find(x, n, thr_v, hyst_v, 0.0, pos, MAX_EDGES, &got), 0);
+		assert_int_equal(wb_edges_find(x, n, thr_v, hyst_v, 0.0, 0.0, pos, MAX_EDGES, &got),
+		                 0);
 		check(got == ne, "case %d: %zu edges, expected %zu", c, got, ne);
 		for (size_t k = 0; k < ne; k++)
 			check(fabs(pos[k] - e[k]) <= 1e-9,
@@ -124,12 +125,12 @@ static void test_hysteresis_noise(void **state)
 			/* Alternating in even cases: certain re-crossings. */
 			x[i] += c % 2 ? tu_uniform(-a_v, a_v) : (i % 2 ? a_v : -a_v);
 
-		assert_int_equal(wb_edges_find(x, n, thr_v, 0.0, 0.0, NULL, 0, &got), 0);
+		assert_int_equal(wb_edges_find(x, n, thr_v, 0.0, 0.0, 0.0, NULL, 0, &got), 0);
 		if (c % 2 == 0)
 			check(got > ne, "case %d: noise gave no extra edges", c);
 
-		assert_int_equal(wb_edges_find(x, n, thr_v, 2.0 * a_v + slope_v + 1e-9, 0.0, pos,
-		                               MAX_EDGES, &got),
+		assert_int_equal(wb_edges_find(x, n, thr_v, 2.0 * a_v + slope_v + 1e-9, 0.0, 0.0,
+		                               pos, MAX_EDGES, &got),
 		                 0);
 		check(got == ne,
 		      "case %d: %zu edges with hysteresis, "
@@ -156,7 +157,8 @@ static void test_start(void **state)
 		make_trigger(x, &n, e, 2.5, 0.7, 0.0, 5.0);
 		for (size_t i = 0; i < n; i++)
 			x[i] += tu_uniform(-0.1, 0.1);
-		assert_int_equal(wb_edges_find(x, n, 2.5, hyst_v, 0.0, all, MAX_EDGES, &n_all), 0);
+		assert_int_equal(wb_edges_find(x, n, 2.5, hyst_v, 0.0, 0.0, all, MAX_EDGES, &n_all),
+		                 0);
 		assert_true(n_all > 0);
 		/* Sometimes exactly on an edge: it counts (>=). */
 		start = c % 4 == 1 ? all[(size_t)tu_uniform(0.0, (double)n_all)]
@@ -167,7 +169,8 @@ static void test_start(void **state)
 					first = k;
 				expect++;
 			}
-		assert_int_equal(wb_edges_find(x, n, 2.5, hyst_v, start, pos, MAX_EDGES, &got), 0);
+		assert_int_equal(wb_edges_find(x, n, 2.5, hyst_v, 0.0, start, pos, MAX_EDGES, &got),
+		                 0);
 		check(got == expect,
 		      "case %d: start %.6g: %zu edges, "
 		      "expected %zu",
@@ -181,10 +184,10 @@ static void test_start(void **state)
 		size_t n, n_all = 0, got = 1;
 
 		make_trigger(x, &n, e, 2.5, 0.7, 0.0, 5.0);
-		assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, NULL, 0, &n_all), 0);
-		assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, -HUGE_VAL, NULL, 0, &got), 0);
+		assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, 0.0, NULL, 0, &n_all), 0);
+		assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, -HUGE_VAL, NULL, 0, &got), 0);
 		assert_int_equal(got, n_all);
-		assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, HUGE_VAL, NULL, 0, &got), 0);
+		assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, HUGE_VAL, NULL, 0, &got), 0);
 		assert_int_equal(got, 0);
 	}
 }
@@ -201,12 +204,12 @@ static void test_capacity(void **state)
 	do
 		ne = make_trigger(x, &n, e, 2.5, 1.0, 0.0, 5.0);
 	while (ne <= 4);
-	assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, all, MAX_EDGES, &got), 0);
+	assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, 0.0, all, MAX_EDGES, &got), 0);
 	assert_int_equal(got, ne);
 
 	for (size_t i = 0; i < 8; i++)
 		pos[i] = -1.0;
-	assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, pos, 3, &got), 0);
+	assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, 0.0, pos, 3, &got), 0);
 	assert_int_equal(got, ne);
 	for (size_t i = 0; i < 3; i++)
 		assert_true(pos[i] == all[i]);
@@ -215,7 +218,7 @@ static void test_capacity(void **state)
 
 	/* Counting only. */
 	got = 0;
-	assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, NULL, 0, &got), 0);
+	assert_int_equal(wb_edges_find(x, n, 2.5, 0.0, 0.0, 0.0, NULL, 0, &got), 0);
 	assert_int_equal(got, ne);
 
 	/* n / 2 is always enough: a square wave at the Nyquist rate. */
@@ -224,7 +227,7 @@ static void test_capacity(void **state)
 
 		for (size_t i = 0; i < 101; i++)
 			sq[i] = i % 2 ? 5.0 : 0.0;
-		assert_int_equal(wb_edges_find(sq, 101, 2.5, 0.0, 0.0, out, 50, &got), 0);
+		assert_int_equal(wb_edges_find(sq, 101, 2.5, 0.0, 0.0, 0.0, out, 50, &got), 0);
 		assert_int_equal(got, 50);
 		for (size_t k = 0; k < 50; k++)
 			assert_true(out[k] == (double)(2 * k) + 0.5);
@@ -238,13 +241,13 @@ static void test_edge_cases(void **state)
 
 	/* Empty, one sample, constants: no edge, no error. */
 	got = 7;
-	assert_int_equal(wb_edges_find(NULL, 0, 2.5, 0.0, 0.0, NULL, 0, &got), 0);
+	assert_int_equal(wb_edges_find(NULL, 0, 2.5, 0.0, 0.0, 0.0, NULL, 0, &got), 0);
 	assert_int_equal(got, 0);
 	{
 		const double one[] = { 5.0 };
 
 		got = 7;
-		assert_int_equal(wb_edges_find(one, 1, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(one, 1, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 0);
 	}
 	{
@@ -252,12 +255,12 @@ static void test_edge_cases(void **state)
 		const double hi[] = { 5.0, 5.0, 4.9, 5.0 };
 		const double fall[] = { 5.0, 4.0, 1.0, 0.0 };
 
-		assert_int_equal(wb_edges_find(lo, 4, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(lo, 4, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 0);
 		/* Starting high is not an edge. */
-		assert_int_equal(wb_edges_find(hi, 4, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(hi, 4, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 0);
-		assert_int_equal(wb_edges_find(fall, 4, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(fall, 4, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 0);
 		assert_true(pos[0] == -1.0);
 	}
@@ -266,11 +269,11 @@ static void test_edge_cases(void **state)
 		const double a[] = { 0.0, 2.5, 0.0, 2.5 };
 		const double b[] = { 2.5, 0.0, 5.0 };
 
-		assert_int_equal(wb_edges_find(a, 4, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(a, 4, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 2);
 		assert_true(pos[0] == 1.0 && pos[1] == 3.0);
 		/* b starts at thr: high; falls; rises through at 1.5. */
-		assert_int_equal(wb_edges_find(b, 3, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(b, 3, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 1);
 		assert_true(pos[0] == 1.5);
 	}
@@ -278,14 +281,76 @@ static void test_edge_cases(void **state)
 	{
 		const double d[] = { 0.0, 5.0, 2.4, 5.0, 0.0, 5.0 };
 
-		assert_int_equal(wb_edges_find(d, 6, 2.5, 0.0, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(d, 6, 2.5, 0.0, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 3);
 		assert_true(pos[0] == 0.5 && pos[2] == 4.5);
 		assert_true(fabs(pos[1] - (2.0 + 0.1 / 2.6)) < 1e-15);
-		assert_int_equal(wb_edges_find(d, 6, 2.5, 0.5, 0.0, pos, 4, &got), 0);
+		assert_int_equal(wb_edges_find(d, 6, 2.5, 0.5, 0.0, 0.0, pos, 4, &got), 0);
 		assert_int_equal(got, 2);
 		assert_true(pos[0] == 0.5 && pos[1] == 4.5);
 	}
+}
+
+/*
+ * Narrow spikes of noise on the low trigger (1-6 samples above thr_v)
+ * add edges; a minimum pulse width above their width and below the true
+ * pulses' removes exactly them, and a pulse still high at the end counts.
+ */
+static void test_min_pulse(void **state)
+{
+	static double x[MAX_N], e[MAX_EDGES], pos[MAX_EDGES];
+
+	tu_reseed();
+	for (int c = 0; c < 60; c++) {
+		double thr_v = 2.5, slope_v = tu_uniform(0.5, 2.5);
+		size_t n, ne, got = 0, spikes = 0;
+
+		ne = make_trigger(x, &n, e, thr_v, slope_v, 0.0, 5.0);
+		for (size_t k = 1; k < ne; k++) {
+			size_t w = 1 + tu_below(6);
+			double lo = e[k - 1] + 0.5 * (e[k] - e[k - 1]) + 2;
+			double hi = e[k] - 0.125 * (e[k] - e[k - 1]) - (double)w - 2;
+			if (hi <= lo || tu_unit() < 0.3)
+				continue;
+			size_t at = (size_t)ceil(tu_uniform(lo, hi));
+			for (size_t i = at; i < at + w; i++)
+				x[i] = 5.0;
+			spikes++;
+		}
+		assert_int_equal(wb_edges_find(x, n, thr_v, 0.0, 0.0, 0.0, pos, MAX_EDGES, &got),
+		                 0);
+		check(got == ne + spikes, "case %d: %zu edges without a minimum, expected %zu", c,
+		      got, ne + spikes);
+		/* Spikes are at most 6.5 samples wide, pulses at least 30. */
+		double min_smp = tu_uniform(7.0, 25.0);
+		assert_int_equal(wb_edges_find(x, n, thr_v, 0.0, min_smp, 0.0, pos, MAX_EDGES,
+		                               &got),
+		                 0);
+		check(got == ne, "case %d: %zu edges with a minimum of %g samples, expected %zu", c,
+		      got, min_smp, ne);
+		for (size_t k = 0; k < ne && k < got; k++)
+			check(fabs(pos[k] - e[k]) <= 1e-9,
+			      "case %d edge %zu: %.15g, expected %.15g", c, k, pos[k], e[k]);
+	}
+
+	/* Exactly at the minimum counts; a sample less does not. */
+	double d[] = { 0, 0, 5, 5, 5, 0, 0 }; /* edge at 1.5, falls at 5: 3.5 wide */
+	size_t got = 0;
+	assert_int_equal(wb_edges_find(d, 7, 2.5, 0.0, 3.5, 0.0, pos, 4, &got), 0);
+	assert_int_equal(got, 1);
+	assert_int_equal(wb_edges_find(d, 7, 2.5, 0.0, 3.6, 0.0, pos, 4, &got), 0);
+	assert_int_equal(got, 0);
+	/* Still high when the trace ends: counted, however short. */
+	double end[] = { 0, 0, 0, 5 };
+	assert_int_equal(wb_edges_find(end, 4, 2.5, 0.0, 100.0, 0.0, pos, 4, &got), 0);
+	assert_int_equal(got, 1);
+	assert_true(pos[0] == 2.5);
+	/* The pulse width counts to the fall below thr_v - hyst_v. */
+	double h[] = { 0, 5, 2, 2, 2, 0 }; /* edge 0.5; below 1.0 at 5 */
+	assert_int_equal(wb_edges_find(h, 6, 2.5, 1.5, 4.5, 0.0, pos, 4, &got), 0);
+	assert_int_equal(got, 1);
+	assert_int_equal(wb_edges_find(h, 6, 2.5, 0.0, 4.5, 0.0, pos, 4, &got), 0);
+	assert_int_equal(got, 0);
 }
 
 static void test_invalid(void **state)
@@ -295,28 +360,31 @@ static void test_invalid(void **state)
 	size_t got = 42;
 
 	x[2] = (double)NAN;
-	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, 0.0, pos, 2, &got), -EINVAL);
 	x[2] = HUGE_VAL;
-	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, 0.0, pos, 2, &got), -EINVAL);
 	x[2] = 0.0;
 	/* Nothing written on failure, even for the edge before the NaN. */
 	assert_true(pos[0] == -1.0);
 	assert_int_equal(got, 42);
 
-	assert_int_equal(wb_edges_find(x, 4, (double)NAN, 0.0, 0.0, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, HUGE_VAL, 0.0, 0.0, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, 2.5, -0.1, 0.0, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, 2.5, (double)NAN, 0.0, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, 2.5, HUGE_VAL, 0.0, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, (double)NAN, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(NULL, 4, 2.5, 0.0, 0.0, pos, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, NULL, 2, &got), -EINVAL);
-	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, pos, 2, NULL), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, (double)NAN, 0.0, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, HUGE_VAL, 0.0, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, -0.1, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, (double)NAN, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, HUGE_VAL, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, (double)NAN, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, (double)NAN, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, HUGE_VAL, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, -1.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(NULL, 4, 2.5, 0.0, 0.0, 0.0, pos, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, 0.0, NULL, 2, &got), -EINVAL);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, 0.0, pos, 2, NULL), -EINVAL);
 	assert_int_equal(got, 42);
 	assert_true(pos[0] == -1.0 && pos[1] == -1.0);
 
 	/* The same trace, valid: two edges. */
-	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, pos, 2, &got), 0);
+	assert_int_equal(wb_edges_find(x, 4, 2.5, 0.0, 0.0, 0.0, pos, 2, &got), 0);
 	assert_int_equal(got, 2);
 	assert_true(pos[0] == 0.5 && pos[1] == 2.5);
 }
@@ -326,7 +394,8 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_ramps_exact), cmocka_unit_test(test_hysteresis_noise),
 		cmocka_unit_test(test_start),       cmocka_unit_test(test_capacity),
-		cmocka_unit_test(test_edge_cases),  cmocka_unit_test(test_invalid),
+		cmocka_unit_test(test_edge_cases),  cmocka_unit_test(test_min_pulse),
+		cmocka_unit_test(test_invalid),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);

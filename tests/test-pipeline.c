@@ -370,6 +370,44 @@ static void test_rig_errors(void **state)
 	wb_rig_free(rig);
 }
 
+/*
+ * The same repetition twice, by name or by its samples, is refused and
+ * changes nothing; one sample changed is another repetition.
+ */
+static void test_duplicate(void **state)
+{
+	wb_rig *rig = golden_rig();
+	struct wb_repfile t;
+	wb_pipeline *p = wb_pipeline_new_from_rig(rig, 20, NULL);
+	wb_error e;
+
+	(void)state;
+	assert_int_equal(wb_repfile_load(golden_of("rep01.csv"), 2000, 0, &t, &e), 0);
+	assert_int_equal(wb_pipeline_add(p, &t, "a/rep01.csv", &e), 0);
+	memset(&e, 0, sizeof(e));
+	assert_int_equal(wb_pipeline_add(p, &t, "a/rep01.csv", &e), -EINVAL);
+	assert_string_equal(e.file, "a/rep01.csv");
+	assert_string_equal(e.message, "repetition 2: the same file given twice (repetition 1)");
+	assert_int_equal(e.kind, WB_ERROR_INPUT);
+	assert_int_equal(wb_pipeline_add(p, &t, "b/copy.csv", &e), -EINVAL);
+	assert_string_equal(e.message, "repetition 2: the same samples as a/rep01.csv (repetition "
+	                               "1): a repetition given twice");
+	assert_int_equal(wb_pipeline_reps(p), 1);
+	/* One sample of one channel changed (the trigger's last). */
+	double *trig = malloc(t.file_n * sizeof(double));
+	memcpy(trig, t.file_ch[8], t.file_n * sizeof(double));
+	trig[t.file_n - 1] = nextafter(trig[t.file_n - 1], 1e9);
+	const double *saved = t.file_ch[8];
+	t.ch[8] = t.file_ch[8] = trig;
+	assert_int_equal(wb_pipeline_add(p, &t, "b/copy.csv", &e), 0);
+	t.ch[8] = t.file_ch[8] = saved;
+	assert_int_equal(wb_pipeline_reps(p), 2);
+	free(trig);
+	wb_repfile_clear(&t);
+	wb_pipeline_free(p);
+	wb_rig_free(rig);
+}
+
 /* Samples at a rail are counted, repetition by repetition. */
 static void test_saturation(void **state)
 {
@@ -391,9 +429,9 @@ static void test_saturation(void **state)
 	for (size_t i = 0; i < 7; i++)
 		g2[2000 + 100 * i] = rig->daq.range_v;
 	const double *saved = t.ch[2];
-	t.ch[2] = g2;
+	t.ch[2] = t.file_ch[2] = g2;
 	assert_int_equal(wb_pipeline_add(p, &t, "rep01-railed.csv", &e), 0);
-	t.ch[2] = saved;
+	t.ch[2] = t.file_ch[2] = saved;
 	assert_int_equal(wb_pipeline_rep(p, 0, &rr), 0);
 	size_t base = rr.saturated_samples;
 	assert_int_equal(wb_pipeline_rep(p, 1, &rr), 0);
@@ -432,6 +470,7 @@ int main(void)
 		cmocka_unit_test(test_import_failure),
 		cmocka_unit_test(test_rig_errors),
 		cmocka_unit_test(test_saturation),
+		cmocka_unit_test(test_duplicate),
 	};
 	return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -432,6 +432,43 @@ static void test_t_invalid(void **state)
 	assert_true(close_rel(t, -1.0 / (M_PI * 1e-305), 1e-12));
 }
 
+/* The median against counting: for random n (odd and even) and values
+ * with ties, as many values lie below as above it; of an even n, the mean
+ * of the middle two. */
+static void test_median(void **state)
+{
+	static double x[1001], y[1001];
+
+	tu_reseed();
+	for (int c = 0; c < 300; c++) {
+		size_t n = 1 + tu_below(1000), below = 0, above = 0;
+		double med;
+
+		for (size_t i = 0; i < n; i++)
+			y[i] = x[i] = c % 3 ? tu_uniform(-1e3, 1e3) : (double)tu_below(5);
+		assert_int_equal(wb_stats_median(x, n, &med), 0);
+		for (size_t i = 1; i < n; i++)
+			assert_true(x[i - 1] <= x[i]);
+		for (size_t i = 0; i < n; i++) {
+			below += y[i] < med;
+			above += y[i] > med;
+		}
+		assert_true(below <= n / 2 && above <= n / 2);
+		if (n % 2 == 0)
+			assert_true(med == x[n / 2 - 1] + (x[n / 2] - x[n / 2 - 1]) / 2);
+		else
+			assert_true(med == x[n / 2]);
+	}
+	double one = 7, two[] = { 1, 4 }, nan[] = { 1, (double)NAN }, med = 0;
+	assert_int_equal(wb_stats_median(&one, 1, &med), 0);
+	assert_true(med == 7);
+	assert_int_equal(wb_stats_median(two, 2, &med), 0);
+	assert_true(med == 2.5);
+	assert_int_equal(wb_stats_median(nan, 2, &med), -EINVAL);
+	assert_int_equal(wb_stats_median(two, 0, &med), -EINVAL);
+	assert_int_equal(wb_stats_median(NULL, 2, &med), -EINVAL);
+}
+
 static void test_mean_sd(void **state)
 {
 	const double four[] = { 1.0, 2.0, 3.0, 4.0 };
@@ -624,11 +661,12 @@ static void test_cycle_metrics(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_t_known),      cmocka_unit_test(test_t_table),
-		cmocka_unit_test(test_t_cdf_table),  cmocka_unit_test(test_t_closed_forms),
-		cmocka_unit_test(test_t_round_trip), cmocka_unit_test(test_t_monotone),
-		cmocka_unit_test(test_t_invalid),    cmocka_unit_test(test_mean_sd),
-		cmocka_unit_test(test_ci95),         cmocka_unit_test(test_cycle_metrics),
+		cmocka_unit_test(test_t_known),       cmocka_unit_test(test_t_table),
+		cmocka_unit_test(test_t_cdf_table),   cmocka_unit_test(test_t_closed_forms),
+		cmocka_unit_test(test_t_round_trip),  cmocka_unit_test(test_t_monotone),
+		cmocka_unit_test(test_t_invalid),     cmocka_unit_test(test_mean_sd),
+		cmocka_unit_test(test_median),        cmocka_unit_test(test_ci95),
+		cmocka_unit_test(test_cycle_metrics),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -43,6 +43,7 @@
 #include "config.h"
 #include "error.h"
 #include "sha256.h"
+#include "params.h"
 #include "store.h"
 #include "testutil.h"
 
@@ -1628,6 +1629,8 @@ struct model_run {
 	bool has_default;
 	int64_t default_analysis; /* the newest default one */
 	struct wb_result res;     /* its scalars (no arrays) */
+	int64_t hz_analysis;      /* the newest with the cut-off at 100 Hz, 0: none */
+	struct wb_result hz_res;
 };
 
 struct model {
@@ -1635,18 +1638,16 @@ struct model {
 	size_t n;
 };
 
-/* The expected cell for (group g of grouping by, frequency f). */
-static const struct model_run *model_cell(const struct model *m, enum wb_store_group by, int g,
-                                          int f, unsigned *ret_n, const char *only_layout)
+/* The expected cell for the wing (layout l, veins v) at frequency f. */
+static const struct model_run *model_cell(const struct model *m, int l, int v, int f,
+                                          unsigned *ret_n, const char *only_layout)
 {
 	const struct model_run *best = NULL;
 	unsigned n = 0;
 
 	for (size_t i = 0; i < m->n; i++) {
 		const struct model_run *r = &m->runs[i];
-		if (!r->done || !r->has_default || r->f != f)
-			continue;
-		if ((by == WB_STORE_BY_LAYOUT ? r->l : r->v) != g)
+		if (!r->done || !r->has_default || r->f != f || r->l != l || r->v != v)
 			continue;
 		if (only_layout && strcmp(layouts[r->l], only_layout) != 0)
 			continue;
@@ -1694,48 +1695,57 @@ struct compare_acc {
 	const int *cols; /* model frequency index of each column, -1: none */
 	size_t ncols;
 	const char *only_layout;
-	int last_group;
+	bool hz; /* the analyses with the cut-off at 100 Hz */
+	int last_key;
 	size_t rows;
 	size_t cells;
 	json_t *doc;
 };
 
+/* Rows come table by table: by layout the vein pairs in order, within
+ * each the layouts by name; by veins the other way round. */
+static int row_key(enum wb_store_group by, int l, int v)
+{
+	return by == WB_STORE_BY_LAYOUT ? v * NL + l : l * NV + v;
+}
+
+static bool wing_has_cell(const struct compare_acc *acc, int l, int v)
+{
+	for (size_t c = 0; c < acc->ncols; c++) {
+		unsigned n;
+		if (acc->cols[c] >= 0 &&
+		    model_cell(acc->m, l, v, acc->cols[c], &n, acc->only_layout))
+			return true;
+	}
+	return false;
+}
+
 static int compare_cb(const struct wb_store_compare_row *row, void *userdata)
 {
 	struct compare_acc *acc = userdata;
 	json_t *jrow = json_object(), *jcells = json_array();
-	int g = -1;
+	int l = -1, v = -1;
 
 	assert_int_equal(row->ncols, acc->ncols);
-	if (acc->by == WB_STORE_BY_LAYOUT) {
-		assert_non_null(row->layout);
-		assert_true(isnan(row->inner_mm) && isnan(row->outer_mm));
-		for (int i = 0; i < NL; i++)
-			if (strcmp(layouts[i], row->layout) == 0)
-				g = i;
-		json_object_set_new(jrow, "wing", json_string(row->layout));
-	} else {
-		assert_null(row->layout);
-		for (int i = 0; i < NV; i++)
-			if (veins[i][0] == row->inner_mm && veins[i][1] == row->outer_mm)
-				g = i;
-		json_object_set_new(jrow, "veins_mm",
-		                    json_pack("[f,f]", row->inner_mm, row->outer_mm));
+	assert_non_null(row->layout);
+	for (int i = 0; i < NL; i++)
+		if (strcmp(layouts[i], row->layout) == 0)
+			l = i;
+	for (int i = 0; i < NV; i++)
+		if (veins[i][0] == row->inner_mm && veins[i][1] == row->outer_mm)
+			v = i;
+	assert_true(l >= 0 && v >= 0);
+	json_object_set_new(jrow, "wing", json_string(row->layout));
+	json_object_set_new(jrow, "veins_mm", json_pack("[f,f]", row->inner_mm, row->outer_mm));
+	/* Rows in order, each wing once; a wing left out has no cell. */
+	int key = row_key(acc->by, l, v);
+	assert_true(key > acc->last_key);
+	for (int k = acc->last_key + 1; k < key; k++) {
+		int kl = acc->by == WB_STORE_BY_LAYOUT ? k % NL : k / NV;
+		int kv = acc->by == WB_STORE_BY_LAYOUT ? k / NL : k % NV;
+		assert_false(wing_has_cell(acc, kl, kv));
 	}
-	assert_true(g >= 0);
-	/* Rows in order (layout names and vein pairs are listed sorted), each
-	 * group once. */
-	assert_true(g > acc->last_group);
-	for (int skipped = acc->last_group + 1; skipped < g; skipped++) {
-		/* A group left out has no cell at all. */
-		for (size_t c = 0; c < acc->ncols; c++) {
-			unsigned n;
-			if (acc->cols[c] >= 0)
-				assert_null(model_cell(acc->m, acc->by, skipped, acc->cols[c], &n,
-				                       acc->only_layout));
-		}
-	}
-	acc->last_group = g;
+	acc->last_key = key;
 	acc->rows++;
 
 	bool any = false;
@@ -1748,31 +1758,29 @@ static int compare_cb(const struct wb_store_compare_row *row, void *userdata)
 		if (acc->cols[c] >= 0) {
 			assert_true(fabs(row->freqs_hz[c] - freqs[acc->cols[c]]) <=
 			            1e-6 * freqs[acc->cols[c]]);
-			want = model_cell(acc->m, acc->by, g, acc->cols[c], &n, acc->only_layout);
+			want = model_cell(acc->m, l, v, acc->cols[c], &n, acc->only_layout);
 		}
 		if (!want) {
 			assert_int_equal(cell->run_id, 0);
 			assert_int_equal(cell->n_runs, 0);
 			assert_true(isnan(cell->value));
-			assert_null(cell->layout);
 			json_array_append_new(jcells, json_null());
 			continue;
 		}
 		any = true;
 		acc->cells++;
+		const struct wb_result *res = acc->hz ? &want->hz_res : &want->res;
 		assert_int_equal(cell->run_id, want->id);
-		assert_int_equal(cell->analysis_id, want->default_analysis);
+		assert_int_equal(cell->analysis_id,
+		                 acc->hz ? want->hz_analysis : want->default_analysis);
 		assert_int_equal(cell->n_runs, n);
 		/* Exactly the stored value, not an average. */
-		assert_true(cell->value == metric_of(&want->res, acc->metric));
-		if (!isnan(ci_of(&want->res, acc->metric)))
-			assert_true(cell->ci95 == ci_of(&want->res, acc->metric));
+		assert_true(cell->value == metric_of(res, acc->metric));
+		if (!isnan(ci_of(res, acc->metric)))
+			assert_true(cell->ci95 == ci_of(res, acc->metric));
 		else
 			assert_true(isnan(cell->ci95));
 		assert_true(cell->run_freq_hz == freqs[want->f]);
-		assert_string_equal(cell->layout, layouts[want->l]);
-		assert_true(cell->inner_mm == veins[want->v][0] &&
-		            cell->outer_mm == veins[want->v][1]);
 		jc = json_pack("{s:f,s:f,s:I,s:I,s:i}", "freq_hz", row->freqs_hz[c],
 		               wb_store_metric_name(acc->metric), cell->value, "run_id",
 		               (json_int_t)cell->run_id, "analysis_id",
@@ -1788,12 +1796,13 @@ static int compare_cb(const struct wb_store_compare_row *row, void *userdata)
 }
 
 /* Runs one comparison and checks every row against the model; returns the
- * number of non-empty cells. */
+ * number of non-empty cells. hz: with the override "cut-off 100 Hz". */
 static size_t check_compare(wb_store *s, const struct model *m, enum wb_store_group by,
                             enum wb_store_metric metric, const double *asked, const int *cols,
-                            size_t ncols, const char *only_layout)
+                            size_t ncols, const char *only_layout, bool hz)
 {
 	struct wb_store_run_filter filter = { .layout = only_layout };
+	const struct wb_filter_override fo = { .has_cutoff_hz = true, .cutoff_hz = 100 };
 	struct compare_acc acc = {
 		.m = m,
 		.by = by,
@@ -1801,24 +1810,23 @@ static size_t check_compare(wb_store *s, const struct model *m, enum wb_store_gr
 		.cols = cols,
 		.ncols = ncols,
 		.only_layout = only_layout,
-		.last_group = -1,
+		.hz = hz,
+		.last_key = -1,
 		.doc = json_array(),
 	};
-	int r = wb_store_compare(s, by, metric, &filter, asked, asked ? ncols : 0, compare_cb, &acc,
-	                         &e);
+	int r = wb_store_compare(s, by, metric, &filter, asked, asked ? ncols : 0, hz ? &fo : NULL,
+	                         compare_cb, &acc, &e);
 
 	if (r < 0)
 		fprintf(stderr, "# compare: %s\n", line_of(&e));
 	assert_int_equal(r, 0);
 	assert_true(is_poisoned(&e));
-	/* Groups after the last row have no cell either. */
-	int ngroups = by == WB_STORE_BY_LAYOUT ? NL : NV;
-	for (int g = acc.last_group + 1; g < ngroups; g++)
-		for (size_t c = 0; c < ncols; c++) {
-			unsigned n;
-			if (cols[c] >= 0)
-				assert_null(model_cell(m, by, g, cols[c], &n, only_layout));
-		}
+	/* Wings after the last row have no cell either. */
+	for (int k = acc.last_key + 1; k < NL * NV; k++) {
+		int kl = by == WB_STORE_BY_LAYOUT ? k % NL : k / NV;
+		int kv = by == WB_STORE_BY_LAYOUT ? k / NL : k % NV;
+		assert_false(wing_has_cell(&acc, kl, kv));
+	}
 
 	/* What a --json output would be: it round-trips. */
 	char *text = json_dumps(acc.doc, JSON_REAL_PRECISION(17) | JSON_COMPACT);
@@ -1901,6 +1909,9 @@ static void test_compare(void **state)
 				mr->has_default = true;
 				mr->default_analysis = aid;
 				mr->res = res;
+			} else {
+				mr->hz_analysis = aid;
+				mr->hz_res = res;
 			}
 		}
 	}
@@ -1916,7 +1927,7 @@ static void test_compare(void **state)
 		for (int metric = 0; metric < WB_STORE_METRIC_MAX; metric++)
 			cells += check_compare(s, m, (enum wb_store_group)by,
 			                       (enum wb_store_metric)metric, asked, cols, nasked,
-			                       NULL);
+			                       NULL, false);
 	assert_true(cells > 0);
 
 	/* nfreqs 0: the frequencies of the qualifying runs, ascending. (With
@@ -1931,31 +1942,86 @@ static void test_compare(void **state)
 		if (present[f])
 			all_cols[nall++] = f;
 	check_compare(s, m, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, all_cols,
-	              (size_t)nall, NULL);
+	              (size_t)nall, NULL, false);
 
 	/* Veins of one layout: the paper's Fig. 14. */
 	check_compare(s, m, WB_STORE_BY_VEINS, WB_STORE_METRIC_LIFT_PER_WATT, asked, cols, nasked,
-	              "Wing8235");
+	              "Wing8235", false);
 
 	/* A frequency 2e-6 away is another column: empty. */
 	double far = 20 * (1 + 2e-6);
 	int none = -1;
-	check_compare(s, m, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, &far, &none, 1, NULL);
+	check_compare(s, m, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, &far, &none, 1, NULL,
+	              false);
+
+	/* Another filter: the cells' runs without such an analysis are named
+	 * and nothing is handed out; once they have one, it is used. */
+	{
+		const struct wb_filter_override fo = { .has_cutoff_hz = true, .cutoff_hz = 100 };
+		int64_t lacking[MAX_RUNS];
+		size_t nlacking = 0;
+		for (int l = 0; l < NL; l++)
+			for (int v = 0; v < NV; v++)
+				for (int f = 0; f < NF; f++) {
+					unsigned n;
+					const struct model_run *c = model_cell(m, l, v, f, &n,
+					                                       NULL);
+					if (c && !c->hz_analysis)
+						lacking[nlacking++] = c->id;
+				}
+		int calls = 0;
+		if (nlacking > 0) {
+			int r = wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N,
+			                         NULL, NULL, 0, &fo, stop_cb, &calls, &e);
+			assert_int_equal(calls, 0);
+			/* The smallest id among them is named. */
+			int64_t lo = lacking[0];
+			for (size_t i = 1; i < nlacking; i++)
+				lo = lacking[i] < lo ? lacking[i] : lo;
+			char want[32];
+			snprintf(want, sizeof(want), " %" PRId64, lo);
+			if (!strstr(e.message, want))
+				fail_msg("\"%s\" does not name run %" PRId64, e.message, lo);
+			check_fail(r, ENOENT, "no analysis with cutoff_hz 100");
+		}
+		assert_int_equal(wb_store_begin(s, NULL), 0);
+		for (size_t i = 0; i < m->n; i++) {
+			struct model_run *mr = &m->runs[i];
+			if (!mr->done || !mr->has_default)
+				continue;
+			/* Two: the newer is the one used. */
+			for (int k = 0; k < 2; k++) {
+				struct wb_result res = result_of(tu_uniform(0.05, 0.3),
+				                                 (double)NAN);
+				mr->hz_analysis = add_analysis(s, mr->id, false, &res, 3);
+				mr->hz_res = res;
+			}
+		}
+		assert_int_equal(wb_store_commit(s, NULL), 0);
+		for (int by = WB_STORE_BY_LAYOUT; by <= WB_STORE_BY_VEINS; by++)
+			check_compare(s, m, (enum wb_store_group)by, WB_STORE_METRIC_MEAN_LIFT_N,
+			              asked, cols, nasked, NULL, true);
+		/* The override checked as any: zero is no value. */
+		const struct wb_filter_override zero_fo = { .has_order = true, .order = 0 };
+		check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N,
+		                            NULL, NULL, 0, &zero_fo, stop_cb, &calls, &e),
+		           EINVAL, "order");
+	}
 
 	/* Bad arguments; the callback stops it. */
 	int calls = 0;
 	double zero = 0;
 	check_fail(wb_store_compare(s, (enum wb_store_group)7, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
-	                            NULL, 0, stop_cb, &calls, &e),
+	                            NULL, 0, NULL, stop_cb, &calls, &e),
 	           EINVAL, "unknown grouping 7");
-	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MAX, NULL, NULL, 0,
+	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MAX, NULL, NULL, 0, NULL,
 	                            stop_cb, &calls, &e),
 	           EINVAL, "unknown metric");
 	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, &zero,
-	                            1, stop_cb, &calls, &e),
+	                            1, NULL, stop_cb, &calls, &e),
 	           EINVAL, "frequency 0 Hz");
 	check_fail(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, NULL,
-	                            0, stop_cb, &calls, &e),
+	                            0, NULL, stop_cb, &calls, &e),
 	           EINTR, "stopped by the callback");
 	assert_int_equal(calls, 1);
 
@@ -2081,7 +2147,7 @@ static void reader(const char *path, double seconds)
 		int64_t n = 0;
 		if (wb_store_runs_list(s, NULL, count_cb, &n, &err) < 0 ||
 		    wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL, NULL,
-		                     0, row_cb, NULL, &err) < 0) {
+		                     0, NULL, row_cb, NULL, &err) < 0) {
 			fprintf(stderr, "# reader: %s\n", line_of(&err));
 			wb_store_close(s);
 			_exit(1);

@@ -19,12 +19,15 @@
 #include "pipeline.h"
 #include "results-json.h"
 #include "rig.h"
+#include "runfolder.h"
 
 static void usage(FILE *f)
 {
-	fputs("usage: wingbench analyse --rig FILE --freq HZ [--order N] [--atten DB]\n"
+	fputs("usage: wingbench analyse --rig FILE --freq HZ [--freq-tolerance PCT]\n"
+	      "                         [--order N] [--atten DB]\n"
 	      "                         [--cutoff-mult M | --cutoff-hz HZ] [--json]\n"
 	      "                         [--trace-out FILE] [--allow-truncated] REP...\n"
+	      "       wingbench analyse --from DIR [options but --rig and --freq]\n"
 	      "\n"
 	      "Analyses one run's repetitions, CSV files (t_s,sg0..sg5,v_motor,v_shunt,trigger)\n"
 	      "or the daemon's trace files:\n"
@@ -33,6 +36,9 @@ static void usage(FILE *f)
 	      "\n"
 	      "  --rig FILE         rig configuration (rate, channels, calibration, run, filter)\n"
 	      "  --freq HZ          nominal flapping frequency\n"
+	      "  --freq-tolerance PCT\n"
+	      "                     refuse a repetition measured more than PCT % from --freq\n"
+	      "                     (default: the rig file's run.freq_tolerance_pct, 10)\n"
 	      "  --order N          filter order 1..16 (default: the rig file's, 4)\n"
 	      "  --atten DB         stop-band attenuation (default: the rig file's, 40)\n"
 	      "  --cutoff-mult M    stop-band edge as M times the flapping frequency (default 8)\n"
@@ -40,6 +46,8 @@ static void usage(FILE *f)
 	      "  --json             one JSON document with the results on standard output\n"
 	      "  --trace-out FILE   write the filtered ensemble-averaged lift, one value a line\n"
 	      "                     under the header lift_n\n"
+	      "  --from DIR         a folder wingbench export wrote: its run.json gives the rig\n"
+	      "                     file, the nominal frequency and the repetitions\n"
 	      "  --allow-truncated  analyse a trace cut short while recording up to its last\n"
 	      "                     whole block instead of refusing it\n"
 	      "\n"
@@ -58,7 +66,9 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		OPT_HZ,
 		OPT_JSON,
 		OPT_TRACE,
-		OPT_TRUNC
+		OPT_TRUNC,
+		OPT_TOL,
+		OPT_FROM
 	};
 	static const char *const filter_opts[] = { "--order", "--atten", "--cutoff-mult",
 		                                   "--cutoff-hz" };
@@ -72,11 +82,17 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		{ "json", no_argument, NULL, OPT_JSON },
 		{ "trace-out", required_argument, NULL, OPT_TRACE },
 		{ "allow-truncated", no_argument, NULL, OPT_TRUNC },
+		{ "freq-tolerance", required_argument, NULL, OPT_TOL },
+		{ "from", required_argument, NULL, OPT_FROM },
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
-	const char *rig_path = NULL, *trace_out = NULL;
-	double freq = 0;
+	const char *rig_path = NULL, *trace_out = NULL, *from = NULL;
+	struct wb_run_folder folder = { 0 };
+	const char *const *files;
+	bool freq_given = false;
+	double freq = 0, tol = 0;
+	bool has_tol = false;
 	struct wb_filter_override fo = { 0 };
 	bool json = false, allow_truncated = false;
 	wb_rig *rig = NULL;
@@ -97,6 +113,10 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		case OPT_FREQ:
 			if (wb_opt_double("--freq", optarg, &freq) < 0)
 				return WB_EXIT_BAD_INPUT;
+			freq_given = true;
+			break;
+		case OPT_FROM:
+			from = optarg;
 			break;
 		case OPT_ORDER:
 		case OPT_ATTEN:
@@ -114,6 +134,11 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		case OPT_TRUNC:
 			allow_truncated = true;
 			break;
+		case OPT_TOL:
+			if (wb_opt_freq_tolerance(optarg, &tol) < 0)
+				return WB_EXIT_BAD_INPUT;
+			has_tol = true;
+			break;
 		case 'h':
 			usage(stdout);
 			return WB_EXIT_OK;
@@ -122,32 +147,52 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 	nfiles = (size_t)(argc - optind);
+	files = (const char *const *)argv + optind;
+	if (from) {
+		if (rig_path || freq_given || nfiles > 0) {
+			wb_errorf("analyse: --from %s: the folder's run.json gives the rig file, the "
+			          "frequency and the repetitions: no --rig, --freq or REP with it",
+			          from);
+			return WB_EXIT_BAD_INPUT;
+		}
+		if (wb_run_folder_read(from, &folder, &e) < 0)
+			return wb_fail(&e);
+		rig_path = folder.rig_path;
+		freq = folder.params.freq_hz;
+		files = (const char *const *)folder.reps;
+		nfiles = folder.nreps;
+	}
 	if (!rig_path) {
 		wb_errorf("analyse: --rig is required (see wingbench analyse --help)");
-		return WB_EXIT_BAD_INPUT;
+		goto out;
+	}
+	if (!freq_given && !from) {
+		wb_errorf("analyse: --freq is required: the nominal flapping frequency in Hz");
+		goto out;
 	}
 	if (!(freq > 0)) {
-		wb_errorf(
-			"analyse: --freq is required: the nominal flapping frequency in Hz, above 0");
-		return WB_EXIT_BAD_INPUT;
+		wb_errorf("--freq: expected a frequency above 0 Hz, got %g", freq);
+		goto out;
 	}
 	/* The options are checked before any file is read. */
 	if (wb_filter_override_check(&fo, &e) < 0)
-		return wb_fail(&e);
+		goto fail;
 	if (nfiles == 0) {
 		wb_errorf("analyse: no repetition given (REP.csv...)");
-		return WB_EXIT_BAD_INPUT;
+		goto out;
 	}
 
 	rig = wb_rig_read_file(rig_path, &e);
 	if (!rig)
-		return wb_fail(&e);
+		goto fail;
+	if (has_tol)
+		rig->run.freq_tolerance_pct = tol;
 	p = wb_pipeline_new_from_rig(rig, freq, &e);
 	if (!p)
 		goto fail;
 	wb_pipeline_default_filter(p, &fs);
 	if (wb_filter_override_apply(&fo, &fs, &fs, &e) < 0 ||
-	    wb_pipeline_add_files(p, (const char *const *)argv + optind, nfiles,
+	    wb_pipeline_add_files(p, files, nfiles,
 	                          allow_truncated ? WB_REPFILE_ALLOW_TRUNCATED : 0, &e) < 0 ||
 	    wb_pipeline_run(p, &fs, &res, &e) < 0)
 		goto fail;
@@ -159,8 +204,9 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 	for (size_t i = 0; i < nfiles; i++)
 		file_rate[i] = wb_pipeline_file_rate_hz(p, i);
 	if (trace_out) {
-		rc = wb_report_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
-		if (rc != WB_EXIT_OK)
+		rc = wb_report_trace(trace_out, &res);
+		/* To standard output, the trace is all it gets. */
+		if (rc != WB_EXIT_OK || strcmp(trace_out, "-") == 0)
 			goto out;
 	}
 	if (json) {
@@ -168,7 +214,7 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		size_t i;
 		json_t *v;
 		json_array_foreach (reps, i, v) {
-			json_object_set_new(v, "file", wb_json_text(argv[optind + (int)i]));
+			json_object_set_new(v, "file", wb_json_text(files[i]));
 			json_object_set_new(v, "file_rate_hz", json_real(file_rate[i]));
 		}
 		json_object_set_new(o, "calibration_serial",
@@ -177,7 +223,7 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		rc = wb_report_json(o);
 		json_decref(o);
 	} else {
-		wb_report_table(&res, &fs, (const char *const *)argv + optind, file_rate);
+		wb_report_table(&res, &fs, files, file_rate);
 		rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
 	}
 	goto out;
@@ -188,5 +234,6 @@ out:
 	free(file_rate);
 	wb_pipeline_free(p);
 	wb_rig_free(rig);
+	wb_run_folder_clear(&folder);
 	return rc;
 }

@@ -17,9 +17,11 @@
 #include <unistd.h>
 
 #include "atomicfile.h"
+#include "json.h"
 #include "commands.h"
 #include "repfile.h"
 #include "rig.h"
+#include "runfolder.h"
 #include "store.h"
 #include "storedrun.h"
 
@@ -35,7 +37,10 @@ static void usage(FILE *f)
 	      "path, say) is written under its file name and that one line of rig.ini made to\n"
 	      "name it, so that 'wingbench analyse --rig DIR/rig.ini DIR/rep*.csv' analyses the\n"
 	      "folder on its own; a rig file without a calibration line gets SERIAL.cal beside\n"
-	      "it for the record.\n"
+	      "it for the record. Last, run.json: the wing, veins and mass, the nominal\n"
+	      "frequency, amplitude and k, the operator, the files and every analysis with\n"
+	      "its filter, so that 'wingbench import --from DIR' or 'wingbench analyse --from\n"
+	      "DIR' take the folder as it is.\n"
 	      "\n"
 	      "  --csv DIR   the folder to write to\n"
 	      "\n"
@@ -109,12 +114,6 @@ static int write_file(const char *dir, const char *name, fill_fn fill, const voi
 	return WB_EXIT_OK;
 }
 
-/* A name for a file of DIR: not empty, no folder, not "." or "..". */
-static bool plain_name(const char *name)
-{
-	return name[0] && !strchr(name, '/') && strcmp(name, ".") != 0 && strcmp(name, "..") != 0;
-}
-
 /*
  * The name the calibration is written under and the rig file's text to
  * write (*ret_rig_text: NULL for the rig's own, else malloc'd with the
@@ -127,10 +126,10 @@ static int calibration_name(const wb_rig *rig, const char *serial, char **ret_na
 	char *name = NULL, *text = NULL;
 
 	if (!cal) {
-		bool ok = serial && plain_name(serial) && serial[0] != '.';
+		bool ok = serial && wb_run_folder_plain_name(serial) && serial[0] != '.';
 		if (asprintf(&name, "%s.cal", ok ? serial : "calibration") < 0)
 			return -ENOMEM;
-	} else if (plain_name(cal)) {
+	} else if (wb_run_folder_plain_name(cal)) {
 		name = strdup(cal);
 		if (!name)
 			return -ENOMEM;
@@ -139,7 +138,7 @@ static int calibration_name(const wb_rig *rig, const char *serial, char **ret_na
 		long line = wb_rig_key_line(rig, "sensor.calibration");
 		const char *start = rig->text, *end;
 
-		name = strdup(plain_name(base) ? base : "calibration.cal");
+		name = strdup(wb_run_folder_plain_name(base) ? base : "calibration.cal");
 		if (!name)
 			return -ENOMEM;
 		for (long i = 1; i < line && start; i++) {
@@ -178,6 +177,9 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 	struct written w = { 0 };
 	size_t nreps = 0;
 	char *rig_text = NULL, *rig_export = NULL, *cal_name = NULL, **names = NULL;
+	char *run_json = NULL;
+	struct wb_store_analysis_record *analyses = NULL;
+	size_t nanalyses = 0;
 	wb_rig *rig = NULL;
 	bool made_dir = false;
 	int c, r, rc = WB_EXIT_BAD_INPUT;
@@ -224,6 +226,8 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 		r = wb_store_rig_get(s, run.rig_id, &rig_text, NULL, &e);
 	if (r == 0)
 		r = wb_store_calibration_get(s, run.calibration_id, &cal, &e);
+	if (r == 0)
+		r = wb_store_analyses_get(s, run_id, &analyses, &nanalyses, &e);
 	if (r < 0) {
 		rc = wb_fail(&e);
 		goto out;
@@ -244,23 +248,37 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 		goto nomem;
 
 	/* Every name first: refuse before anything is written. */
-	names = calloc(nreps + 2, sizeof(*names));
+	names = calloc(nreps + 3, sizeof(*names));
 	if (!names)
 		goto nomem;
-	if (!(names[0] = strdup("rig.ini")) || !(names[1] = strdup(cal_name)))
+	if (!(names[0] = strdup("rig.ini")) || !(names[1] = strdup(cal_name)) ||
+	    !(names[nreps + 2] = strdup(WB_RUN_FOLDER_JSON)))
 		goto nomem;
 	for (size_t i = 0; i < nreps; i++)
 		if (asprintf(&names[i + 2], "rep%02u.csv", reps[i].rep) < 0) {
 			names[i + 2] = NULL;
 			goto nomem;
 		}
+	{
+		bool imported = false;
+		for (size_t i = 0; i < nreps; i++)
+			imported |= reps[i].source_name != NULL;
+		const char *source = imported ? "import" : wb_rig_source_name(rig->daq.source);
+		json_t *doc = wb_run_folder_json(&run, source && *source ? source : NULL, names[0],
+		                                 names[1], reps, (const char *const *)names + 2,
+		                                 nreps, analyses, nanalyses);
+		run_json = doc ? wb_json_encode(doc, WB_JSON_PRETTY, NULL) : NULL;
+		json_decref(doc);
+		if (!run_json)
+			goto nomem;
+	}
 	if (mkdir(dir, 0777) == 0)
 		made_dir = true;
 	else if (errno != EEXIST) {
 		wb_errorf("%s: %s", dir, strerror(errno));
 		goto out;
 	}
-	for (size_t i = 0; i < nreps + 2; i++) {
+	for (size_t i = 0; i < nreps + 3; i++) {
 		struct stat sb;
 		char *p;
 		if (asprintf(&p, "%s/%s", dir, names[i]) < 0)
@@ -289,6 +307,8 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 		rc = write_file(dir, names[i + 2], fill_rep, &t, &w);
 		wb_repfile_clear(&t);
 	}
+	if (rc == WB_EXIT_OK)
+		rc = write_file(dir, names[nreps + 2], fill_text, run_json, &w);
 	if (rc != WB_EXIT_OK)
 		goto out;
 	for (size_t i = 0; i < w.n; i++)
@@ -311,8 +331,10 @@ out:
 	if (rc != WB_EXIT_OK && made_dir)
 		rmdir(dir);
 	free(w.paths);
-	for (size_t i = 0; names && i < nreps + 2; i++)
+	for (size_t i = 0; names && i < nreps + 3; i++)
 		free(names[i]);
+	free(run_json);
+	wb_store_analyses_free(analyses, nanalyses);
 	free(names);
 	free(cal_name);
 	free(rig_export);

@@ -17,13 +17,16 @@
 #include "json.h"
 #include "params.h"
 #include "rig.h"
+#include "runfolder.h"
 #include "store.h"
 
 static void usage(FILE *f)
 {
 	fputs("usage: wingbench [--db PATH] import --rig FILE --wing NAME --veins IN,OUT [--mass G]\n"
-	      "                 --freq HZ --amplitude DEG --k K [--operator NAME] [--json]\n"
-	      "                 REP...\n"
+	      "                 --freq HZ --amplitude DEG --k K [--freq-tolerance PCT]\n"
+	      "                 [--operator NAME] [--json] REP...\n"
+	      "       wingbench [--db PATH] import --from DIR [--operator NAME]\n"
+	      "                 [--freq-tolerance PCT] [--json]\n"
 	      "\n"
 	      "Stores a recorded run in the results database: each repetition (CSV file or\n"
 	      "trace file) becomes a trace file beside the database, unchanged; the run, its\n"
@@ -38,13 +41,31 @@ static void usage(FILE *f)
 	      "  --freq HZ         nominal flapping frequency\n"
 	      "  --amplitude DEG   nominal flapping amplitude\n"
 	      "  --k K             quick-return ratio of the mechanism\n"
-	      "  --operator NAME   who recorded it\n",
+	      "  --freq-tolerance PCT\n"
+	      "                    refuse a repetition measured more than PCT % from --freq\n"
+	      "                    (default: the rig file's run.freq_tolerance_pct, 10)\n"
+	      "  --operator NAME   who recorded it\n"
+	      "  --from DIR        a folder wingbench export wrote: its run.json gives the rig\n"
+	      "                    file, the wing, veins, mass, frequency, amplitude, k, the\n"
+	      "                    operator and the repetitions\n",
 	      f);
 }
 
 int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 {
-	enum { O_RIG = 256, O_WING, O_VEINS, O_MASS, O_FREQ, O_AMP, O_K, O_OPER, O_JSON };
+	enum {
+		O_RIG = 256,
+		O_WING,
+		O_VEINS,
+		O_MASS,
+		O_FREQ,
+		O_AMP,
+		O_K,
+		O_OPER,
+		O_JSON,
+		O_TOL,
+		O_FROM
+	};
 	static const struct option options[] = {
 		{ "rig", required_argument, NULL, O_RIG },
 		{ "wing", required_argument, NULL, O_WING },
@@ -55,6 +76,8 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		{ "k", required_argument, NULL, O_K },
 		{ "operator", required_argument, NULL, O_OPER },
 		{ "json", no_argument, NULL, O_JSON },
+		{ "freq-tolerance", required_argument, NULL, O_TOL },
+		{ "from", required_argument, NULL, O_FROM },
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
@@ -63,8 +86,13 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		                    .freq_hz = (double)NAN,
 		                    .amplitude_deg = (double)NAN,
 		                    .k = (double)NAN };
-	const char *rig_path = NULL;
-	bool json = false;
+	const char *rig_path = NULL, *from = NULL;
+	struct wb_run_folder folder = { 0 };
+	bool run_given = false;
+	const char *const *reps;
+	size_t nreps;
+	double tol = 0;
+	bool json = false, has_tol = false;
 	wb_rig *rig = NULL;
 	wb_store *s = NULL;
 	int64_t run_id;
@@ -74,28 +102,35 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
 		switch (c) {
 		case O_RIG:
+			run_given = true;
 			rig_path = optarg;
 			break;
 		case O_WING:
+			run_given = true;
 			rp.wing = optarg;
 			break;
 		case O_VEINS:
+			run_given = true;
 			if (wb_opt_veins("--veins", optarg, &rp.inner_mm, &rp.outer_mm) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_MASS:
+			run_given = true;
 			if (wb_opt_double("--mass", optarg, &rp.mass_g) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_FREQ:
+			run_given = true;
 			if (wb_opt_double("--freq", optarg, &rp.freq_hz) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_AMP:
+			run_given = true;
 			if (wb_opt_double("--amplitude", optarg, &rp.amplitude_deg) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
 		case O_K:
+			run_given = true;
 			if (wb_opt_double("--k", optarg, &rp.k) < 0)
 				return WB_EXIT_BAD_INPUT;
 			break;
@@ -105,6 +140,14 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		case O_JSON:
 			json = true;
 			break;
+		case O_FROM:
+			from = optarg;
+			break;
+		case O_TOL:
+			if (wb_opt_freq_tolerance(optarg, &tol) < 0)
+				return WB_EXIT_BAD_INPUT;
+			has_tol = true;
+			break;
 		case 'h':
 			usage(stdout);
 			return WB_EXIT_OK;
@@ -112,27 +155,73 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 			return wb_opt_failed("import", c, argv);
 		}
 	}
-	if (!rig_path || !rp.wing || isnan(rp.inner_mm) || isnan(rp.freq_hz) ||
-	    isnan(rp.amplitude_deg) || isnan(rp.k)) {
-		wb_errorf(
-			"import: --rig, --wing, --veins, --freq, --amplitude and --k are required "
-			"(see wingbench import --help)");
-		return WB_EXIT_BAD_INPUT;
+	if (from) {
+		const char *op = rp.operator_name;
+		if (run_given || optind < argc) {
+			wb_errorf("import: --from %s: the folder's run.json gives the rig, the wing, "
+			          "veins, mass, frequency, amplitude, k and the repetitions; only "
+			          "--operator and --freq-tolerance go with it",
+			          from);
+			return WB_EXIT_BAD_INPUT;
+		}
+		if (wb_run_folder_read(from, &folder, &e) < 0)
+			return wb_fail(&e);
+		rp = folder.params;
+		if (op)
+			rp.operator_name = op;
+		rig_path = folder.rig_path;
 	}
-	if (wb_run_params_check(&rp, &e) < 0)
-		return wb_fail(&e);
-	if (optind >= argc) {
+	reps = from ? (const char *const *)folder.reps : (const char *const *)argv + optind;
+	nreps = from ? folder.nreps : (size_t)(argc - optind);
+	{
+		/* Only those missing are named. */
+		const bool missing[] = { !rig_path,
+			                 !rp.wing,
+			                 isnan(rp.inner_mm),
+			                 isnan(rp.freq_hz),
+			                 isnan(rp.amplitude_deg),
+			                 isnan(rp.k) };
+		static const char *const names[] = { "--rig",  "--wing",      "--veins",
+			                             "--freq", "--amplitude", "--k" };
+		char list[128] = "";
+		size_t n = 0, k = 0, len = 0;
+		for (size_t i = 0; i < 6; i++)
+			n += missing[i];
+		for (size_t i = 0; i < 6; i++)
+			if (missing[i]) {
+				k++;
+				len += (size_t)snprintf(list + len, sizeof(list) - len, "%s%s",
+				                        k == 1   ? ""
+				                        : k == n ? " and "
+				                                 : ", ",
+				                        names[i]);
+			}
+		if (n > 0) {
+			wb_errorf("import: %s %s required (see wingbench import --help, or "
+			          "--from DIR for an exported run)",
+			          list, n == 1 ? "is" : "are");
+			goto out;
+		}
+	}
+	if (wb_run_params_check(&rp, &e) < 0) {
+		rc = wb_fail(&e);
+		goto out;
+	}
+	if (nreps == 0) {
 		wb_errorf("import: no repetition given (REP...)");
-		return WB_EXIT_BAD_INPUT;
+		goto out;
 	}
 	rig = wb_rig_read_file(rig_path, &e);
-	if (!rig)
-		return wb_fail(&e);
+	if (!rig) {
+		rc = wb_fail(&e);
+		goto out;
+	}
+	if (has_tol)
+		rig->run.freq_tolerance_pct = tol;
 	s = wb_cmd_open_store(g, WB_STORE_CREATE, &rc);
 	if (!s)
 		goto out;
-	if (wb_run_import(s, rig, (const char *const *)argv + optind, (size_t)(argc - optind), &rp,
-	                  &run_id, &e) < 0) {
+	if (wb_run_import(s, rig, reps, nreps, &rp, &run_id, &e) < 0) {
 		rc = wb_fail(&e);
 		goto out;
 	}
@@ -156,5 +245,6 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 out:
 	wb_store_close(s);
 	wb_rig_free(rig);
+	wb_run_folder_clear(&folder);
 	return rc;
 }

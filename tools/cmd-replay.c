@@ -106,8 +106,9 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 	    wb_pipeline_run(p, &fs, &res, &e) < 0)
 		goto fail;
 	if (trace_out) {
-		rc = wb_report_trace(trace_out, res.lift_n, res.cycles * res.samples_per_cycle);
-		if (rc != WB_EXIT_OK)
+		rc = wb_report_trace(trace_out, &res);
+		/* To standard output, the trace is all it gets. */
+		if (rc != WB_EXIT_OK || strcmp(trace_out, "-") == 0)
 			goto out;
 	}
 	if (save && wb_pipeline_save(p, s, id, &fs, &res, &analysis_id, &e) < 0)
@@ -125,9 +126,11 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		const struct wb_store_run *info = wb_stored_run_info(run);
 		char(*labels)[32] = calloc(res.reps, sizeof(*labels));
 		const char **files = calloc(res.reps, sizeof(*files));
-		if (!labels || !files) {
+		double *rates = calloc(res.reps, sizeof(*rates));
+		if (!labels || !files || !rates) {
 			free(labels);
 			free(files);
+			free(rates);
 			wb_error_errno(&e, ENOMEM, NULL);
 			goto fail;
 		}
@@ -137,10 +140,12 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		for (size_t i = 0; i < res.reps; i++) {
 			snprintf(labels[i], sizeof(labels[i]), "repetition %zu", i + 1);
 			files[i] = labels[i];
+			rates[i] = wb_pipeline_file_rate_hz(p, i);
 		}
-		wb_report_table(&res, &fs, files, NULL);
+		wb_report_table(&res, &fs, files, rates);
 		free(labels);
 		free(files);
+		free(rates);
 		if (save)
 			printf("\nsaved as analysis %lld\n", (long long)analysis_id);
 		rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;

@@ -22,6 +22,12 @@ static void usage(FILE *f)
 {
 	fputs("usage: wingbench [--db PATH] runs [--wing NAME] [--veins IN,OUT] [--freq HZ]\n"
 	      "                      [--format table|csv|json]\n"
+	      "       wingbench [--db PATH] runs RUN [--format table|csv|json]\n"
+	      "\n"
+	      "With RUN: that run and every analysis of it, oldest first, with its filter\n"
+	      "(order, attenuation, cut-off as asked and the stop-band edge as used), whether\n"
+	      "it is the default one, and its mean lift +- ci95 and lift per watt: what replay\n"
+	      "--save made, for compare and plot to use with those filter options.\n"
 	      "\n"
 	      "Lists the runs of the results database in id order: state, wing, veins, mass,\n"
 	      "nominal frequency, amplitude and k, repetitions recorded of planned, operator,\n"
@@ -202,6 +208,21 @@ static const char *num(double x, int digits, char *buf, size_t size)
 
 static void print_table(const struct rows *rows)
 {
+	double *v = malloc((rows->n ? rows->n : 1) * sizeof(double));
+	double *ci = malloc((rows->n ? rows->n : 1) * sizeof(double));
+	int decimals = 4;
+
+	/* One column, one number of decimals. */
+	if (v && ci) {
+		for (size_t i = 0; i < rows->n; i++) {
+			bool a = rows->v[i].analysis > 0;
+			v[i] = a ? rows->v[i].mean_lift_n : (double)NAN;
+			ci[i] = a ? rows->v[i].ci95_n : (double)NAN;
+		}
+		decimals = wb_report_decimals(v, ci, rows->n);
+	}
+	free(v);
+	free(ci);
 	printf(TABLE_LINE, "id", "state", "wing", "veins mm", "mass g", "freq Hz", "amp deg", "k",
 	       "reps", "mean lift N", "lift/W N/W", "time", "operator");
 	for (size_t i = 0; i < rows->n; i++) {
@@ -212,10 +233,8 @@ static void print_table(const struct rows *rows)
 		snprintf(id, sizeof(id), "%" PRId64, u->id);
 		snprintf(veins, sizeof(veins), "%g/%g", u->inner_mm, u->outer_mm);
 		snprintf(reps, sizeof(reps), "%u/%u", u->reps_recorded, u->reps_planned);
-		if (r->analysis > 0 && isfinite(r->ci95_n))
-			wb_report_pm(r->mean_lift_n, r->ci95_n, lift, sizeof(lift));
-		else if (r->analysis > 0)
-			snprintf(lift, sizeof(lift), "%.5g", r->mean_lift_n);
+		if (r->analysis > 0)
+			wb_report_pm(r->mean_lift_n, r->ci95_n, decimals, lift, sizeof(lift));
 		/* When it ran; a run that has not started (or an import, which
 		 * does not know) shows when it was queued. */
 		when(u->started_at_ns ? u->started_at_ns : u->queued_at_ns, false, t, sizeof(t));
@@ -227,6 +246,110 @@ static void print_table(const struct rows *rows)
 		       num(r->analysis > 0 ? r->lift_per_watt : (double)NAN, 4, b[4], sizeof(b[4])),
 		       t[0] ? t : "-", u->operator_name ? u->operator_name : "-");
 	}
+}
+
+/* runs RUN: the run's analyses. */
+static int list_analyses(wb_store *s, int64_t run_id, enum wb_format format)
+{
+	struct wb_store_analysis_record *a = NULL;
+	struct wb_store_run run = { 0 };
+	size_t n = 0;
+	wb_error e;
+	int rc = WB_EXIT_FAILURE;
+
+	if (wb_store_run_get(s, run_id, &run, &e) < 0 ||
+	    wb_store_analyses_get(s, run_id, &a, &n, &e) < 0) {
+		rc = wb_fail(&e);
+		goto out;
+	}
+	if (format == WB_FORMAT_JSON) {
+		json_t *o = wb_run_json(&run), *arr = json_array();
+		for (size_t i = 0; arr && i < n; i++)
+			if (json_array_append_new(arr, wb_analysis_record_json(&a[i])) < 0) {
+				json_decref(arr);
+				arr = NULL;
+			}
+		if (o && (!arr || json_object_set_new(o, "analyses", arr) < 0)) {
+			json_decref(o);
+			o = NULL;
+		}
+		rc = wb_report_json(o);
+		json_decref(o);
+		goto out;
+	}
+	if (format == WB_FORMAT_CSV) {
+		puts("analysis,default,order,atten_db,cutoff_mult,cutoff_hz,stopband_hz,mean_lift_n,"
+		     "ci95_n,lift_per_watt,analysed_at");
+		for (size_t i = 0; i < n; i++) {
+			const struct wb_store_analysis *st = &a[i].settings;
+			const double nums[] = {
+				st->filter.atten_db,
+				st->filter.cutoff_mult > 0 ? st->filter.cutoff_mult : (double)NAN,
+				st->filter.cutoff_hz > 0 ? st->filter.cutoff_hz : (double)NAN,
+				a[i].result.stopband_hz,
+				a[i].result.mean_lift_n,
+				a[i].result.ci95_n,
+				a[i].result.lift_per_watt
+			};
+			char t[32];
+			printf("%" PRId64 ",%s,%u", a[i].id, st->is_default ? "yes" : "no",
+			       st->filter.order);
+			for (size_t k = 0; k < sizeof(nums) / sizeof(nums[0]); k++) {
+				putchar(',');
+				wb_report_csv_number(nums[k]);
+			}
+			printf(",%s\n", when(st->analysed_at_ns, true, t, sizeof(t)));
+		}
+	} else {
+		double *v = calloc(n ? n : 1, sizeof(double)),
+		       *ci = calloc(n ? n : 1, sizeof(double));
+		int dec = 4;
+		if (v && ci) {
+			for (size_t i = 0; i < n; i++) {
+				v[i] = a[i].result.mean_lift_n;
+				ci[i] = a[i].result.ci95_n;
+			}
+			dec = wb_report_decimals(v, ci, n);
+		}
+		free(v);
+		free(ci);
+		printf("run %" PRId64 ": %s %s, veins %g/%g mm, %g Hz, amplitude %g deg, k %g, "
+		       "%u repetition%s\n",
+		       run.id, wb_store_run_state_name(run.state), run.layout, run.inner_mm,
+		       run.outer_mm, run.freq_hz, run.amplitude_deg, run.k, run.reps_recorded,
+		       run.reps_recorded == 1 ? "" : "s");
+		if (n == 0)
+			puts("no analysis");
+		else
+			printf("%8s  %-7s  %5s  %8s  %-10s  %12s  %-20s  %10s  %s\n", "analysis",
+			       "default", "order", "atten dB", "cut-off", "stop-band Hz",
+			       "mean lift N", "lift/W N/W", "analysed");
+		for (size_t i = 0; i < n; i++) {
+			const struct wb_store_analysis *st = &a[i].settings;
+			char cut[48], lift[48], t[32], lpw[32];
+			if (st->filter.cutoff_hz > 0)
+				snprintf(cut, sizeof(cut), "%g Hz", st->filter.cutoff_hz);
+			else
+				snprintf(cut, sizeof(cut), "%g x f", st->filter.cutoff_mult);
+			wb_report_pm(a[i].result.mean_lift_n, a[i].result.ci95_n, dec, lift,
+			             sizeof(lift));
+			snprintf(lpw, sizeof(lpw), "%.4g", a[i].result.lift_per_watt);
+			printf("%8" PRId64 "  %-7s  %5u  %8g  %-10s  %12g  %-20s  %10s  %s\n",
+			       a[i].id, st->is_default ? "yes" : "no", st->filter.order,
+			       st->filter.atten_db, cut, a[i].result.stopband_hz, lift,
+			       isfinite(a[i].result.lift_per_watt) ? lpw : "-",
+			       when(st->analysed_at_ns, false, t, sizeof(t)));
+		}
+	}
+	rc = WB_EXIT_OK;
+	if (fflush(stdout) != 0 || ferror(stdout)) {
+		wb_errorf("runs: standard output: %s", strerror(errno ? errno : EIO));
+		rc = WB_EXIT_FAILURE;
+	}
+out:
+	wb_store_analyses_free(a, n);
+	wb_store_run_clear(&run);
+	return rc;
 }
 
 int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
@@ -282,8 +405,26 @@ int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g)
 			return wb_opt_failed("runs", c, argv);
 		}
 	}
-	if (wb_opt_no_args("runs", "runs", argc, argv) < 0)
-		return WB_EXIT_BAD_INPUT;
+	if (optind < argc) {
+		int64_t run_id;
+		if (optind + 1 < argc) {
+			wb_errorf("runs: unexpected argument \"%s\": one RUN at a time",
+			          argv[optind + 1]);
+			return WB_EXIT_BAD_INPUT;
+		}
+		if (wb_opt_run_id("RUN", argv[optind], &run_id) < 0)
+			return WB_EXIT_BAD_INPUT;
+		if (filter.layout || filter.inner_mm > 0 || filter.freq_hz > 0) {
+			wb_errorf("runs RUN: --wing, --veins and --freq choose runs; RUN is one");
+			return WB_EXIT_BAD_INPUT;
+		}
+		s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
+		if (!s)
+			return rc;
+		rc = list_analyses(s, run_id, format);
+		wb_store_close(s);
+		return rc;
+	}
 
 	s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
 	if (!s)

@@ -74,6 +74,9 @@ void wb_errorf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 int wb_opt_unsigned(const char *opt, const char *arg, unsigned *ret_value);
 int wb_opt_double(const char *opt, const char *arg, double *ret_value);
 
+/* --freq-tolerance PCT (above 0, at most 50), or an error printed. */
+int wb_opt_freq_tolerance(const char *arg, double *ret_pct);
+
 /* A run id: digits only (no sign, no exponent, no spaces), 1 to
  * INT64_MAX. opt names it in the message ("RUN"). */
 int wb_opt_run_id(const char *opt, const char *arg, int64_t *ret_id);
@@ -131,14 +134,16 @@ struct wb_result;
 struct wb_filter_settings;
 
 /* The results as a table a technician reads: the metrics, then one line a
- * repetition named files[i] (file_rate may be NULL: not known). */
+ * repetition named files[i], recorded at file_rate[i] Hz. */
 void wb_report_table(const struct wb_result *r, const struct wb_filter_settings *fs,
                      const char *const *files, const double *file_rate);
 
-/* The filtered ensemble-averaged lift to path (lib/basic/atomicfile.h:
- * whole or not at all), one value a line under the header lift_n. Prints
- * what failed; returns an exit status. */
-int wb_report_trace(const char *path, const double *x, size_t n);
+/* The filtered ensemble-averaged lift of r to path ("-": standard
+ * output; else lib/basic/atomicfile.h: whole or not at all), a line a
+ * sample under the header phase,t_s,lift_n: phase counts cycles from the
+ * first edge counted (its fraction is the phase in the cycle), t_s the
+ * time from it. Prints what failed; returns an exit status. */
+int wb_report_trace(const char *path, const struct wb_result *r);
 
 /* Writes the JSON document j to stdout (lib/json.h, indented); prints
  * what failed. Returns an exit status. Does not take j. */
@@ -148,7 +153,15 @@ int wb_report_json(const json_t *j);
 /* A number for CSV output, shortest round trip; nothing when not finite. */
 void wb_report_csv_number(double x);
 
-/* "value +- ci95", both to the decimals that give the interval two
- * significant digits, so that the value shows no more than it knows:
- * "0.2599 +- 0.0023". */
-void wb_report_pm(double value, double ci95, char *buf, size_t size);
+/*
+ * The decimals of a column of n values with their 95 % intervals (ci95
+ * may be NULL, entries NaN or 0: none): those that give the smallest
+ * interval two significant digits, so that no value shows more than it
+ * knows, or without any interval four significant digits of the largest
+ * value. 0..12.
+ */
+int wb_report_decimals(const double *values, const double *ci95, size_t n);
+
+/* "value +- ci95" with that many decimals, or "value" when ci95 is not
+ * finite: "0.2599 +- 0.0023", "0.2599 +- 0.0000", "0.2551". */
+void wb_report_pm(double value, double ci95, int decimals, char *buf, size_t size);

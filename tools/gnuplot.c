@@ -93,7 +93,9 @@ void wb_gp_number(FILE *f, double x)
  */
 static void gp_preamble(FILE *f, const struct wb_plot_output *o, const char *tmp_path)
 {
-	double scale = (double)o->height / WB_PLOT_HEIGHT;
+	/* The smaller of height and width sets it: a taller picture of
+	 * stacked panels keeps the letters of one. */
+	double scale = fmin((double)o->height / WB_PLOT_HEIGHT, (double)o->width / WB_PLOT_WIDTH);
 	/* The svg terminal takes the font size in pixels and draws its points
 	 * bigger: the same figure as the PNG needs these. */
 	double font = (o->format == WB_PLOT_SVG ? 21.0 : 16.0) * scale;
@@ -137,7 +139,11 @@ int wb_plot_output_option(struct wb_plot_output *o, int c, const char *arg)
 		o->title = arg;
 		return 0;
 	case WB_PLOT_OPT_SIZE:
+		o->size_given = true;
 		return wb_plot_parse_size(arg, &o->width, &o->height);
+	case WB_PLOT_OPT_FORCE:
+		o->force = true;
+		return 0;
 	case 'o':
 		o->path = arg;
 		return 0;
@@ -166,7 +172,71 @@ void wb_gp_title(FILE *f, const struct wb_plot_output *o, const char *made)
 	fputc('\n', f);
 }
 
-static int render(const struct wb_plot_output *o, const char *script, size_t script_len)
+/* The XML text of s, escaped, into f. */
+static void xml_text(FILE *f, const char *s)
+{
+	for (; *s; s++) {
+		unsigned char ch = (unsigned char)*s;
+		if (ch == '&')
+			fputs("&amp;", f);
+		else if (ch == '<')
+			fputs("&lt;", f);
+		else if (ch == '>')
+			fputs("&gt;", f);
+		else if (ch == '\n')
+			fputs(" - ", f);
+		else if (ch >= 0x20 && ch != 0x7f)
+			fputc(ch, f);
+	}
+}
+
+/* gnuplot's svg terminal titles every picture "Gnuplot": the picture's
+ * own title instead, in the file gnuplot wrote at path. 0 or -errno. */
+static int svg_set_title(const char *path, const char *title)
+{
+	static const char tag[] = "<title>Gnuplot</title>";
+	char *text = NULL, *at;
+	size_t len = 0;
+	FILE *f;
+	int r = 0;
+
+	f = fopen(path, "r");
+	if (!f)
+		return -errno;
+	{
+		FILE *m = open_memstream(&text, &len);
+		char buf[65536];
+		size_t n;
+		if (!m) {
+			fclose(f);
+			return -ENOMEM;
+		}
+		while ((n = fread(buf, 1, sizeof(buf), f)) > 0)
+			fwrite(buf, 1, n, m);
+		r = ferror(f) ? -EIO : 0;
+		if (fclose(m) != 0)
+			r = -ENOMEM;
+	}
+	fclose(f);
+	if (r == 0 && text && (at = strstr(text, tag))) {
+		f = fopen(path, "w");
+		if (!f)
+			r = -errno;
+		else {
+			fwrite(text, 1, (size_t)(at - text), f);
+			fputs("<title>", f);
+			xml_text(f, title);
+			fputs("</title>", f);
+			fputs(at + sizeof(tag) - 1, f);
+			r = ferror(f) | fclose(f) ? -EIO : 0;
+		}
+	}
+	free(text);
+	return r;
+}
+
+static int render(const struct wb_plot_output *o, const char *script, size_t script_len,
+                  const char *title)
 {
 	wb_atomic_file *out;
 	const char *tmp;
@@ -181,9 +251,14 @@ static int render(const struct wb_plot_output *o, const char *script, size_t scr
 	bool script_sent = false;
 	char *const args[] = { (char *)"gnuplot", (char *)"--default-settings", NULL };
 
-	out = wb_atomic_file_open(o->path, 0, &e);
-	if (!out)
+	out = wb_atomic_file_open(o->path, o->force ? 0 : WB_ATOMIC_NOREPLACE, &e);
+	if (!out) {
+		if (e.code == EEXIST) {
+			wb_errorf("%s: exists, not overwritten (--force replaces it)", o->path);
+			return WB_EXIT_BAD_INPUT;
+		}
 		return wb_fail(&e);
+	}
 	/* gnuplot writes the picture itself, by name. */
 	tmp = wb_atomic_file_path(out);
 
@@ -274,8 +349,22 @@ static int render(const struct wb_plot_output *o, const char *script, size_t scr
 		wb_errorf("plot: gnuplot exited without drawing %s", o->path);
 		goto out;
 	}
-	rc = wb_atomic_file_commit(out, &e) < 0 ? wb_fail(&e) : WB_EXIT_OK;
+	if (o->format == WB_PLOT_SVG && S_ISREG(st.st_mode)) {
+		int t = svg_set_title(tmp, o->title ? o->title : title);
+		if (t < 0) {
+			wb_errorf("plot: %s: %s", o->path, strerror(-t));
+			goto out;
+		}
+	}
+	r = wb_atomic_file_commit(out, &e);
 	out = NULL;
+	if (r < 0) {
+		rc = wb_fail(&e);
+		goto out;
+	}
+	/* What was written, as export says it. */
+	printf("%s\n", o->path);
+	rc = fflush(stdout) == 0 ? WB_EXIT_OK : WB_EXIT_FAILURE;
 out:
 	if (pid > 0)
 		while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
@@ -311,7 +400,8 @@ FILE *wb_plot_script_begin(struct wb_plot_script *sc)
 	return sc->f;
 }
 
-int wb_plot_script_render(const struct wb_plot_output *o, struct wb_plot_script *sc)
+int wb_plot_script_render(const struct wb_plot_output *o, struct wb_plot_script *sc,
+                          const char *title)
 {
 	int rc;
 
@@ -319,7 +409,7 @@ int wb_plot_script_render(const struct wb_plot_output *o, struct wb_plot_script 
 		wb_errorf("plot: %s", strerror(ENOMEM));
 		rc = WB_EXIT_FAILURE;
 	} else {
-		rc = render(o, sc->text, sc->len);
+		rc = render(o, sc->text, sc->len, title);
 	}
 	free(sc->text);
 	*sc = (struct wb_plot_script){ 0 };

@@ -12,6 +12,7 @@
  * exits 0: a failure never leaves a half-written picture.
  */
 
+#include <stdbool.h>
 #include <stdio.h>
 
 #define WB_PLOT_WIDTH 1200
@@ -24,21 +25,24 @@ struct wb_plot_output {
 	const char *path;
 	enum wb_plot_format format;
 	unsigned width, height;
+	bool size_given;   /* --size */
+	bool force;        /* --force: an existing picture is replaced */
 	const char *title; /* NULL: made from the data; "": none */
 };
 
 /* The options both pictures take, after their own: --title, --size,
- * -o/--output, --help. Option ids of their own stay below 0x200. */
-enum { WB_PLOT_OPT_TITLE = 0x200, WB_PLOT_OPT_SIZE };
+ * --force, -o/--output, --help. Option ids of their own stay below 0x200. */
+enum { WB_PLOT_OPT_TITLE = 0x200, WB_PLOT_OPT_SIZE, WB_PLOT_OPT_FORCE };
 #define WB_PLOT_OPTIONS \
 	{ "title", required_argument, NULL, WB_PLOT_OPT_TITLE }, \
 		{ "size", required_argument, NULL, WB_PLOT_OPT_SIZE }, \
+		{ "force", no_argument, NULL, WB_PLOT_OPT_FORCE }, \
 		{ "output", required_argument, NULL, 'o' }, { "help", no_argument, NULL, 'h' }, \
 	{ \
 		0 \
 	}
 
-/* Takes getopt's answer c for --title, --size or -o: 0, or -EINVAL (said)
+/* Takes getopt's answer c for --title, --size, --force or -o: 0, or -EINVAL (said)
  * for a bad value; 1 for another c (the caller's own). */
 int wb_plot_output_option(struct wb_plot_output *o, int c, const char *arg);
 
@@ -82,7 +86,11 @@ struct wb_plot_script {
 FILE *wb_plot_script_begin(struct wb_plot_script *sc);
 
 /*
- * Ends the script and runs gnuplot on it, putting the picture at o->path;
- * frees the script. Returns an exit status; has said what went wrong.
+ * Ends the script and runs gnuplot on it, putting the picture at o->path
+ * (an existing file only with o->force) and printing that path on
+ * standard output; an SVG gets title as its <title> (gnuplot writes
+ * "Gnuplot"). Frees the script. Returns an exit status; has said what went
+ * wrong.
  */
-int wb_plot_script_render(const struct wb_plot_output *o, struct wb_plot_script *sc);
+int wb_plot_script_render(const struct wb_plot_output *o, struct wb_plot_script *sc,
+                          const char *title);

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "commands.h"
+#include "analysis.h"
 #include "number.h"
 #include "params.h"
 #include "paths.h"
@@ -24,6 +25,7 @@ static const struct {
 	{ "veins_mm", "--veins" },
 	{ "wing_mass_g", "--mass" },
 	{ "freq_hz", "--freq" },
+	{ "freq_tolerance_pct", "--freq-tolerance" },
 	{ "amplitude_deg", "--amplitude" },
 	{ "k", "--k" },
 	{ "order", "--order" },
@@ -94,6 +96,21 @@ int wb_opt_double(const char *opt, const char *arg, double *ret_value)
 		wb_errorf("%s: expected a number, got \"%s\"", opt, arg);
 		return -EINVAL;
 	}
+}
+
+int wb_opt_freq_tolerance(const char *arg, double *ret_pct)
+{
+	double v;
+
+	if (wb_number_parse(arg, strlen(arg), &v) < 0 ||
+	    wb_analysis_freq_tolerance_check(v, NULL) < 0) {
+		wb_errorf("--freq-tolerance: expected a percentage above 0 and at most 50, "
+		          "got \"%s\"",
+		          arg);
+		return -EINVAL;
+	}
+	*ret_pct = v;
+	return 0;
 }
 
 int wb_opt_run_id(const char *opt, const char *arg, int64_t *ret_id)

@@ -9,59 +9,37 @@
 #include <string.h>
 
 #include "commands.h"
+#include "comparison.h"
 #include "gnuplot.h"
 #include "plot.h"
 #include "store.h"
 
 #define MAX_FREQS 256
 
-struct point {
-	double freq_hz, value, ci95;
-};
-
-struct series {
-	char *label;
-	size_t n;
-	struct point *pts;
-};
-
-struct collect {
-	enum wb_store_group by;
-	struct series *v;
-	size_t n;
-};
-
-static int collect_row(const struct wb_store_compare_row *row, void *userdata)
+/* The series label of a row: the layout, or its veins named in words. */
+static void series_label(const struct wb_store_compare_row *r, enum wb_store_group by, char *buf,
+                         size_t size)
 {
-	struct collect *c = userdata;
-	struct series *v = realloc(c->v, (c->n + 1) * sizeof(*v)), *sr;
-	char label[256], a[32], b[32];
+	char a[32], b[32];
 
-	if (!v)
-		return -ENOMEM;
-	c->v = v;
-	sr = &v[c->n];
-	*sr = (struct series){ 0 };
-	if (c->by == WB_STORE_BY_LAYOUT)
-		snprintf(label, sizeof(label), "%s", row->layout ? row->layout : "?");
+	if (by == WB_STORE_BY_LAYOUT)
+		snprintf(buf, size, "%s", r->layout);
 	else
-		snprintf(label, sizeof(label), "[%s, %s] mm", wb_plot_num_mm(row->inner_mm, a),
-		         wb_plot_num_mm(row->outer_mm, b));
-	sr->label = strdup(label);
-	sr->pts = calloc(row->ncols ? row->ncols : 1, sizeof(*sr->pts));
-	if (!sr->label || !sr->pts) {
-		free(sr->label);
-		free(sr->pts);
-		return -ENOMEM;
-	}
-	c->n++;
-	for (size_t i = 0; i < row->ncols; i++) {
-		const struct wb_store_compare_cell *cell = &row->cells[i];
-		if (cell->run_id <= 0 || !isfinite(cell->value))
-			continue;
-		sr->pts[sr->n++] = (struct point){ row->freqs_hz[i], cell->value, cell->ci95 };
-	}
-	return 0;
+		snprintf(buf, size, "inner %s mm, outer %s mm", wb_plot_num_mm(r->inner_mm, a),
+		         wb_plot_num_mm(r->outer_mm, b));
+}
+
+/* What the rows of r's table share, for its panel's title. */
+static void panel_label(const struct wb_store_compare_row *r, enum wb_store_group by, char *buf,
+                        size_t size)
+{
+	char a[32], b[32];
+
+	if (by == WB_STORE_BY_LAYOUT)
+		snprintf(buf, size, "veins: inner %s mm, outer %s mm",
+		         wb_plot_num_mm(r->inner_mm, a), wb_plot_num_mm(r->outer_mm, b));
+	else
+		snprintf(buf, size, "%s", r->layout);
 }
 
 static const char *metric_label(enum wb_store_metric m)
@@ -128,25 +106,38 @@ static int cmp_double(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-static void script_compare(FILE *f, const struct wb_plot_output *o, const struct collect *c,
-                           enum wb_store_metric metric, const struct wb_store_run_filter *flt)
+/* Whether the cell has a point to draw. */
+static bool has_point(const struct wb_store_compare_cell *c)
+{
+	return c->run_id > 0 && isfinite(c->value);
+}
+
+/*
+ * One panel: rows [first, end) of t, one table (one vein pair or one
+ * layout), a line per row. Data blocks are named $pP_S.
+ */
+static void script_panel(FILE *f, const struct wb_compare_table *t, size_t first, size_t end,
+                         enum wb_store_group by, enum wb_store_metric metric, size_t panel,
+                         const char *title)
 {
 	double ticks[MAX_FREQS], gap = HUGE_VAL, dodge = 0;
-	size_t nticks = 0;
-	bool any_ci = false;
-	char a[32], b[32];
+	size_t nticks = 0, n = end - first;
+	bool any_ci = false, any_missing_ci = false;
 
 	/* The columns that have a point, in order. */
-	for (size_t i = 0; i < c->n; i++)
-		for (size_t j = 0; j < c->v[i].n; j++) {
-			const struct point *p = &c->v[i].pts[j];
+	for (size_t i = first; i < end; i++)
+		for (size_t j = 0; j < t->ncols; j++) {
+			const struct wb_store_compare_cell *c = &t->rows[i].cells[j];
 			bool seen = false;
-			any_ci |= isfinite(p->ci95);
+			if (!has_point(c))
+				continue;
+			any_ci |= isfinite(c->ci95);
+			any_missing_ci |= !isfinite(c->ci95);
 			for (size_t k = 0; k < nticks; k++)
-				seen |= fabs(ticks[k] - p->freq_hz) <=
-				        WB_STORE_REL_TOL * p->freq_hz;
+				seen |= fabs(ticks[k] - t->freqs_hz[j]) <=
+				        WB_STORE_REL_TOL * t->freqs_hz[j];
 			if (!seen && nticks < MAX_FREQS)
-				ticks[nticks++] = p->freq_hz;
+				ticks[nticks++] = t->freqs_hz[j];
 		}
 	qsort(ticks, nticks, sizeof(ticks[0]), cmp_double);
 	for (size_t k = 1; k < nticks; k++)
@@ -155,54 +146,35 @@ static void script_compare(FILE *f, const struct wb_plot_output *o, const struct
 	double span = hi - lo;
 	if (!(span > 0))
 		span = hi > 4 ? 0.5 * hi : 2;
+	/* One frequency: the spacing is the axis's margin around it. */
 	if (!isfinite(gap))
-		gap = span;
-	/* Groups measured at the same frequencies would hide each other's
-	 * bars: each line is moved sideways a little, at most 4 % of the
-	 * spacing of the frequencies, the whole spread within 16 % of it. */
-	if (c->n > 1)
-		dodge = fmin(0.04 * gap, 0.16 * gap / (double)(c->n - 1));
+		gap = 0.16 * span;
+	/* Lines measured at the same frequencies would hide each other's
+	 * bars: each is moved sideways a little, at most 4 % of the spacing
+	 * of the frequencies, the whole spread within 16 % of it. */
+	if (n > 1)
+		dodge = fmin(0.04 * gap, 0.16 * gap / (double)(n - 1));
 
-	for (size_t i = 0; i < c->n; i++) {
-		const struct series *sr = &c->v[i];
-		double dx = ((double)i - 0.5 * (double)(c->n - 1)) * dodge;
-		fprintf(f, "$s%zu << EOD\n", i + 1);
-		for (size_t j = 0; j < sr->n; j++) {
-			const struct point *p = &sr->pts[j];
-			wb_gp_number(f, p->freq_hz + dx);
+	for (size_t i = first; i < end; i++) {
+		double dx = ((double)(i - first) - 0.5 * (double)(n - 1)) * dodge;
+		fprintf(f, "$p%zu_%zu << EOD\n", panel, i - first + 1);
+		for (size_t j = 0; j < t->ncols; j++) {
+			const struct wb_store_compare_cell *c = &t->rows[i].cells[j];
+			if (!has_point(c))
+				continue;
+			wb_gp_number(f, t->freqs_hz[j] + dx);
 			fputc(' ', f);
-			wb_gp_number(f, p->value);
+			wb_gp_number(f, c->value);
 			fputc(' ', f);
-			wb_gp_number(f, p->ci95);
+			wb_gp_number(f, c->ci95);
 			fputc('\n', f);
 		}
 		fputs("EOD\n", f);
 	}
 
-	{
-		char title[1024], only[512] = "";
-		size_t len = 0;
-		if (flt->layout)
-			len += (size_t)snprintf(only + len, sizeof(only) - len, ", %s",
-			                        flt->layout);
-		if (flt->inner_mm > 0 && len < sizeof(only))
-			len += (size_t)snprintf(only + len, sizeof(only) - len,
-			                        ", veins [%s, %s] mm",
-			                        wb_plot_num_mm(flt->inner_mm, a),
-			                        wb_plot_num_mm(flt->outer_mm, b));
-		if (flt->amplitude_deg > 0 && len < sizeof(only))
-			len += (size_t)snprintf(only + len, sizeof(only) - len, ", amplitude %s°",
-			                        wb_plot_num(flt->amplitude_deg, a));
-		if (flt->k > 0 && len < sizeof(only))
-			snprintf(only + len, sizeof(only) - len, ", k = %s",
-			         wb_plot_num(flt->k, a));
-		snprintf(title, sizeof(title), "%s by %s%s\n%s", metric_title(metric),
-		         c->by == WB_STORE_BY_LAYOUT ? "wing layout" : "vein diameters", only,
-		         any_ci ? "newest run per frequency, default analysis; bars: 95 % CI (Student t)"
-		                : "newest run per frequency, default analysis");
-		wb_gp_title(f, o, title);
-	}
-
+	fputs("set title ", f);
+	wb_gp_string(f, title);
+	fputc('\n', f);
 	/* The measured frequencies as the ticks, as the paper has them, when
 	 * they are few; a margin so that the end points and their bars are not
 	 * on the axes. */
@@ -212,7 +184,8 @@ static void script_compare(FILE *f, const struct wb_plot_output *o, const struct
 		for (size_t i = 0; i < nticks; i++)
 			fprintf(f, "%s%.6g", i ? ", " : "", ticks[i]);
 		fputs(")\nunset mxtics\n", f);
-	}
+	} else
+		fputs("set xtics autofreq\nset mxtics 2\n", f);
 	fputs("set xlabel 'Flapping frequency (Hz)'\n", f);
 	fputs("set ylabel ", f);
 	wb_gp_string(f, metric_label(metric));
@@ -220,112 +193,115 @@ static void script_compare(FILE *f, const struct wb_plot_output *o, const struct
 	fputs("set offsets 0, 0, graph 0.08, graph 0.08\n", f);
 	fputs("set bars 1.5\n", f);
 	/* Beside the plot: a legend of ten layouts (Fig. 13 b) inside it would
-	 * sit on the data. */
-	fputs("set key outside right top vertical Left reverse width 1\n", f);
-	gp_series_styles(f, c->n);
+	 * sit on the data. Fixed side margins, so that stacked panels line
+	 * up whatever their legends hold. */
+	fputs("set lmargin at screen 0.14\nset rmargin at screen 0.58\n"
+	      "set key at screen 0.60, graph 1 left top vertical Left reverse width 1\n",
+	      f);
+	gp_series_styles(f, n);
 
 	fputs("plot ", f);
-	for (size_t i = 0; i < c->n; i++) {
-		const struct series *sr = &c->v[i];
-		bool all_ci = sr->n > 0;
-		size_t ls = i % N_SERIES_STYLES + 1;
+	for (size_t i = first; i < end; i++) {
+		const struct wb_store_compare_row *r = &t->rows[i];
+		size_t k = i - first + 1, ls = (k - 1) % N_SERIES_STYLES + 1;
+		bool any_pt = false, all_ci = true;
+		char label[256];
 
-		for (size_t j = 0; j < sr->n; j++)
-			all_ci &= isfinite(sr->pts[j].ci95);
-		if (i)
+		for (size_t j = 0; j < t->ncols; j++)
+			if (has_point(&r->cells[j])) {
+				any_pt = true;
+				all_ci &= isfinite(r->cells[j].ci95);
+			}
+		all_ci &= any_pt;
+		if (i > first)
 			fputs(", \\\n     ", f);
 		/* yerrorlines where every point has its interval; else the line
 		 * with points and bars where there are some (one repetition, or a
 		 * metric without an interval): a NaN would break the line. */
 		if (all_ci)
-			fprintf(f, "$s%zu using 1:2:3 with yerrorlines linestyle %zu title ", i + 1,
-			        ls);
+			fprintf(f, "$p%zu_%zu using 1:2:3 with yerrorlines linestyle %zu title ",
+			        panel, k, ls);
 		else
-			fprintf(f, "$s%zu using 1:2 with linespoints linestyle %zu title ", i + 1,
-			        ls);
-		wb_gp_string(f, sr->label);
+			fprintf(f, "$p%zu_%zu using 1:2 with linespoints linestyle %zu title ",
+			        panel, k, ls);
+		series_label(r, by, label, sizeof(label));
+		wb_gp_string(f, label);
 		if (!all_ci && any_ci)
 			fprintf(f,
-			        ", \\\n     $s%zu using 1:2:3 with yerrorbars linestyle %zu notitle",
-			        i + 1, ls);
+			        ", \\\n     $p%zu_%zu using 1:2:3 with yerrorbars linestyle %zu "
+			        "notitle",
+			        panel, k, ls);
 	}
+	/* A point without a bar is explained where the reader looks. */
+	if (any_missing_ci)
+		fputs(", \\\n     keyentry with points pointtype -1 title "
+		      "'no bar: 1 repetition'",
+		      f);
 	fputc('\n', f);
+}
+
+/* The whole figure: a panel per table, stacked, under one title. */
+static void script_compare(FILE *f, const struct wb_plot_output *o,
+                           const struct wb_compare_table *t, enum wb_store_group by,
+                           enum wb_store_metric metric, const struct wb_store_run_filter *flt,
+                           bool default_analysis, size_t npanels)
+{
+	char title[1024], only[512] = "", a[32];
+	size_t len = 0;
+
+	if (flt->amplitude_deg > 0)
+		len += (size_t)snprintf(only + len, sizeof(only) - len, ", amplitude %s°",
+		                        wb_plot_num(flt->amplitude_deg, a));
+	if (flt->k > 0 && len < sizeof(only))
+		snprintf(only + len, sizeof(only) - len, ", k = %s", wb_plot_num(flt->k, a));
+	snprintf(title, sizeof(title), "%s by %s%s\nnewest run per frequency, %s analysis%s",
+	         metric_title(metric), by == WB_STORE_BY_LAYOUT ? "wing layout" : "vein diameters",
+	         only, default_analysis ? "default" : "the given filter's",
+	         "; bars: 95 % CI (Student t)");
+	if (npanels > 1) {
+		fprintf(f, "set multiplot layout %zu,1 title ", npanels);
+		wb_gp_string(f, o->title ? o->title : title);
+		fputc('\n', f);
+	}
+	for (size_t first = 0, panel = 1; first < t->n; panel++) {
+		size_t end = first + 1;
+		char name[256], ptitle[1400];
+		while (end < t->n && !wb_compare_table_starts(t, by, end))
+			end++;
+		panel_label(&t->rows[first], by, name, sizeof(name));
+		if (npanels > 1)
+			snprintf(ptitle, sizeof(ptitle), "%s", name);
+		else if (o->title)
+			snprintf(ptitle, sizeof(ptitle), "%s", o->title);
+		else
+			snprintf(ptitle, sizeof(ptitle), "%s\n%s", title, name);
+		script_panel(f, t, first, end, by, metric, panel, ptitle);
+		first = end;
+	}
+	if (npanels > 1)
+		fputs("unset multiplot\n", f);
 }
 
 int wb_plot_compare(int argc, char **argv, const struct wb_globals *g)
 {
-	enum { OPT_BY = 256, OPT_METRIC, OPT_FREQ, OPT_WING, OPT_VEINS, OPT_AMPLITUDE, OPT_K };
 	static const struct option options[] = {
-		{ "by", required_argument, NULL, OPT_BY },
-		{ "metric", required_argument, NULL, OPT_METRIC },
-		{ "freq", required_argument, NULL, OPT_FREQ },
-		{ "wing", required_argument, NULL, OPT_WING },
-		{ "veins", required_argument, NULL, OPT_VEINS },
-		{ "amplitude", required_argument, NULL, OPT_AMPLITUDE },
-		{ "k", required_argument, NULL, OPT_K },
+		WB_COMPARE_OPTIONS,
 		WB_PLOT_OPTIONS,
 	};
 	struct wb_plot_output o = { .width = WB_PLOT_WIDTH, .height = WB_PLOT_HEIGHT };
-	struct wb_store_run_filter flt = { 0 };
-	struct collect col = { 0 };
-	enum wb_store_metric metric = WB_STORE_METRIC_MEAN_LIFT_N;
-	bool have_by = false;
-	double *freqs = NULL;
-	size_t nfreqs = 0, npoints = 0;
+	struct wb_compare_query q = { 0 };
+	struct wb_compare_table t = { 0 };
+	size_t npoints = 0, npanels = 0;
 	wb_store *s = NULL;
 	struct wb_plot_script sc;
 	wb_error e;
-	int by, m, c, r, rc = WB_EXIT_BAD_INPUT;
+	int c, r, rc = WB_EXIT_BAD_INPUT;
 
 	while ((c = getopt_long(argc, argv, ":ho:", options, NULL)) != -1) {
 		switch (c) {
-		case OPT_BY:
-			if (wb_opt_by(optarg, &by) < 0)
-				goto out;
-			col.by = (enum wb_store_group)by;
-			have_by = true;
-			break;
-		case OPT_METRIC:
-			if (wb_opt_metric(optarg, &m) < 0)
-				goto out;
-			metric = (enum wb_store_metric)m;
-			break;
-		case OPT_FREQ:
-			if (wb_opt_freqs(optarg, &freqs, &nfreqs) < 0)
-				goto out;
-			break;
-		case OPT_WING:
-			if (wb_store_layout_parse(optarg, NULL, NULL) < 0) {
-				wb_errorf("--wing: expected a layout name such as Wing8235 or Wing00, "
-				          "got \"%s\"",
-				          optarg);
-				goto out;
-			}
-			flt.layout = optarg;
-			break;
-		case OPT_VEINS:
-			if (wb_opt_veins("--veins", optarg, &flt.inner_mm, &flt.outer_mm) < 0)
-				goto out;
-			break;
-		case OPT_AMPLITUDE:
-			if (wb_opt_double("--amplitude", optarg, &flt.amplitude_deg) < 0)
-				goto out;
-			if (!(flt.amplitude_deg > 0 && flt.amplitude_deg < 180)) {
-				wb_errorf("--amplitude: expected 0 < DEG < 180, got \"%s\"",
-				          optarg);
-				goto out;
-			}
-			break;
-		case OPT_K:
-			if (wb_opt_double("--k", optarg, &flt.k) < 0)
-				goto out;
-			if (!(flt.k >= 1)) {
-				wb_errorf("--k: expected 1 or more, got \"%s\"", optarg);
-				goto out;
-			}
-			break;
 		case WB_PLOT_OPT_TITLE:
 		case WB_PLOT_OPT_SIZE:
+		case WB_PLOT_OPT_FORCE:
 		case 'o':
 			if (wb_plot_output_option(&o, c, optarg) < 0)
 				goto out;
@@ -335,56 +311,65 @@ int wb_plot_compare(int argc, char **argv, const struct wb_globals *g)
 			rc = WB_EXIT_OK;
 			goto out;
 		default:
-			rc = wb_opt_failed("plot compare", c, argv);
-			goto out;
+			r = wb_compare_option(&q, c, optarg);
+			if (r == -ENOMEM)
+				rc = WB_EXIT_FAILURE;
+			if (r < 0)
+				goto out;
+			if (r > 0) {
+				rc = wb_opt_failed("plot compare", c, argv);
+				goto out;
+			}
 		}
 	}
-	if (wb_opt_no_args("plot compare", "plot", argc, argv) < 0)
-		goto out;
-	if (!have_by) {
-		wb_errorf("plot compare: --by layout or --by veins is required");
-		goto out;
-	}
-	if (wb_plot_output_check(&o, "plot compare") < 0)
+	if (wb_opt_no_args("plot compare", "plot", argc, argv) < 0 ||
+	    wb_compare_query_check(&q, "plot compare") < 0 ||
+	    wb_plot_output_check(&o, "plot compare") < 0)
 		goto out;
 
 	s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
 	if (!s)
 		goto out;
-	r = wb_store_compare(s, col.by, metric, &flt, nfreqs ? freqs : NULL, nfreqs, collect_row,
-	                     &col, &e);
-	if (r == -ENOMEM)
-		wb_error_errno(&e, ENOMEM, NULL);
-	if (r < 0) {
+	if (wb_compare_read(s, &q, &t, &e) < 0) {
 		wb_error_prefix(&e, "plot compare");
 		rc = wb_fail(&e);
 		goto out;
 	}
-	for (size_t i = 0; i < col.n; i++)
-		npoints += col.v[i].n;
+	for (size_t i = 0; i < t.n; i++) {
+		npanels += wb_compare_table_starts(&t, q.by, i);
+		for (size_t j = 0; j < t.ncols; j++)
+			npoints += has_point(&t.rows[i].cells[j]);
+	}
 	if (npoints == 0) {
-		wb_errorf("plot compare: nothing to draw: no done run with a default analysis%s in %s",
-		          flt.layout || flt.inner_mm > 0 || flt.amplitude_deg > 0 || flt.k > 0 ||
-		                          nfreqs
+		wb_errorf("plot compare: nothing to draw: no done run%s in %s",
+		          q.flt.layout || q.flt.inner_mm > 0 || q.flt.amplitude_deg > 0 ||
+		                          q.flt.k > 0 || q.nfreqs
 		                  ? " matches"
 		                  : "",
 		          wb_store_path(s));
 		rc = WB_EXIT_BAD_INPUT;
 		goto out;
 	}
+	/* Stacked panels: each as tall as a figure of its own would be, up to
+	 * the largest picture, unless a size was asked for. */
+	if (npanels > 1 && !o.size_given) {
+		unsigned h = o.height * (unsigned)(npanels < 4 ? npanels : 4) * 3 / 4;
+		o.height = h > 10000 ? 10000 : h;
+	}
 
 	rc = WB_EXIT_FAILURE;
 	if (!wb_plot_script_begin(&sc))
 		goto out;
-	script_compare(sc.f, &o, &col, metric, &flt);
-	rc = wb_plot_script_render(&o, &sc);
-out:
-	for (size_t i = 0; i < col.n; i++) {
-		free(col.v[i].label);
-		free(col.v[i].pts);
+	script_compare(sc.f, &o, &t, q.by, q.metric, &q.flt, !q.have_fo, npanels);
+	{
+		char title[256];
+		snprintf(title, sizeof(title), "%s by %s", metric_title(q.metric),
+		         q.by == WB_STORE_BY_LAYOUT ? "wing layout" : "vein diameters");
+		rc = wb_plot_script_render(&o, &sc, title);
 	}
-	free(col.v);
-	free(freqs);
+out:
+	wb_compare_table_clear(&t);
+	wb_compare_query_clear(&q);
 	wb_store_close(s);
 	return rc;
 }

@@ -23,7 +23,8 @@
  */
 static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_store_run *run,
                        int64_t run_id, const struct wb_filter_settings *fs,
-                       const struct wb_result *res, unsigned ncycles, bool phase)
+                       const struct wb_result *res, unsigned ncycles, bool phase,
+                       char ret_title[1024])
 {
 	size_t m = res->samples_per_cycle;
 	/* One cycle more than the ensemble has cannot be drawn; where there is
@@ -67,7 +68,14 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 		         wb_plot_num(run->amplitude_deg, ampl), wb_plot_num(run->k, k),
 		         (long long)run_id, res->order, wb_plot_num(res->atten_db, atten), filter,
 		         res->reps);
-		wb_gp_title(f, o, title);
+		/* With the sd panel the title is the figure's, above both. */
+		if (band) {
+			fputs("set multiplot title ", f);
+			wb_gp_string(f, o->title ? o->title : title);
+			fputc('\n', f);
+		} else
+			wb_gp_title(f, o, title);
+		snprintf(ret_title, 1024, "%s", title);
 	}
 
 	fprintf(f, "set xrange [0:%.9g]\n", xmax);
@@ -91,28 +99,33 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 		        phase ? (double)j : j * period_ms, phase ? (double)j : j * period_ms);
 	/* Under the plot, two columns: a lift curve fills the plot's width and
 	 * height, and one row would not fit. */
-	fputs("set key below center horizontal Left reverse maxcols 2 noopaque nobox width 2"
-	      " samplen 2.5\n",
-	      f);
+	if (band)
+		fputs("set key at screen 0.535, 0.85 center center horizontal maxrows 1 Left reverse"
+		      " noopaque nobox width 1 samplen 2.5\n",
+		      f);
+	else
+		fputs("set key below center horizontal Left reverse maxcols 2 noopaque nobox width 2"
+		      " samplen 2.5\n",
+		      f);
 	fputs("set style line 1 linetype 1 linewidth 2 linecolor rgb '#000000'\n"
 	      "set style line 2 linetype 1 linewidth 2 linecolor rgb '#4d4d4d' dashtype (9, 6)\n"
 	      "set style fill solid 1.0 noborder\n",
 	      f);
 	fprintf(f, "mean_lift = %.9g\n", res->mean_lift_n);
-	fputs("plot ", f);
+	/* The sd is a few thousandths of the lift's swing: a band around the
+	 * curve would hide under its line. It gets a panel of its own below
+	 * the lift, on its own scale, over the same time axis. */
 	if (band) {
-		/* Where repetitions agree the band hides under the curve: its
-		 * widest point, in the key, says how wide it is. */
-		double sd_max = 0;
-		char label[128];
-		for (size_t i = 0; i < npts; i++)
-			if (isfinite(res->lift_sd_n[i]) && res->lift_sd_n[i] > sd_max)
-				sd_max = res->lift_sd_n[i];
-		snprintf(label, sizeof(label), "±1 sd, %zu reps (≤ %.2g N)", res->reps, sd_max);
-		fputs("$lift using 1:3:4 with filledcurves linecolor rgb '#bdbdbd' title ", f);
-		wb_gp_string(f, label);
-		fputs(", \\\n     ", f);
+		fputs("set lmargin at screen 0.12\nset rmargin at screen 0.97\n"
+		      "set tmargin at screen 0.81\nset bmargin at screen 0.35\n"
+		      "set format x ''\nunset xlabel\n",
+		      f);
 	}
+	fputs("plot ", f);
+	if (band)
+		fputs("$lift using 1:3:4 with filledcurves linecolor rgb '#bdbdbd' "
+		      "title '±1 sd (below: its width)', \\\n     ",
+		      f);
 	fputs("$lift using 1:2 with lines linestyle 1 title 'Ensemble average', \\\n"
 	      "     mean_lift with lines linestyle 2 title ",
 	      f);
@@ -126,6 +139,28 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 		wb_gp_string(f, label);
 	}
 	fputc('\n', f);
+	if (band) {
+		char label[128];
+		snprintf(label, sizeof(label), "sd (N)");
+		fputs("unset title\nunset arrow\n"
+		      "set tmargin at screen 0.31\nset bmargin at screen 0.15\nset format x '%g'\n",
+		      f);
+		fputs(phase ? "set xlabel 't / T'\n" : "set xlabel 'Time (ms)'\n", f);
+		/* Three or four ticks: 1, 2 or 5 times a power of ten. */
+		double sd_max = 0, step;
+		for (size_t i = 0; i < npts; i++)
+			if (isfinite(res->lift_sd_n[i]) && res->lift_sd_n[i] > sd_max)
+				sd_max = res->lift_sd_n[i];
+		step = sd_max > 0 ? pow(10, floor(log10(sd_max / 3))) : 1;
+		step *= sd_max / step / 3 > 5 ? 5 : sd_max / step / 3 > 2 ? 2 : 1;
+		fputs("set ylabel ", f);
+		wb_gp_string(f, label);
+		fputs("\nset yrange [0:*]\nset offsets 0, 0, graph 0.1, 0\nunset mytics\n", f);
+		fprintf(f, "set ytics %.3g\n", step);
+		fputs("plot $lift using 1:($4 - $2) with filledcurves y1=0 linecolor rgb '#8c8c8c' "
+		      "notitle\nunset multiplot\n",
+		      f);
+	}
 }
 
 int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
@@ -177,6 +212,7 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 			break;
 		case WB_PLOT_OPT_TITLE:
 		case WB_PLOT_OPT_SIZE:
+		case WB_PLOT_OPT_FORCE:
 		case 'o':
 			if (wb_plot_output_option(&o, c, optarg) < 0)
 				return WB_EXIT_BAD_INPUT;
@@ -229,8 +265,12 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 	rc = WB_EXIT_FAILURE;
 	if (!wb_plot_script_begin(&sc))
 		goto out;
-	script_run(sc.f, &o, wb_stored_run_info(sr), run_id, &fs, &res, ncycles, phase);
-	rc = wb_plot_script_render(&o, &sc);
+	{
+		char title[1024];
+		script_run(sc.f, &o, wb_stored_run_info(sr), run_id, &fs, &res, ncycles, phase,
+		           title);
+		rc = wb_plot_script_render(&o, &sc, title);
+	}
 out:
 	wb_stored_run_free(sr);
 	wb_store_close(s);

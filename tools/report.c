@@ -12,9 +12,10 @@
 #include "number.h"
 #include "result.h"
 
-int wb_report_trace(const char *path, const double *x, size_t n)
+int wb_report_trace(const char *path, const struct wb_result *r)
 {
-	char buf[WB_NUMBER_MAX];
+	size_t m = r->samples_per_cycle, n = r->cycles * m;
+	char buf[3][WB_NUMBER_MAX];
 	wb_atomic_file *f;
 	wb_error e;
 	FILE *out;
@@ -23,16 +24,17 @@ int wb_report_trace(const char *path, const double *x, size_t n)
 	if (!f)
 		return wb_fail(&e);
 	out = wb_atomic_file_stream(f);
-	fputs("lift_n\n", out);
+	fputs("phase,t_s,lift_n\n", out);
 	for (size_t i = 0; i < n; i++) {
 		/* The analysis refuses what is not finite: never reached. */
-		if (wb_number_format(x[i], buf, sizeof(buf)) < 0) {
+		if (wb_number_format((double)i / (double)m, buf[0], sizeof(buf[0])) < 0 ||
+		    wb_number_format((double)i / r->ensemble_rate_hz, buf[1], sizeof(buf[1])) < 0 ||
+		    wb_number_format(r->lift_n[i], buf[2], sizeof(buf[2])) < 0) {
 			wb_atomic_file_abort(f);
 			wb_errorf("%s: lift sample %zu is not a finite number", path, i + 1);
 			return WB_EXIT_FAILURE;
 		}
-		fputs(buf, out);
-		fputc('\n', out);
+		fprintf(out, "%s,%s,%s\n", buf[0], buf[1], buf[2]);
 	}
 	if (wb_atomic_file_commit(f, &e) < 0)
 		return wb_fail(&e);
@@ -44,8 +46,9 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 {
 	int dof = (int)r->reps - 1;
 
-	printf("run           %zu repetitions, %zu whole cycles of %zu samples at %g Hz\n", r->reps,
-	       r->cycles, r->samples_per_cycle, r->freq_hz);
+	printf("run           %zu repetition%s, %zu whole cycle%s of %zu samples at %g Hz\n",
+	       r->reps, r->reps == 1 ? "" : "s", r->cycles, r->cycles == 1 ? "" : "s",
+	       r->samples_per_cycle, r->freq_hz);
 	printf("filter        Chebyshev II, order %u, %g dB from %g Hz", r->order, r->atten_db,
 	       r->stopband_hz);
 	if (!(fs->cutoff_hz > 0))
@@ -71,8 +74,7 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 		const char *base = strrchr(files[i], '/');
 		printf("%3zu  %-24s %12.6f %7zu %10.4f %10g %9zu\n", i + 1,
 		       base ? base + 1 : files[i], r->rep_mean_lift_n[i], r->rep[i].cycles,
-		       r->rep[i].freq_hz, file_rate ? file_rate[i] : (double)NAN,
-		       r->rep[i].saturated_samples);
+		       r->rep[i].freq_hz, file_rate[i], r->rep[i].saturated_samples);
 	}
 }
 
@@ -97,10 +99,30 @@ void wb_report_csv_number(double x)
 		fputs(buf, stdout);
 }
 
-void wb_report_pm(double value, double ci95, char *buf, size_t size)
+int wb_report_decimals(const double *values, const double *ci95, size_t n)
 {
-	int decimals = ci95 > 0 ? 1 - (int)floor(log10(ci95)) : 0;
+	double ci = HUGE_VAL, top = 0;
+	int d;
 
-	decimals = decimals < 0 ? 0 : decimals > 15 ? 15 : decimals;
-	snprintf(buf, size, "%.*f +- %.*f", decimals, value, decimals, ci95);
+	for (size_t i = 0; i < n; i++) {
+		if (ci95 && isfinite(ci95[i]) && ci95[i] > 0 && ci95[i] < ci)
+			ci = ci95[i];
+		if (isfinite(values[i]) && fabs(values[i]) > top)
+			top = fabs(values[i]);
+	}
+	if (isfinite(ci))
+		d = 1 - (int)floor(log10(ci));
+	else if (top > 0)
+		d = 3 - (int)floor(log10(top));
+	else
+		d = 0;
+	return d < 0 ? 0 : d > 12 ? 12 : d;
+}
+
+void wb_report_pm(double value, double ci95, int decimals, char *buf, size_t size)
+{
+	if (isfinite(ci95))
+		snprintf(buf, size, "%.*f +- %.*f", decimals, value, decimals, ci95);
+	else
+		snprintf(buf, size, "%.*f", decimals, value);
 }

@@ -24,6 +24,7 @@ packages=(
 	python3 python3-numpy python3-scipy
 	valgrind clang libclang-rt-14-dev clang-format
 	gnuplot-nox groff-base
+	qemu-system-x86 busybox-static cpio
 )
 
 install_packages() {

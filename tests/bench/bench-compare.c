@@ -129,7 +129,7 @@ static double run_job(wb_store *s, const struct job *j, size_t counts[2])
 	int r;
 
 	counts[0] = counts[1] = 0;
-	r = wb_store_compare(s, j->by, j->metric, &f, j->nfreqs ? freqs : NULL, j->nfreqs,
+	r = wb_store_compare(s, j->by, j->metric, &f, j->nfreqs ? freqs : NULL, j->nfreqs, NULL,
 	                     count_rows, counts, &err);
 	if (r < 0)
 		die("compare", r);

@@ -9,3 +9,7 @@ executable('bench-filtfilt', 'bench-filtfilt.c',
 executable('bench-compare', 'bench-compare.c',
   include_directories : config_inc,
   dependencies : [lib_dep])
+
+executable('bench-simrig', 'bench-simrig.c',
+  include_directories : config_inc,
+  dependencies : [lib_dep])

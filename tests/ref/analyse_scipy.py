@@ -140,13 +140,17 @@ def main():
         header, d = read_csv(path)
         t, v = d[:, 0], d[:, 1:]
         csv_rate = 1.0 / np.median(np.diff(t))
+        # DESIGN.md step 1: the tare window is the first floor(tare_s * rate)
+        # samples, of the file's own samples before any rate change.
+        ntare = int(math.floor(tare_s * csv_rate + 1e-9))
+        bias = v[:ntare, gauges].mean(axis=0)
         if abs(csv_rate - fs) > 1e-6 * fs:
             from fractions import Fraction
             fr = Fraction(fs / csv_rate).limit_denominator(1000)
-            v = signal.resample_poly(v, fr.numerator, fr.denominator, axis=0)
-        ntare = int(round(tare_s * fs))
+            # Step 5: each channel held at its first and last values
+            # beyond its ends, so that no start-up transient enters.
+            v = signal.resample_poly(v, fr.numerator, fr.denominator, axis=0, padtype="edge")
         g6 = v[:, gauges]
-        bias = g6[:ntare].mean(axis=0)
         F = (C @ (g6 - bias).T).T
         lift = sign * F[:, axis]
         p = v[:, ch_v] * v[:, ch_i] / (r_shunt * gain)
@@ -194,7 +198,9 @@ def main():
         "cycles": nc, "samples_per_cycle": M, "freq_hz": f,
     }
     if a.trace_out:
-        np.savetxt(a.trace_out, yf, header="lift_n", comments="")
+        n = np.arange(len(yf))
+        np.savetxt(a.trace_out, np.column_stack([n / M, n / rate, yf]), delimiter=",",
+                   header="phase,t_s,lift_n", comments="", fmt="%.17g")
     json.dump(out, sys.stdout, indent=1)
     print()
 
