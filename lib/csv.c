@@ -241,6 +241,22 @@ static int parse_header(wb_csv *csv, const char **pp, const char *end, wb_error 
 		s += len + 1;
 	}
 
+	/* A first line of numbers is data: the header is missing (a file cut
+	 * from another, or written without one). */
+	{
+		size_t numbers = 0;
+		for (size_t i = 0; i < n; i++) {
+			double v;
+			numbers += wb_number_parse(csv->names[i], strlen(csv->names[i]), &v) == 0;
+		}
+		if (numbers == n) {
+			set_error(err, 1, 0, NULL,
+			          "no header line: the first line holds numbers where the column "
+			          "names belong");
+			goto fail;
+		}
+	}
+
 	/* Duplicates, in n log n: a header is outside input too. Report the
 	 * first column that repeats an earlier one. */
 	qsort(refs, n, sizeof(*refs), cmp_name_ref);

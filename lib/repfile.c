@@ -199,18 +199,30 @@ int wb_repfile_from_trace(wb_trace *tr, double rate_hz, unsigned flags, const ch
 	return 0;
 }
 
-static bool is_trace(const char *path)
+enum kind { KIND_CSV, KIND_TRACE, KIND_XML };
+
+/* What the file's first bytes say it is: a trace (its magic), XML (an ATI
+ * calibration given where a repetition belongs), else a CSV, which the CSV
+ * reader checks (and says why it cannot be opened). */
+static enum kind file_kind(const char *path)
 {
-	char magic[8];
+	char head[64];
 	int fd = wb_open_regular(path, NULL);
-	bool yes;
+	ssize_t n;
+	size_t i = 0;
 
 	if (fd < 0)
-		return false; /* the CSV reader will say why */
-	yes = read(fd, magic, sizeof(magic)) == (ssize_t)sizeof(magic) &&
-	      memcmp(magic, "WBTRACE", 8) == 0;
+		return KIND_CSV;
+	n = read(fd, head, sizeof(head));
 	close(fd);
-	return yes;
+	if (n >= 8 && memcmp(head, "WBTRACE", 8) == 0)
+		return KIND_TRACE;
+	if (n >= 3 && memcmp(head, "\xef\xbb\xbf", 3) == 0)
+		i = 3; /* a UTF-8 byte order mark */
+	while (n > 0 && i < (size_t)n &&
+	       (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n'))
+		i++;
+	return n > 0 && i < (size_t)n && head[i] == '<' ? KIND_XML : KIND_CSV;
 }
 
 int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_repfile *ret,
@@ -220,7 +232,18 @@ int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_
 	wb_csv *csv;
 	int r;
 
-	if (is_trace(path)) {
+	switch (file_kind(path)) {
+	case KIND_XML:
+		return bad(ret_err, path, 1, 0, NULL,
+		           "an XML file (an ATI calibration?), not a repetition: a repetition is a "
+		           "CSV file (t_s,sg0,...,trigger) or a trace file; a calibration is named by "
+		           "the rig file's sensor.calibration");
+	case KIND_TRACE:
+		break;
+	case KIND_CSV:
+		goto csv;
+	}
+	{
 		tr = wb_trace_open(path, 0, ret_err);
 		if (!tr)
 			return -errno;
@@ -229,6 +252,7 @@ int wb_repfile_load(const char *path, double rate_hz, unsigned flags, struct wb_
 			wb_trace_free(tr);
 		return r;
 	}
+csv:
 	csv = wb_csv_read_file(path, ret_err);
 	if (!csv)
 		return -errno;

@@ -61,7 +61,18 @@ refused 2 'freq is required' analyse --rig rig.ini rep01.csv
 refused 2 '\-\-freq: expected a number' analyse --rig rig.ini --freq 20Hz rep01.csv
 refused 2 'no repetition' analyse --rig rig.ini --freq 20
 refused 2 '\-\-cutoff-hz: give the cut-off as a multiple of the flapping frequency or in Hz, not both' analyse --rig rig.ini --freq 20 --cutoff-mult 8 --cutoff-hz 100 rep01.csv
-refused 2 '\-\-order: expected a filter order from 1 to 16, got 17' analyse --rig rig.ini --freq 20 --order 17 rep01.csv
+refused 2 '\-\-order: expected a filter order from 1 to 16, got "17"' analyse --rig rig.ini --freq 20 --order 17 rep01.csv
+# Zero is a value, never "not given": refused like any other out of range;
+# a number that is no order gets the range too.
+refused 2 '\-\-order: expected a filter order from 1 to 16, got "0"' analyse --rig rig.ini --freq 20 --order 0 rep01.csv
+refused 2 '\-\-order: expected a filter order from 1 to 16, got "-1"' analyse --rig rig.ini --freq 20 --order -1 rep01.csv
+refused 2 '\-\-order: expected a filter order from 1 to 16, got "4.5"' analyse --rig rig.ini --freq 20 --order 4.5 rep01.csv
+refused 2 '\-\-atten: expected an attenuation above 0 dB, got 0' analyse --rig rig.ini --freq 20 --atten 0 rep01.csv
+refused 2 '\-\-cutoff-mult: expected a multiple of the flapping frequency above 0, got 0' analyse --rig rig.ini --freq 20 --cutoff-mult 0 rep01.csv
+refused 2 '\-\-cutoff-hz: expected a frequency above 0 Hz, got 0' analyse --rig rig.ini --freq 20 --cutoff-hz 0 rep01.csv
+refused 2 '\-\-freq: expected a frequency above 0 Hz, got 0' analyse --rig rig.ini --freq 0 rep01.csv
+# --db belongs before the subcommand: said so.
+refused 2 '^wingbench: --db goes before the subcommand: wingbench --db PATH analyse' analyse --db x.db --rig rig.ini --freq 20 rep01.csv
 refused 2 'half the ensemble rate' analyse --rig rig.ini --freq 20 --cutoff-hz 1500 rep01.csv
 refused 2 'quarter of the sample rate' analyse --rig rig.ini --freq 900 rep01.csv
 refused 2 'unknown option' analyse --rig rig.ini --freq 20 --frob rep01.csv
@@ -122,6 +133,9 @@ refused 2 'header-only\.csv: no data rows' analyse --rig rig.ini --freq 20 heade
 head -300 rep01.csv >short.csv
 refused 2 'short\.csv: .*shorter than its tare window' analyse --rig rig.ini --freq 20 short.csv
 refused 2 'gone\.csv: No such file' analyse --rig rig.ini --freq 20 rep01.csv gone.csv
+tail -n +2 rep01.csv >nohead.csv
+refused 2 '^wingbench: nohead\.csv:1: no header line: the first line holds numbers' analyse --rig rig.ini --freq 20 nohead.csv
+refused 2 '^wingbench: FT90017\.cal:1: an XML file \(an ATI calibration\?\), not a repetition' analyse --rig rig.ini --freq 20 rep01.csv FT90017.cal
 
 # --- the analysis's checks, on runs of the simulated rig ------------------------------
 # reps_of FILE.json: the repetitions' mean lifts, one a line.

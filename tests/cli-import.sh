@@ -75,7 +75,20 @@ refused 2 '\-\-wing: expected a layout' --db "$DB" import --rig rig.ini --wing W
 	--freq 20 --amplitude 45 --k 1.282 rep01.csv
 refused 2 '\-\-veins: expected two diameters' --db "$DB" import --rig rig.ini --wing Wing8235 \
 	--veins 0.5 --freq 20 --amplitude 45 --k 1.282 rep01.csv
-refused 2 'are required' --db "$DB" import --rig rig.ini --wing Wing8235 rep01.csv
+refused 2 'import: --veins, --freq, --amplitude and --k are required' --db "$DB" import --rig rig.ini --wing Wing8235 rep01.csv
+# Only the option that is wrong is named.
+refused 2 '^wingbench: --freq: expected a frequency above 0 Hz, got 0$' --db "$DB" import --rig rig.ini \
+	--wing Wing8235 --veins 0.5,0.8 --freq 0 --amplitude 45 --k 1.28 rep01.csv
+refused 2 '^wingbench: import: --amplitude is required' --db "$DB" import --rig rig.ini \
+	--wing Wing8235 --veins 0.5,0.8 --freq 20 --k 1.28 rep01.csv
+# The same repetition twice, by name or by content, is refused.
+cp rep02.csv same.csv
+refused 2 'rep01\.csv: repetition 2: the same file given twice' --db "$DB" import $IMPORT rep01.csv rep01.csv
+refused 2 'same\.csv: repetition 3: the same samples as rep02\.csv' --db "$DB" import $IMPORT rep01.csv rep02.csv same.csv
+refused 2 'measured at .* more than 10 % from the nominal 40 Hz' --db "$DB" import --rig rig.ini \
+	--wing Wing8235 --veins 0.5,0.8 --freq 40 --amplitude 45 --k 1.28 rep01.csv
+refused 2 '\-\-order: expected a filter order from 1 to 16, got "0"' --db "$DB" replay 1 --order 0
+refused 2 '\-\-atten: expected an attenuation above 0 dB, got 0' --db "$DB" replay 1 --atten 0
 refused 2 'no repetition' --db "$DB" import $IMPORT
 
 # --- a changed or missing trace is refused ---------------------------------------------

@@ -36,10 +36,23 @@ pass() {
 
 # value FILE KEY: the value of KEY in a "key value" table or in the
 # indented JSON the command writes ("key": value,).
+# value FILE KEY: KEY's value, from the JSON output by its name, or from
+# the text output by its label in words.
 value() {
-	awk -v key="$2" '
-		$1 == key { print $2; exit }
+	local label
+	case $2 in
+	k) label='quick-return ratio k (slow stroke / fast)' ;;
+	swing_deg) label='swing of the rocker (flapping amplitude)' ;;
+	gamma_min_deg) label='smallest transmission angle' ;;
+	dead_centre_deg) label='crank angle between the dead centres' ;;
+	coupler_mm) label='coupler length' ;;
+	frame_mm) label='frame length (crank pivot to rocker pivot)' ;;
+	branch) label='design branch' ;;
+	*) label=$2 ;;
+	esac
+	awk -v key="$2" -v label="$label" '
 		$1 == "\"" key "\":" { v = $2; sub(/,$/, "", v); gsub(/"/, "", v); print v; exit }
+		index($0, label " ") == 1 { v = substr($0, length(label) + 1); split(v, w, " "); print w[1]; exit }
 	' "$1"
 }
 
@@ -107,6 +120,9 @@ if ok t4 linkage $T4; then
 	near t4.out gamma_min_deg 40.02 0.01
 	near t4.out dead_centre_deg 22.24 0.01
 	if [ "$(value t4.out branch)" = near ]; then pass; else fail "t4: branch not near"; fi
+	# Labels in words, with units: no field names.
+	if grep -Eq '_deg|_mm|^k ' t4.out; then fail "t4: labels are field names: $(cat t4.out)"; else pass; fi
+	if grep -q '^swing of the rocker (flapping amplitude) *45.00[0-9]* deg$' t4.out; then pass; else fail "t4: swing line"; fi
 fi
 # shellcheck disable=SC2086
 if ok t4j linkage $T4 --json; then

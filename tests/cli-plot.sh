@@ -206,7 +206,7 @@ refused 2 "\-\-cycles 100000: run $id1 has [0-9]+ whole cycles" plot run "$id1" 
 	-o out/keep.png
 refused 2 '\-\-cutoff-hz: give the cut-off as a multiple .* not both' plot run "$id1" --cutoff-mult 8 --cutoff-hz 100 -o out/new.png
 refused 2 '\-\-atten: expected an attenuation above 0 dB, got -3' plot run "$id1" --atten -3 -o out/new.png
-refused 2 '\-\-order: expected a filter order from 1 to 16, got 17' plot run "$id1" --order 17 -o out/keep.png
+refused 2 '\-\-order: expected a filter order from 1 to 16, got "17"' plot run "$id1" --order 17 -o out/keep.png
 refused 2 'half the ensemble rate' plot run "$id1" --cutoff-hz 1500 -o out/new.png
 refused 2 '\-\-size: expected WIDTHxHEIGHT' plot run "$id1" --size 100 -o out/new.png
 refused 2 '\-\-frob: unknown option' plot run "$id1" --frob -o out/new.png

@@ -226,7 +226,7 @@ refused 2 '^wingbench: --metric: expected mean_lift_n, peak_lift_n, lift_per_wat
 refused 2 '^wingbench: --freq: ' --db "$DB" compare --by layout --freq 20,
 refused 2 '^wingbench: --freq: ' --db "$DB" compare --by layout --freq 20,-5
 refused 2 '^wingbench: --format: ' --db "$DB" compare --by layout --format tsv
-refused 2 '^wingbench: --order: expected a filter order from 1 to 16, got 0' --db "$DB" compare --by layout --order 0
+refused 2 '^wingbench: --order: expected a filter order from 1 to 16, got "0"' --db "$DB" compare --by layout --order 0
 refused 2 'unknown option' --db "$DB" compare --by layout --frob
 
 # --- export ------------------------------------------------------------------------------------

@@ -266,19 +266,26 @@ static int print_json(json_t *o)
 	return rc;
 }
 
+/* A line of the text output: what it is in words, its value and unit
+ * (the JSON output names it as lib/linkage.h does). */
+static void line(const char *what, double x, const char *unit)
+{
+	printf("%-47s %.6g%s%s\n", what, x, *unit ? " " : "", unit);
+}
+
 static void print_kinematics(const struct wb_linkage_kinematics *kin)
 {
-	printf("k                    %.6g\n", kin->k);
-	printf("swing_deg            %.6g\n", kin->swing_deg);
-	printf("gamma_min_deg        %.6g\n", kin->gamma_min_deg);
-	printf("dead_centre_deg      %.6g\n", kin->dead_centre_deg);
-	printf("gamma_deg            %.6g\n", kin->gamma_deg);
-	printf("gamma_prime_deg      %.6g\n", kin->gamma_prime_deg);
-	printf("crank_extended_deg   %.6g\n", kin->crank_extended_deg);
-	printf("crank_folded_deg     %.6g\n", kin->crank_folded_deg);
-	printf("rocker_extended_deg  %.6g\n", kin->rocker_extended_deg);
-	printf("rocker_folded_deg    %.6g\n", kin->rocker_folded_deg);
-	printf("branch               %s\n", branch_name(kin->branch));
+	line("quick-return ratio k (slow stroke / fast)", kin->k, "");
+	line("swing of the rocker (flapping amplitude)", kin->swing_deg, "deg");
+	line("smallest transmission angle", kin->gamma_min_deg, "deg");
+	line("crank angle between the dead centres", kin->dead_centre_deg, "deg");
+	line("transmission angle, crank towards O2 (eq. 6)", kin->gamma_deg, "deg");
+	line("transmission angle, crank away from O2 (eq. 7)", kin->gamma_prime_deg, "deg");
+	line("crank angle at the extended dead centre", kin->crank_extended_deg, "deg");
+	line("crank angle at the folded dead centre", kin->crank_folded_deg, "deg");
+	line("rocker angle at the extended dead centre", kin->rocker_extended_deg, "deg");
+	line("rocker angle at the folded dead centre", kin->rocker_folded_deg, "deg");
+	printf("%-47s %s\n", "design branch", branch_name(kin->branch));
 }
 
 static int finish(void)
@@ -365,8 +372,8 @@ static int design(const struct request *req)
 		if (r != WB_EXIT_OK)
 			return r;
 	} else {
-		printf("coupler_mm           %.6g\n", l.coupler_mm);
-		printf("frame_mm             %.6g\n", l.frame_mm);
+		line("coupler length", l.coupler_mm, "mm");
+		line("frame length (crank pivot to rocker pivot)", l.frame_mm, "mm");
 		print_kinematics(&kin);
 	}
 	return finish();

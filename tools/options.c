@@ -11,6 +11,7 @@
 
 #include "commands.h"
 #include "analysis.h"
+#include "cheby2.h"
 #include "number.h"
 #include "params.h"
 #include "paths.h"
@@ -183,7 +184,10 @@ int wb_opt_failed(const char *cmd, int c, char **argv)
 	char help[64];
 
 	snprintf(help, sizeof(help), "wingbench%s%s --help", cmd ? " " : "", cmd ? cmd : "");
-	if (c == ':')
+	/* The one global option, given where a subcommand's go. */
+	if (cmd && (strcmp(name, "--db") == 0 || strncmp(name, "--db=", 5) == 0))
+		wb_errorf("--db goes before the subcommand: wingbench --db PATH %s ...", cmd);
+	else if (c == ':')
 		wb_errorf("%s: missing value (see %s)", name, help);
 	else
 		wb_errorf("%s: unknown option (see %s)", name, help);
@@ -244,8 +248,19 @@ int wb_opt_filter(struct wb_filter_override *o, const char *opt, const char *arg
 	int r;
 
 	if (strcmp(opt, "--order") == 0) {
-		r = wb_opt_unsigned(opt, arg, &o->order);
-		o->has_order = r == 0;
+		/* Any number that is no order gets the range, "-1" too. */
+		unsigned long v = 0;
+		const char *p = arg;
+		for (; *p >= '0' && *p <= '9' && v <= WB_CHEBY2_MAX_ORDER; p++)
+			v = v * 10 + (unsigned long)(*p - '0');
+		if (*arg == '\0' || *p || v < 1 || v > WB_CHEBY2_MAX_ORDER) {
+			wb_errorf("--order: expected a filter order from 1 to %d, got \"%s\"",
+			          WB_CHEBY2_MAX_ORDER, arg);
+			return -EINVAL;
+		}
+		o->order = (unsigned)v;
+		o->has_order = true;
+		r = 0;
 	} else if (strcmp(opt, "--atten") == 0) {
 		r = wb_opt_double(opt, arg, &o->atten_db);
 		o->has_atten_db = r == 0;
