@@ -36,6 +36,17 @@ grep -q '"run": 1' r.json || fail "replay JSON lacks the run id"
 checks=$((checks + 1))
 wb --db "$DB" replay 1 >table 2>err || fail "replay table failed: $(cat err)"
 grep -q '^mean lift' table || fail "replay table lacks the mean lift"
+# The "file Hz" column: the rate each trace was recorded at, never nan.
+checks=$((checks + 1))
+[ "$(awk '$1 ~ /^[0-9]+$/ && $2 == "repetition" { print $7 }' table | sort -u)" = 2000 ] ||
+	fail "replay table: file Hz is not 2000: $(grep repetition table)"
+checks=$((checks + 1))
+! grep -qi nan table || fail "replay table shows nan: $(cat table)"
+# One repetition: singular.
+# shellcheck disable=SC2086
+wb analyse --rig rig.ini --freq 20 rep01.csv >one.txt 2>err || fail "analyse of one repetition: $(cat err)"
+checks=$((checks + 1))
+grep -q '^run  *1 repetition, [0-9]* whole cycles of ' one.txt || fail "one repetition: $(head -1 one.txt)"
 
 # Other settings, saved beside the default analysis.
 checks=$((checks + 1))

@@ -289,6 +289,22 @@ wb --db "$DB" import --rig rig.ini --wing Wing6535 --veins 0.5,0.8 --freq 20 \
 drawn out/onerep.svg plot compare --by layout --veins 0.5,0.8 -o out/onerep.svg &&
 	svg out/onerep.svg 'no bar: 1 repetition' Wing6535 Wing8235
 
+# What gnuplot is given: a fake that keeps its script. At a single
+# frequency the wings' points stay within 0.15 Hz of it (the dodge that
+# keeps their bars apart is a fraction of the axis's margin).
+mkdir keep
+printf '#!/bin/bash\ncat >"%s/keep/script.gp"\nexit 1\n' "$tmp" >keep/gnuplot
+chmod +x keep/gnuplot
+PATH="$tmp/keep:$PATH" "$WINGBENCH" --db "$DB" plot compare --by layout --veins 0.5,0.8 --freq 20 \
+	-o out/fake.png >/dev/null 2>&1
+checks=$((checks + 1))
+awk '/^\$p[0-9_]+ << EOD$/ { on = 1; next } /^EOD$/ { on = 0 } on { n++; d = $1 - 20; if (d < 0) d = -d; if (d > 0.15) bad++ }
+	END { exit bad > 0 || n < 2 }' keep/script.gp || fail "single frequency: points drift: $(grep -A2 '<< EOD' keep/script.gp)"
+# The filter options: each run's analysis with them (here, none yet).
+refused 2 'no analysis with order 6' plot compare --by layout --order 6 -o out/new.png
+wb --db "$DB" replay "$id1" --order 6 --save >/dev/null 2>&1 || fail "replay --save"
+refused 2 "no analysis with order 6" plot compare --by layout --veins 0.5,0.8 --order 6 -o out/new.png
+
 # --force replaces a picture; without it the old one stays (above).
 drawn out/keep.png plot run "$id1" --force -o out/keep.png && png out/keep.png 1200 760
 
