@@ -9,6 +9,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "crashpoint.h"
 #include "json.h"
 #include "pipeline.h"
 #include "repfile.h"
@@ -74,8 +75,7 @@ struct import {
 	int64_t run_id;
 	struct wb_trace_info info;
 	struct wb_trace_channel chans[WB_REPFILE_CHANNELS];
-	char **written;
-	size_t nwritten;
+	wb_store_staging *staging;
 };
 
 /* Repetition i from path: its raw trace written, then steps 1-5 from that
@@ -93,13 +93,11 @@ static int import_rep(struct import *im, size_t i, const char *path, wb_error *r
 	if (r < 0)
 		return r;
 	im->info.sample_rate_hz = t.file_rate_hz;
-	r = wb_store_rep_trace_path(im->s, im->run_id, (unsigned)i + 1, &rel, &abs, ret_err);
-	if (r == 0) {
+	r = wb_store_staging_path(im->staging, im->run_id, (unsigned)i + 1, &rel, &abs, ret_err);
+	if (r == 0)
 		r = write_trace(abs, &t, &im->info, hex, ret_err);
-		if (r == 0 && !(im->written[im->nwritten++] = strdup(abs)))
-			r = wb_error_errno(ret_err, ENOMEM, NULL);
-	}
 	wb_repfile_clear(&t);
+	wb_crash_point("import: a trace written");
 	if (r == 0)
 		r = wb_repfile_load(abs, wb_pipeline_rate_hz(im->p), 0, &t, ret_err);
 	if (r == 0) {
@@ -163,21 +161,6 @@ static int add_run(struct import *im, const wb_rig *rig, const struct wb_run_par
 	return r;
 }
 
-/* Nothing left behind: the run's trace files go with its rows, and the
- * run's folder, which only they were in. */
-static void remove_written(struct import *im)
-{
-	for (size_t i = 0; i < im->nwritten; i++)
-		unlink(im->written[i]);
-	if (im->nwritten > 0) {
-		char *slash = strrchr(im->written[0], '/');
-		if (slash) {
-			*slash = 0;
-			(void)rmdir(im->written[0]);
-		}
-	}
-}
-
 int wb_run_import(wb_store *s, const wb_rig *rig, const char *const *paths, size_t n,
                   const struct wb_run_params *p, int64_t *ret_run_id, wb_error *ret_err)
 {
@@ -198,9 +181,8 @@ int wb_run_import(wb_store *s, const wb_rig *rig, const char *const *paths, size
 	im.p = wb_pipeline_new_from_rig(rig, p->freq_hz, ret_err);
 	if (!im.p)
 		return -errno;
-	im.written = calloc(n, sizeof(*im.written));
 	params = params_text(p, n);
-	if (!im.written || !params) {
+	if (!params) {
 		r = wb_error_errno(ret_err, ENOMEM, NULL);
 		goto out;
 	}
@@ -208,6 +190,12 @@ int wb_run_import(wb_store *s, const wb_rig *rig, const char *const *paths, size
 	wb_repfile_trace_info(rig, 0, 1, serial, wb_pipeline_calibration_sha256(im.p), params,
 	                      im.chans, &im.info);
 
+	/* The traces where a crash cannot block a later import. */
+	im.staging = wb_store_staging_new(s, "import", ret_err);
+	if (!im.staging) {
+		r = -errno;
+		goto out;
+	}
 	r = wb_store_begin(s, ret_err);
 	if (r < 0)
 		goto out;
@@ -223,19 +211,20 @@ int wb_run_import(wb_store *s, const wb_rig *rig, const char *const *paths, size
 	if (r == 0)
 		r = wb_pipeline_save(im.p, s, im.run_id, &fs, &res, &aid, ret_err);
 	if (r == 0)
+		r = wb_store_staging_commit(im.staging, im.run_id, ret_err);
+	if (r == 0)
 		r = wb_store_commit(s, ret_err);
 	if (r < 0)
 		goto out;
 	in_tx = false;
+	wb_store_staging_done(im.staging);
+	wb_crash_point("import: committed");
 	*ret_run_id = im.run_id;
 out:
-	if (in_tx) {
+	if (in_tx)
 		wb_store_rollback(s, NULL);
-		remove_written(&im);
-	}
-	for (size_t i = 0; i < im.nwritten; i++)
-		free(im.written[i]);
-	free(im.written);
+	/* Not committed: the staging folder goes, wherever it is. */
+	wb_store_staging_free(im.staging);
 	free(params);
 	wb_pipeline_free(im.p);
 	return r;

@@ -23,6 +23,7 @@ lib_src = files(
   'store-compare.c',
   'store-runs.c',
   'store-sql.c',
+  'store-staging.c',
   'trace.c',
 )
 

@@ -30,6 +30,7 @@
  * (lines, because ISO C only promises string literals of 4095 bytes).
  */
 #include "store-migrations.h"
+#include "crashpoint.h"
 
 static const struct wb_store_migration builtin_migrations[] = WB_STORE_MIGRATIONS;
 #define N_BUILTIN (sizeof(builtin_migrations) / sizeof(builtin_migrations[0]))
@@ -133,7 +134,7 @@ int store_fail_sqlite_at(wb_store *s, int rc, const char *file, const char *fmt,
 }
 
 /* What the system said about file: strerror(-err). Returns err. */
-static int fail_errno(wb_store *s, int err, const char *file)
+int store_fail_errno(wb_store *s, int err, const char *file)
 {
 	return store_fail_at(s, err, file, "%s", strerror(-err));
 }
@@ -556,7 +557,10 @@ int store_op_end(wb_store *s, int r)
 		store_exec_quiet(s, ST_ROLLBACK);
 		return r;
 	}
-	return commit(s);
+	wb_crash_point("store: before an operation's commit");
+	r = commit(s);
+	wb_crash_point("store: after an operation's commit");
+	return r;
 }
 
 /* ---- opening ------------------------------------------------------------ */
@@ -784,8 +788,8 @@ static int make_dir(wb_store *s, const char *dir)
 	if (mkdir(dir, 0777) == 0)
 		return 0;
 	if (errno != EEXIST || stat(dir, &st) < 0)
-		return fail_errno(s, -errno, dir);
-	return S_ISDIR(st.st_mode) ? 0 : fail_errno(s, -ENOTDIR, dir);
+		return store_fail_errno(s, -errno, dir);
+	return S_ISDIR(st.st_mode) ? 0 : store_fail_errno(s, -ENOTDIR, dir);
 }
 
 /*
@@ -889,7 +893,7 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 	if (!(flags & WB_STORE_CREATE) || s->readonly) {
 		struct stat sb;
 		if (stat(s->path, &sb) < 0)
-			return fail_errno(s, -errno, s->path);
+			return store_fail_errno(s, -errno, s->path);
 	}
 	if (n == 0)
 		return store_fail_at(s, -ENOPKG, s->path,
@@ -913,7 +917,7 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 		if (!s->db)
 			return store_fail_at(s, -ENOMEM, s->path, "out of memory");
 		if (e > 0)
-			return fail_errno(s, -e, s->path);
+			return store_fail_errno(s, -e, s->path);
 		return store_fail_sqlite_at(s, rc, s->path, NULL);
 	}
 	sqlite3_extended_result_codes(s->db, 1);
@@ -1112,7 +1116,10 @@ static int end(wb_store *s, bool commit_it)
 	if (sqlite3_get_autocommit(s->db))
 		return store_fail(s, -ECANCELED,
 		                  "the transaction was rolled back after an earlier error");
-	return commit(s);
+	wb_crash_point("store: before the commit");
+	int r = commit(s);
+	wb_crash_point("store: after the commit");
+	return r;
 }
 
 int wb_store_commit(wb_store *s, wb_error *ret_err)

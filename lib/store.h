@@ -102,6 +102,56 @@ const char *wb_store_trace_dir(const wb_store *s);
 int wb_store_rep_trace_path(wb_store *s, int64_t run_id, unsigned rep, char **ret_relative,
                             char **ret_absolute, wb_error *ret_err);
 
+/* ---- staging and recovery ------------------------------------------- */
+
+/*
+ * A run's trace files written where an unfinished run cannot block a
+ * later one, for a writer that records a run whole (an import): a staging
+ * folder of its own under the trace folder, locked while it lives. Inside
+ * the write transaction that adds the run's rows, wb_store_staging_commit()
+ * renames it to the run's folder, just before wb_store_commit(); after a
+ * successful commit, wb_store_staging_done(). wb_store_staging_free()
+ * removes the folder unless done: a failure leaves nothing, the file that
+ * failed half-way included. After a crash at any point, either the rows
+ * and their files are there, or neither (wb_store_recover() takes away
+ * what is left).
+ */
+typedef struct wb_store_staging wb_store_staging;
+
+/* A new staging folder, named after prefix ("import"). NULL with errno set
+ * and *ret_err filled (-EROFS read-only, mkdir's error). */
+wb_store_staging *wb_store_staging_new(wb_store *s, const char *prefix, wb_error *ret_err);
+
+/* Where repetition rep of run run_id is written now (*ret_absolute, in the
+ * staging folder) and the path its row records (*ret_relative, as
+ * wb_store_rep_trace_path() gives it). Both malloc'd. */
+int wb_store_staging_path(wb_store_staging *st, int64_t run_id, unsigned rep, char **ret_relative,
+                          char **ret_absolute, wb_error *ret_err);
+
+/* Inside the transaction: syncs the folder and renames it to run run_id's
+ * (a crashed writer's folder of that name quarantined first). */
+int wb_store_staging_commit(wb_store_staging *st, int64_t run_id, wb_error *ret_err);
+void wb_store_staging_done(wb_store_staging *st);
+wb_store_staging *wb_store_staging_free(wb_store_staging *st);
+
+/* What wb_store_recover() did. */
+struct wb_store_recovery {
+	unsigned removed;     /* staging folders of writers that died */
+	unsigned quarantined; /* run folders no row names, moved to .quarantine */
+	char last[512];       /* where the last of those went */
+};
+
+/*
+ * Takes away the leftovers of writers that died, under the write lock (so
+ * that no live writer's folder is taken): staging folders whose lock is
+ * free are removed (they hold copies of what an import read), run folders
+ * that no run row names are moved to <traces>/.quarantine/ (raw traces
+ * are never deleted on a guess). Fills *ret (may be NULL) for the caller
+ * to log. 0 or a negative errno; -EBUSY when another writer holds the lock
+ * past the busy timeout.
+ */
+int wb_store_recover(wb_store *s, struct wb_store_recovery *ret, wb_error *ret_err);
+
 /* ---- transactions --------------------------------------------------- */
 
 /*

@@ -7,6 +7,8 @@
 #include "readfile.h"
 #include "trace.h"
 
+#include "crashpoint.h"
+
 #include <errno.h>
 #include <pthread.h>
 #include <fcntl.h>
@@ -296,6 +298,7 @@ static int emit_block(wb_trace_writer *w)
 	put_u64(h + 16, w->st.frames_written);
 	put_u32(h + 24, wb_crc32(h, 24));
 	put_u32(h + 28, wb_crc32(h + BLOCK_HEADER, payload));
+	wb_crash_point("trace: before a block");
 	r = write_bytes(w, h, BLOCK_HEADER + payload);
 	if (r < 0)
 		return r;
@@ -541,6 +544,7 @@ int wb_trace_close(wb_trace_writer *w, uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE]
 	r = write_bytes(w, end, sizeof(end));
 	if (r < 0)
 		goto fail;
+	wb_crash_point("trace: end block written, not synced");
 	/* the mode first, so that the one fsync covers it too */
 	if (fchmod(w->fd, 0444) < 0 || fsync(w->fd) < 0) {
 		r = -errno;

@@ -82,6 +82,8 @@ cli_tests = [
   'import',
   'store',
   'plot',
+  'crash',
+  'disk',
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),

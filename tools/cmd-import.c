@@ -221,6 +221,24 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 	s = wb_cmd_open_store(g, WB_STORE_CREATE, &rc);
 	if (!s)
 		goto out;
+	/* What a crashed import left, taken away first (and said). Another
+	 * writer busy for long only postpones it: the import's own rename
+	 * moves a stale folder of its run id aside. */
+	{
+		struct wb_store_recovery rec;
+		if (wb_store_recover(s, &rec, &e) < 0) {
+			if (e.code != EBUSY) {
+				rc = wb_fail(&e);
+				goto out;
+			}
+		} else if (rec.removed || rec.quarantined) {
+			fprintf(stderr,
+			        "wingbench: notice: an interrupted import left %u staging "
+			        "folder%s (removed) and %u run folder%s without a run (moved to %s)\n",
+			        rec.removed, rec.removed == 1 ? "" : "s", rec.quarantined,
+			        rec.quarantined == 1 ? "" : "s", rec.quarantined ? rec.last : "-");
+		}
+	}
 	if (wb_run_import(s, rig, reps, nreps, &rp, &run_id, &e) < 0) {
 		rc = wb_fail(&e);
 		goto out;

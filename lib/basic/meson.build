@@ -3,6 +3,7 @@
 # whole-file reader, the atomic writer, SHA-256, CRC-32.
 basic_src = files(
   'atomicfile.c',
+  'crashpoint.c',
   'crc32.c',
   'error.c',
   'number.c',
