@@ -15,6 +15,7 @@
 #include <complex.h>
 #include <errno.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
@@ -419,7 +420,11 @@ size_t wb_cheby2_settle_samples(const wb_cheby2 *f, double rel)
 	double r = f->max_pole_radius;
 	if (r <= 0)
 		return f->order;
+	/* A pole on (or, rounded, beyond) the unit circle never settles. */
+	if (!(r < 1))
+		return SIZE_MAX;
 	double n = log(rel) / log(r);
 	double tau = -1 / log(r);
-	return (size_t)ceil(n + f->order * tau) + f->order;
+	double len = ceil(n + f->order * tau) + f->order;
+	return len < 0x1p62 ? (size_t)len : SIZE_MAX;
 }

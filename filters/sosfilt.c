@@ -158,11 +158,14 @@ wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n)
 	z->settle = wb_cheby2_settle_samples(f, 1e-12);
 
 	/* A cyclic extension is whole periods of at least 'settle' samples,
-	 * so less than settle + n on each side. */
+	 * so less than settle + n on each side; none for a filter that rings
+	 * too long to be extended by (the cyclic form refuses it). */
 	lanes_len = LANES * (max_n + 2 * z->padlen);
 	z->lanes_len = lanes_len;
 	z->threads = 1;
-	cyclic_len = 3 * max_n + 2 * z->settle;
+	cyclic_len = z->settle <= WB_FILTFILT_MAX_SETTLE && max_n <= SIZE_MAX / 8
+	                     ? 3 * max_n + 2 * z->settle
+	                     : 0;
 	z->cap = lanes_len > cyclic_len ? lanes_len : cyclic_len;
 	z->work = aligned_alloc(sizeof(v4), (z->cap * sizeof(double) + sizeof(v4) - 1) /
 	                                            sizeof(v4) * sizeof(v4));
@@ -384,6 +387,8 @@ int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y, size_t n,
 
 	if (period == 0 || n == 0 || n % period || n > z->max_n || !x || !y)
 		return -EINVAL;
+	if (z->settle > WB_FILTFILT_MAX_SETTLE)
+		return -E2BIG;
 	ext = (z->settle + period - 1) / period * period;
 	len = n + 2 * ext;
 	if (len > z->cap)

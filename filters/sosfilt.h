@@ -36,8 +36,18 @@ void wb_sosfilt_run(wb_sosfilt *s, const double *x, double *y, size_t n);
 typedef struct wb_filtfilt wb_filtfilt;
 
 /*
+ * The longest impulse response (samples until it is below 1e-12, as
+ * wb_cheby2_settle_samples() gives it) the cyclic form extends by: 2^21
+ * samples, 16 MiB a side. A filter that rings longer (an edge a tiny
+ * fraction of the rate, an extreme attenuation: poles a hair inside the
+ * unit circle) would need terabytes and hours; the cyclic form refuses it.
+ */
+#define WB_FILTFILT_MAX_SETTLE ((size_t)1 << 21)
+
+/*
  * A zero-phase filter for signals of up to max_n samples (and, for the
- * cyclic form, any period). Copies the sections of f.
+ * cyclic form, any period, when f settles within WB_FILTFILT_MAX_SETTLE
+ * samples). Copies the sections of f.
  */
 wb_filtfilt *wb_filtfilt_new(const wb_cheby2 *f, size_t max_n);
 wb_filtfilt *wb_filtfilt_free(wb_filtfilt *z);
@@ -78,7 +88,8 @@ int wb_filtfilt_run_multi(wb_filtfilt *z, const double *const *x, double *const 
  * Forward-backward over a cycle-locked signal of n = cycles * period
  * samples, extended circularly by whole cycles, enough for the impulse
  * response to die out (below 1e-12), on both sides, then cropped: there
- * are no edge transients. Returns 0, or -EINVAL when period is 0, n is 0,
- * not a multiple of period or exceeds max_n.
+ * are no edge transients. Returns 0, -E2BIG when the filter settles in
+ * more than WB_FILTFILT_MAX_SETTLE samples, or -EINVAL when period is 0,
+ * n is 0, not a multiple of period or exceeds max_n.
  */
 int wb_filtfilt_run_cyclic(wb_filtfilt *z, const double *x, double *y, size_t n, size_t period);

@@ -63,6 +63,15 @@ int wb_analysis_setup_check(const struct wb_analysis_setup *s, wb_error *ret_err
 		                        "flapping frequency %g Hz: it must be above 0 Hz "
 		                        "and at most a quarter of the sample rate (%g Hz)",
 		                        s->freq_hz, s->rate_hz / 4);
+	/* A cycle's phase-normalised points, and so the memory of a run. */
+	if (s->rate_hz / s->freq_hz > WB_ANALYSIS_MAX_CYCLE_SAMPLES)
+		return wb_error_invalid(ret_err, "freq_hz",
+		                        "flapping frequency %g Hz: a cycle would be %.3g samples at "
+		                        "%g Hz, more than %d; the lowest frequency at this rate is "
+		                        "%.3g Hz",
+		                        s->freq_hz, s->rate_hz / s->freq_hz, s->rate_hz,
+		                        WB_ANALYSIS_MAX_CYCLE_SAMPLES,
+		                        s->rate_hz / WB_ANALYSIS_MAX_CYCLE_SAMPLES);
 	if (!isfinite(s->tare_s) || s->tare_s <= 0 ||
 	    wb_analysis_tare_samples(s->tare_s, s->rate_hz) < 1)
 		return wb_error_invalid(ret_err, "tare_s",
@@ -246,6 +255,11 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 			for (size_t i = 0; i < nt; i++)
 				sum += tg[g][i];
 			r.r.bias_v[g] = sum / (double)nt;
+			if (!isfinite(r.r.bias_v[g]))
+				return wb_error_invalid(ret_err, NULL,
+				                        "repetition %zu: channel sg%d: its tare mean is "
+				                        "not a finite number of volts",
+				                        idx, g);
 		}
 	}
 
@@ -272,6 +286,42 @@ int wb_analysis_add(wb_analysis *a, const struct wb_rep *rep, wb_error *ret_err)
 		double per_w = 1 / (s->shunt_ohm * s->shunt_gain);
 		for (size_t i = 0; i < n; i++)
 			power[i] = rep->v_motor[i] * rep->v_shunt[i] * per_w;
+
+		/* Finite samples can still make an infinite lift or power, or
+		 * one whose square, summed over a run, overflows: bad input,
+		 * named by the channel that made it. */
+		for (size_t i = 0; i < n; i++) {
+			if (fabs(lift[i]) <= WB_ANALYSIS_MAX_VALUE)
+				continue;
+			/* The gauge whose share, bias included, is largest. */
+			int worst = 0;
+			double most = -1;
+			for (int g = 0; g < WB_GAUGES; g++) {
+				double part = fabs(k[g] * (rep->gauge[g][i] - r.r.bias_v[g]));
+				if (!(part <= most)) {
+					most = part;
+					worst = g;
+				}
+			}
+			ret = wb_error_invalid(ret_err, NULL,
+			                       "repetition %zu: channel sg%d (%g V at sample %zu, tare "
+			                       "mean %g V) gives a lift beyond %g N: not a force",
+			                       idx, worst, rep->gauge[worst][i], i + 1,
+			                       r.r.bias_v[worst], WB_ANALYSIS_MAX_VALUE);
+			goto fail;
+		}
+		for (size_t i = 0; i < n; i++) {
+			if (fabs(power[i]) <= WB_ANALYSIS_MAX_VALUE)
+				continue;
+			bool motor = fabs(rep->v_motor[i]) >= fabs(rep->v_shunt[i]);
+			ret = wb_error_invalid(ret_err, NULL,
+			                       "repetition %zu: channel %s reads %g V at sample %zu: "
+			                       "the power it gives is beyond %g W",
+			                       idx, motor ? "v_motor" : "v_shunt",
+			                       motor ? rep->v_motor[i] : rep->v_shunt[i], i + 1,
+			                       WB_ANALYSIS_MAX_VALUE);
+			goto fail;
+		}
 	}
 
 	/* Step 4: crank cycles after tare + settle. */
@@ -377,6 +427,27 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter, str
 		                        : param == WB_CHEBY2_ATTEN ? "atten_db"
 		                                                   : cut_field,
 		                        "filter: %s", why);
+	/* Designed before anything is allocated: a filter whose impulse
+	 * response takes longer to die out than the cyclic extension may be
+	 * would need terabytes (sosfilt.h). */
+	f = wb_cheby2_new(filter->order, filter->atten_db, stop_hz, ens_rate);
+	if (!f)
+		return wb_error_errno(ret_err, errno, NULL);
+	{
+		size_t settle = wb_cheby2_settle_samples(f, 1e-12);
+		if (settle > WB_FILTFILT_MAX_SETTLE) {
+			wb_cheby2_free(f);
+			return wb_error_invalid(ret_err,
+			                        filter->atten_db > 200 ? "atten_db" : cut_field,
+			                        "filter: order %u, %g dB from %g Hz at %g Hz rings for "
+			                        "more than %zu samples (%.3g s) before it dies out: move "
+			                        "the cut-off away from 0 Hz and from half that rate, or "
+			                        "lower the attenuation",
+			                        filter->order, filter->atten_db, stop_hz, ens_rate,
+			                        WB_FILTFILT_MAX_SETTLE,
+			                        (double)WB_FILTFILT_MAX_SETTLE / ens_rate);
+		}
+	}
 
 	/* Step 6: the first Nc cycles of every repetition. */
 	nc = a->reps[0].r.cycles;
@@ -415,8 +486,7 @@ int wb_analysis_run(wb_analysis *a, const struct wb_filter_settings *filter, str
 		a->rep_results[i] = a->reps[i].r;
 
 	/* Step 7: zero-phase over the cycle-locked ensemble, no edges. */
-	f = wb_cheby2_new(filter->order, filter->atten_db, stop_hz, ens_rate);
-	z = f ? wb_filtfilt_new(f, len) : NULL;
+	z = wb_filtfilt_new(f, len);
 	if (!z) {
 		r = -errno;
 		goto out;

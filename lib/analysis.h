@@ -36,6 +36,14 @@ struct wb_analysis_setup {
 	                            * frequency may lie from freq_hz */
 };
 
+/* The most samples a cycle may have (rate / frequency): bounds the memory
+ * of the phase-normalised repetitions. */
+#define WB_ANALYSIS_MAX_CYCLE_SAMPLES (1 << 20)
+
+/* The largest lift (N) or power (W) a sample may give: far beyond any
+ * stand, and small enough that squares summed over a run stay finite. */
+#define WB_ANALYSIS_MAX_VALUE 1e100
+
 /* How far a cycle's length may stray from the median of its repetition's
  * (DESIGN.md step 4), as a fraction. */
 #define WB_ANALYSIS_CYCLE_SPREAD 0.25

@@ -64,14 +64,10 @@ static const struct unit torque_units[] = {
 	{ "ft-lb", LBF_IN_NMM * 12 },
 	{ "ft-lbf", LBF_IN_NMM * 12 },
 	{ "N-m", 1000 },
-	{ "Nm", 1000 },
 	{ "N-mm", 1 },
-	{ "Nmm", 1 },
 	{ "kgf-cm", G0_MS2 * 10 },
 	{ "kg-cm", G0_MS2 * 10 },
-	{ "kgcm", G0_MS2 * 10 },
 	{ "kN-m", 1e6 },
-	{ "kNm", 1e6 },
 	{ NULL, 0 },
 };
 
@@ -520,7 +516,23 @@ static void start_root(struct parser *p, const char *name, const XML_Char **atts
 		     gauges);
 		return;
 	}
+	/* 1.0 or 1.1 (what ATI writes): a version of another form is no ATI
+	 * file, and of another major version one this reader does not know. */
 	const char *version = find_att(atts, "CalFileVersion");
+	if (version) {
+		const char *q = version + 2;
+		bool ok = version[0] == '1' && version[1] == '.' && *q;
+		for (; ok && *q; q++)
+			ok = *q >= '0' && *q <= '9';
+		if (!ok) {
+			char v[32];
+			printable(v, sizeof(v), version, 24);
+			fail(p, line, "FTSensor",
+			     "CalFileVersion \"%s\": expected a version 1.x (ATI writes 1.0 and 1.1)",
+			     v);
+			return;
+		}
+	}
 	keep_string(p, S_VERSION, version ? version : "");
 }
 

@@ -9,6 +9,7 @@
 #include <float.h>
 #include <inttypes.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -452,7 +453,7 @@ wb_csv *wb_csv_read_fd(int fd, const char *name, wb_error *ret_err)
 	wb_csv *csv;
 	int r;
 
-	r = wb_read_fd(fd, name, SIZE_MAX / 2, &buf, &len, ret_err);
+	r = wb_read_fd(fd, name, WB_CSV_MAX_BYTES, &buf, &len, ret_err);
 	if (r < 0) {
 		errno = -r;
 		return NULL;
@@ -479,4 +480,237 @@ wb_csv *wb_csv_read_file(const char *path, wb_error *ret_err)
 	close(fd);
 	errno = e;
 	return csv;
+}
+
+/* ---- the time column ---------------------------------------------- */
+
+int wb_csv_time_rate(const wb_csv *csv, size_t index, const char *name, double *ret_rate_hz,
+                     wb_error *ret_err)
+{
+	const size_t n = csv->nrows;
+	int r = -EBADMSG;
+
+	if (index >= csv->ncols || n < 2)
+		return wb_error_errno(ret_err, EINVAL, name);
+	const double *t = csv->cols[index];
+	const char *col = csv->names[index];
+	const double dt = (t[n - 1] - t[0]) / (double)(n - 1);
+	if (!(dt > 0)) {
+		set_error(ret_err, 3, index + 1, col, "time must increase");
+		goto fail;
+	}
+	for (size_t i = 1; i < n; i++) {
+		double step = t[i] - t[i - 1];
+		if (fabs(step - dt) > 0.01 * dt) {
+			set_error(ret_err, i + 2, index + 1, col,
+			          "time step %g s where the file's rate gives %g s (a missing or "
+			          "repeated row?)",
+			          step, dt);
+			goto fail;
+		}
+	}
+	*ret_rate_hz = 1 / dt;
+	return 0;
+
+fail:
+	wb_error_set_file(ret_err, name);
+	return r;
+}
+
+/* ---- writing ------------------------------------------------------- */
+
+#define WRITE_BLOCK_BYTES (1u << 20)
+#define WRITE_MAX_THREADS 8
+
+struct write_block {
+	char *buf;
+	size_t len;
+	int r;
+};
+
+/*
+ * The blocks go round by round: in each, thread t formats block first + t
+ * into blocks[t] (thread 0 is the caller's), then the caller writes them
+ * in order while the others wait for the next round.
+ */
+struct writer {
+	const wb_csv *csv;
+	size_t rows_per_block, nblocks;
+	struct write_block blocks[WRITE_MAX_THREADS];
+	pthread_mutex_t lock;
+	pthread_cond_t go, finished;
+	size_t first;     /* the round's first block */
+	unsigned round;   /* counts rounds, so a helper knows a new one */
+	unsigned pending; /* helpers still formatting this round */
+	bool done;
+};
+
+struct write_helper {
+	struct writer *w;
+	unsigned index;
+	pthread_t thread;
+};
+
+static void format_block(struct writer *w, unsigned t)
+{
+	struct write_block *b = &w->blocks[t];
+	const wb_csv *csv = w->csv;
+	const size_t ncols = csv->ncols, block = w->first + t;
+
+	b->len = 0;
+	b->r = 0;
+	if (block >= w->nblocks)
+		return;
+	const size_t r0 = block * w->rows_per_block;
+	const size_t r1 = r0 + w->rows_per_block < csv->nrows ? r0 + w->rows_per_block : csv->nrows;
+	char *p = b->buf;
+	for (size_t r = r0; r < r1; r++) {
+		for (size_t c = 0; c < ncols; c++) {
+			/* Room for WB_NUMBER_MAX bytes is always there: the
+			 * buffer holds that much a number. */
+			int n = wb_number_format(csv->cols[c][r], p, WB_NUMBER_MAX);
+			if (n < 0) {
+				b->r = n;
+				return;
+			}
+			p += n;
+			*p++ = ',';
+		}
+		p[-1] = '\n';
+	}
+	b->len = (size_t)(p - b->buf);
+}
+
+static void *write_helper_main(void *arg)
+{
+	struct write_helper *h = arg;
+	struct writer *w = h->w;
+	unsigned seen = 0;
+
+	for (;;) {
+		pthread_mutex_lock(&w->lock);
+		while (w->round == seen && !w->done)
+			pthread_cond_wait(&w->go, &w->lock);
+		if (w->done) {
+			pthread_mutex_unlock(&w->lock);
+			return NULL;
+		}
+		seen = w->round;
+		pthread_mutex_unlock(&w->lock);
+
+		format_block(w, h->index);
+
+		pthread_mutex_lock(&w->lock);
+		if (--w->pending == 0)
+			pthread_cond_signal(&w->finished);
+		pthread_mutex_unlock(&w->lock);
+	}
+}
+
+static int write_all(int fd, const char *p, size_t n)
+{
+	while (n > 0) {
+		ssize_t k = write(fd, p, n);
+		if (k < 0) {
+			if (errno == EINTR)
+				continue;
+			return -errno;
+		}
+		p += k;
+		n -= (size_t)k;
+	}
+	return 0;
+}
+
+static int write_header(const wb_csv *csv, int fd)
+{
+	size_t len = 0;
+	for (size_t c = 0; c < csv->ncols; c++)
+		len += strlen(csv->names[c]) + 1;
+	char *line = malloc(len), *p = line;
+	if (!line)
+		return -ENOMEM;
+	for (size_t c = 0; c < csv->ncols; c++) {
+		size_t n = strlen(csv->names[c]);
+		memcpy(p, csv->names[c], n);
+		p += n;
+		*p++ = c + 1 < csv->ncols ? ',' : '\n';
+	}
+	int r = write_all(fd, line, len);
+	free(line);
+	return r;
+}
+
+int wb_csv_write(const wb_csv *csv, int fd, unsigned threads)
+{
+	struct writer w = { .csv = csv };
+	struct write_helper helpers[WRITE_MAX_THREADS];
+	unsigned nthreads = 0, nhelpers = 0;
+	int r;
+
+	r = write_header(csv, fd);
+	if (r < 0)
+		return r;
+
+	/* A number and its separator take WB_NUMBER_MAX bytes at most. */
+	const size_t row_max = csv->ncols * WB_NUMBER_MAX;
+	w.rows_per_block = WRITE_BLOCK_BYTES / row_max > 0 ? WRITE_BLOCK_BYTES / row_max : 1;
+	w.nblocks = (csv->nrows + w.rows_per_block - 1) / w.rows_per_block;
+	threads = threads < 1 ? 1 : threads > WRITE_MAX_THREADS ? WRITE_MAX_THREADS : threads;
+	if (threads > w.nblocks)
+		threads = w.nblocks > 0 ? (unsigned)w.nblocks : 1;
+
+	const size_t block_bytes = w.rows_per_block * row_max;
+	for (; nthreads < threads; nthreads++) {
+		w.blocks[nthreads].buf = malloc(block_bytes);
+		if (!w.blocks[nthreads].buf)
+			break;
+	}
+	if (nthreads == 0)
+		return -ENOMEM;
+	pthread_mutex_init(&w.lock, NULL);
+	pthread_cond_init(&w.go, NULL);
+	pthread_cond_init(&w.finished, NULL);
+	/* Fewer helpers than asked for, if threads cannot be had. */
+	for (; nhelpers + 1 < nthreads; nhelpers++) {
+		helpers[nhelpers] = (struct write_helper){ .w = &w, .index = nhelpers + 1 };
+		if (pthread_create(&helpers[nhelpers].thread, NULL, write_helper_main,
+		                   &helpers[nhelpers]) != 0)
+			break;
+	}
+
+	r = 0;
+	for (w.first = 0; w.first < w.nblocks && r == 0; w.first += nhelpers + 1) {
+		pthread_mutex_lock(&w.lock);
+		w.pending = nhelpers;
+		w.round++;
+		pthread_cond_broadcast(&w.go);
+		pthread_mutex_unlock(&w.lock);
+
+		format_block(&w, 0);
+
+		pthread_mutex_lock(&w.lock);
+		while (w.pending > 0)
+			pthread_cond_wait(&w.finished, &w.lock);
+		pthread_mutex_unlock(&w.lock);
+
+		for (unsigned t = 0; t <= nhelpers && r == 0; t++) {
+			r = w.blocks[t].r;
+			if (r == 0)
+				r = write_all(fd, w.blocks[t].buf, w.blocks[t].len);
+		}
+	}
+
+	pthread_mutex_lock(&w.lock);
+	w.done = true;
+	pthread_cond_broadcast(&w.go);
+	pthread_mutex_unlock(&w.lock);
+	for (unsigned t = 0; t < nhelpers; t++)
+		pthread_join(helpers[t].thread, NULL);
+	pthread_cond_destroy(&w.finished);
+	pthread_cond_destroy(&w.go);
+	pthread_mutex_destroy(&w.lock);
+	for (unsigned t = 0; t < nthreads; t++)
+		free(w.blocks[t].buf);
+	return r;
 }

@@ -30,6 +30,10 @@
 
 typedef struct wb_csv wb_csv;
 
+/* The largest CSV file read: 512 MiB of text (a repetition of some ten
+ * million samples), refused from its size before it is read (EFBIG). */
+#define WB_CSV_MAX_BYTES ((size_t)512 << 20)
+
 /*
  * Reads and parses the regular file at path (lib/basic/readfile.h: a FIFO
  * or a device is refused). The file is read whole (not mapped: a mapped
@@ -72,3 +76,31 @@ double *wb_csv_column_mut(wb_csv *csv, size_t index);
 
 /* Column called name, or NULL (errno ENOENT). */
 const double *wb_csv_column_by_name(const wb_csv *csv, const char *name);
+
+/*
+ * The sample rate of column index (0-based), times in seconds (the
+ * exchange format's t_s): they must increase in uniform steps, each
+ * within 1 % of the mean step, far above the rounding of a printed time
+ * and far below a missing or repeated row. Needs two rows or more. Returns
+ * 0 and sets *ret_rate_hz; -EBADMSG with *ret_err naming the file name,
+ * the line, the field "column 1 (t_s)" and why ("time must increase"),
+ * -EINVAL for fewer rows or no such column.
+ */
+int wb_csv_time_rate(const wb_csv *csv, size_t index, const char *name, double *ret_rate_hz,
+                     wb_error *ret_err);
+
+/* Rates that differ by less than this, relative, are the same rate: the
+ * printed precision of t_s never makes two. */
+#define WB_CSV_RATE_TOLERANCE 1e-6
+
+/*
+ * Writes csv to the descriptor fd in this format: the header line, then
+ * every row, each number as wb_number_format() writes it (the shortest
+ * text that reads back to the same double), lines ending in "\n". Rows
+ * are formatted in blocks of about 1 MiB, up to threads blocks at once on
+ * as many threads (0 and 1: this one alone; at most 8), and each block
+ * goes out in one write(). fd stays open and belongs to the caller.
+ * Returns 0; -EDOM when a number is not finite (the blocks before its own
+ * have been written), -ENOMEM, or write()'s negative errno.
+ */
+int wb_csv_write(const wb_csv *csv, int fd, unsigned threads);

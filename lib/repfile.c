@@ -42,31 +42,20 @@ static int bad(wb_error *err, const char *name, size_t line, size_t column, cons
 
 /*
  * The file's rate from its t_s column: it must start at 0 and step
- * uniformly. One percent of a step is far above the rounding of a printed
- * time and far below a missing row.
+ * uniformly (wb_csv_time_rate).
  */
-static int file_rate(const double *t, size_t n, const char *name, double *ret_rate, wb_error *err)
+static int file_rate(const wb_csv *csv, const char *name, double *ret_rate, wb_error *err)
 {
-	double dt;
+	const double *t = wb_csv_column(csv, 0);
+	const size_t n = wb_csv_rows(csv);
 
 	if (n < 2)
 		return bad(err, name, 2, 1, "t_s",
 		           "one sample: a repetition needs more to have a rate");
-	dt = (t[n - 1] - t[0]) / (double)(n - 1);
+	double dt = (t[n - 1] - t[0]) / (double)(n - 1);
 	if (fabs(t[0]) > 0.01 * fabs(dt))
 		return bad(err, name, 2, 1, "t_s", "the first sample must be at 0 s, got %g", t[0]);
-	if (!(dt > 0))
-		return bad(err, name, 3, 1, "t_s", "time must increase");
-	for (size_t i = 1; i < n; i++) {
-		double step = t[i] - t[i - 1];
-		if (fabs(step - dt) > 0.01 * dt)
-			return bad(err, name, i + 2, 1, "t_s",
-			           "time step %g s where the file's rate gives %g s (a missing or "
-			           "repeated row?)",
-			           step, dt);
-	}
-	*ret_rate = 1 / dt;
-	return 0;
+	return wb_csv_time_rate(csv, 0, name, ret_rate, err);
 }
 
 void wb_repfile_clear(struct wb_repfile *t)
@@ -92,7 +81,7 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 
 	t->file_rate_hz = frate;
 	t->rate_hz = rate_hz;
-	t->resampled = fabs(frate - rate_hz) > 1e-6 * rate_hz;
+	t->resampled = fabs(frate - rate_hz) > WB_CSV_RATE_TOLERANCE * rate_hz;
 	t->file_n = n;
 	for (int c = 0; c < WB_REPFILE_CHANNELS; c++)
 		t->file_ch[c] = src[c];
@@ -102,6 +91,13 @@ static int take_channels(struct wb_repfile *t, const double *const src[WB_REPFIL
 			t->ch[c] = src[c];
 		return 0;
 	}
+	/* A file cannot ask the resampler for more than an oversampled
+	 * acquisition gives (a tampered rate of 3 Hz would ask for 580 MB). */
+	if (frate > rate_hz * WB_REPFILE_MAX_RATE_RATIO ||
+	    rate_hz > frate * WB_REPFILE_MAX_RATE_RATIO)
+		return bad(ret_err, name, 0, 0, NULL,
+		           "recorded at %g Hz, more than %d times from the %g Hz it is analysed at",
+		           frate, WB_REPFILE_MAX_RATE_RATIO, rate_hz);
 	r = wb_resample_len(frate, rate_hz, n, &t->n);
 	if (r < 0)
 		return bad(ret_err, name, 0, 0, NULL,
@@ -142,7 +138,7 @@ int wb_repfile_from_csv(wb_csv *csv, double rate_hz, unsigned flags, const char 
 			           "expected column \"%s\" here (header t_s,sg0,sg1,sg2,sg3,sg4,sg5,"
 			           "v_motor,v_shunt,trigger)",
 			           wb_repfile_header[c]);
-	r = file_rate(wb_csv_column(csv, 0), n, name, &frate, ret_err);
+	r = file_rate(csv, name, &frate, ret_err);
 	if (r < 0)
 		return r;
 

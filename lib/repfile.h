@@ -31,6 +31,10 @@ struct wb_rig;
 
 #define WB_REPFILE_CHANNELS 9
 
+/* The most a file's rate may differ from the rate it is brought to, as a
+ * factor either way: as much as [daq] oversample allows. */
+#define WB_REPFILE_MAX_RATE_RATIO 64
+
 /* The header's names, t_s first, then the channels in their order. */
 extern const char *const wb_repfile_header[WB_REPFILE_CHANNELS + 1];
 

@@ -894,6 +894,23 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 		struct stat sb;
 		if (stat(s->path, &sb) < 0)
 			return store_fail_errno(s, -errno, s->path);
+	} else if (access(s->path, F_OK) < 0 && errno == ENOENT) {
+		/* A new database: its folder must take it (SQLite would say
+		 * "No such file" of the file it could not make). */
+		char *dir = strdup(s->path), *slash = dir ? strrchr(dir, '/') : NULL;
+		int e = 0;
+		if (!dir)
+			return store_fail_at(s, -ENOMEM, s->path, "out of memory");
+		if (slash)
+			*(slash == dir ? slash + 1 : slash) = '\0';
+		if (access(slash ? dir : ".", W_OK | X_OK) < 0)
+			e = errno;
+		if (e)
+			r = store_fail_at(s, -e, s->path, "cannot make a new database in %s: %s",
+			                  slash ? dir : ".", strerror(e));
+		free(dir);
+		if (e)
+			return r;
 	}
 	if (n == 0)
 		return store_fail_at(s, -ENOPKG, s->path,

@@ -957,7 +957,7 @@ wb_trace *wb_trace_open(const char *path, unsigned flags, wb_error *ret_err)
 	}
 	/* To its end, which may have moved since it was opened: a trace
 	 * being written grows. */
-	r = wb_read_file(path, SIZE_MAX / 2, (char **)&buf, &len, ret_err);
+	r = wb_read_file(path, WB_TRACE_MAX_BYTES, (char **)&buf, &len, ret_err);
 	if (r < 0) {
 		errno = -r;
 		return NULL;

@@ -50,6 +50,9 @@
 /* A data block's payload (frames_per_block * channels * 8) is at most
  * this many bytes. */
 #define WB_TRACE_BLOCK_PAYLOAD_MAX (16u << 20)
+/* The largest trace file wb_trace_open() reads: 1 GiB (an hour of nine
+ * channels at 14 kHz), refused from its size before it is read (EFBIG). */
+#define WB_TRACE_MAX_BYTES ((size_t)1 << 30)
 #define WB_TRACE_FRAMES_PER_BLOCK_DEFAULT 1024u
 /* How long written frames may wait for fdatasync(), by default and at
  * most. */

@@ -620,12 +620,101 @@ static void test_noisy_trigger(void **state)
 	}
 }
 
+/*
+ * What no stand gives is bad input, named, never a number: samples whose
+ * lift or power is beyond any force (1e308 V, or finite values whose
+ * squares would overflow), a filter that rings too long to extend by, a
+ * cycle too long to hold.
+ */
+static void test_impossible(void **state)
+{
+	struct truth t;
+	struct wb_analysis_setup s;
+	struct gen g;
+	wb_error e;
+
+	tu_reseed();
+	make_truth(&t);
+	setup_from(&t, &s);
+	wb_analysis *a = wb_analysis_new(&s, NULL);
+	make_rep(&t, 0.5, 3, 0, &g);
+	struct wb_rep rp = rep_of(&g);
+	/* Where in the 3 s: fractions of the repetition (the tare is its
+	 * first sixth). */
+	const struct {
+		int ch;
+		double at;
+		double v;
+		const char *says;
+	} cases[] = {
+		{ 3, 0.5, 1e308, "channel sg3 (1e+308 V at sample " },
+		{ 3, 0.05, 1e308, "channel sg3 (" }, /* in the tare: its mean is huge */
+		{ 0, 0.7, -1e200, "channel sg0 (-1e+200 V" },
+		{ 6, 0.6, 1e200, "channel v_motor reads 1e+200 V at sample " },
+		{ 7, 0.6, -1e290, "channel v_shunt reads -1e+290 V" },
+	};
+	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+		size_t at = (size_t)(cases[i].at * (double)g.n);
+		double keep = g.ch[cases[i].ch][at];
+		g.ch[cases[i].ch][at] = cases[i].v;
+		if (cases[i].ch == 7)
+			g.ch[6][at] = 5; /* a finite product beyond 1e100 W */
+		memset(&e, 0, sizeof(e));
+		assert_int_equal(wb_analysis_add(a, &rp, &e), -EINVAL);
+		if (!strstr(e.message, cases[i].says))
+			fail_msg("case %zu: \"%s\" does not say \"%s\"", i, e.message,
+			         cases[i].says);
+		assert_int_equal(strncmp(e.message, "repetition 1: ", 14), 0);
+		assert_int_equal(e.kind, WB_ERROR_INPUT);
+		g.ch[cases[i].ch][at] = keep;
+	}
+	assert_int_equal(wb_analysis_reps(a), 0);
+	assert_int_equal(wb_analysis_add(a, &rp, NULL), 0);
+
+	/* Filters that ring for more than the cyclic extension may be. */
+	struct wb_result res;
+	const struct {
+		struct wb_filter_settings fs;
+		const char *field;
+	} rings[] = {
+		{ { 4, 1000, 8, 0 }, "atten_db" },
+		{ { 4, 500, 8, 0 }, "atten_db" },
+		{ { 4, 40, 1e-9, 0 }, "cutoff_mult" },
+		{ { 4, 40, 0, (double)llround(t.rate_hz / t.freq_hz) * t.freq_hz / 2 * (1 - 1e-9) },
+		  "cutoff_hz" },
+	};
+	for (size_t i = 0; i < sizeof(rings) / sizeof(rings[0]); i++) {
+		memset(&e, 0, sizeof(e));
+		assert_int_equal(wb_analysis_run(a, &rings[i].fs, &res, &e), -EINVAL);
+		if (!strstr(e.message, "rings for more than"))
+			fail_msg("ring %zu: %s", i, e.message);
+		assert_string_equal(e.field, rings[i].field);
+	}
+	/* What the extension can hold runs. */
+	struct wb_filter_settings ok = { 4, 200, 8, 0 };
+	assert_int_equal(wb_analysis_run(a, &ok, &res, &e), 0);
+	assert_true(isfinite(res.mean_lift_n) && isfinite(res.peak_lift_n));
+	wb_analysis_free(a);
+	free_rep(&g);
+
+	/* A cycle of more than 2^20 samples. */
+	s.freq_hz = s.rate_hz / 2e6;
+	assert_int_equal(wb_analysis_setup_check(&s, &e), -EINVAL);
+	assert_string_equal(e.field, "freq_hz");
+	assert_non_null(strstr(e.message, "the lowest frequency at this rate"));
+	s.freq_hz = 1e-308;
+	assert_int_equal(wb_analysis_setup_check(&s, &e), -EINVAL);
+	s.freq_hz = s.rate_hz / WB_ANALYSIS_MAX_CYCLE_SAMPLES;
+	assert_int_equal(wb_analysis_setup_check(&s, NULL), 0);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_known_runs),     cmocka_unit_test(test_bad_input),
 		cmocka_unit_test(test_tare_window),    cmocka_unit_test(test_tare_of_recording),
 		cmocka_unit_test(test_freq_tolerance), cmocka_unit_test(test_noisy_trigger),
+		cmocka_unit_test(test_impossible),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -345,10 +345,10 @@ static const struct gen_units gen_units[] = {
 	{ "klbf", "lbf-ft", "in", "rad", 1000 * LBF_N, LBF_N * 25.4 * 12, 25.4, 180 / M_PI },
 	{ "lb", "in-lb", "ft", NULL, LBF_N, LBF_N * 25.4, 304.8, 1 },
 	{ "LBF", "LB-IN", "IN", "DEGREES", LBF_N, LBF_N * 25.4, 25.4, 1 },
-	{ "n", "nmm", "MM", NULL, 1, 1, 1, 1 },
-	{ "N", "Nm", "cm", NULL, 1, 1000, 10, 1 },
-	{ "kN", "kNm", "mm", NULL, 1000, 1e6, 1, 1 },
-	{ "gf", "kgcm", "mm", NULL, G0 / 1000, G0 * 10, 1, 1 },
+	{ "n", "n-MM", "MM", NULL, 1, 1, 1, 1 },
+	{ "N", "N-M", "cm", NULL, 1, 1000, 10, 1 },
+	{ "kN", "kn-m", "mm", NULL, 1000, 1e6, 1, 1 },
+	{ "gf", "KGF-CM", "mm", NULL, G0 / 1000, G0 * 10, 1, 1 },
 };
 #define N_GEN_UNITS (sizeof(gen_units) / sizeof(gen_units[0]))
 
@@ -1106,6 +1106,10 @@ static const struct bad_case bad_cases[] = {
 	  "unknown ForceUnits \"mN\" (known: lbf lb klbf klb N kN kgf kg gf g)" },
 	{ "unknown torque units", "TorqueUnits=\"N-mm\"", "TorqueUnits=\"N-cm\"", EBADMSG, 3,
 	  "Calibration", "unknown TorqueUnits \"N-cm\" *" },
+	{ "torque units without their hyphen", "TorqueUnits=\"N-mm\"", "TorqueUnits=\"Nmm\"",
+	  EBADMSG, 3, "Calibration", "unknown TorqueUnits \"Nmm\" *" },
+	{ "a NaN range", "0.34828 \" max=\"35\"", "0.34828 \" max=\"nan(0x7)\"", EBADMSG, 6,
+	  "Axis Fz", "max is not finite: \"nan(0x7)\"" },
 	{ "unknown length units", "DistUnits=\"mm\"", "DistUnits=\"yd\"", EBADMSG, 3, "Calibration",
 	  "unknown DistUnits \"yd\" (known: in ft m cm mm)" },
 	{ "unknown angle units", "DistUnits=\"mm\"", "DistUnits=\"mm\" AngleUnits=\"grad\"",
@@ -1222,6 +1226,21 @@ static void test_template_is_good(void **state)
 	assert_string_equal(wb_atical_get_info(cal)->file_version, "1.0");
 	wb_atical_free(cal);
 	free(t);
+	/* a version of another form, or another major version: refused */
+	{
+		static const char *const bad[] = { ".", "", "1.", "1.x", "2.0", "1.1.1", "01.1" };
+		for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
+			char want[64];
+			snprintf(want, sizeof(want), "CalFileVersion=\"%s\"", bad[i]);
+			char *v = replace(template, "CalFileVersion=\"1.1\"", want);
+			wb_error ve;
+			wb_atical *c = parse_text(v, 0, &ve);
+			if (c)
+				fail_msg("CalFileVersion \"%s\" was accepted", bad[i]);
+			assert_non_null(strstr(ve.message, "CalFileVersion"));
+			free(v);
+		}
+	}
 	/* and no CalFileVersion at all */
 	t = replace(t2, " CalFileVersion=\"1.1\"", "");
 	cal = parse_text(t, 0, &err);

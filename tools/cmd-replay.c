@@ -23,19 +23,21 @@ static void usage(FILE *f)
 {
 	fputs("usage: wingbench [--db PATH] replay RUN [--order N] [--atten DB]\n"
 	      "                 [--cutoff-mult M | --cutoff-hz HZ] [--save] [--json]\n"
-	      "                 [--trace-out FILE]\n"
+	      "                 [--trace-out FILE] [--allow-truncated]\n"
 	      "\n"
 	      "Analyses stored run RUN again from its trace files, with the rig file's filter\n"
 	      "settings as recorded unless others are given. Every trace's SHA-256 is checked\n"
 	      "first: a changed trace is refused. --save keeps the analysis in the database\n"
 	      "beside the earlier ones (none is ever overwritten). --trace-out writes the\n"
-	      "filtered ensemble-averaged lift, one value a line under the header lift_n.\n",
+	      "filtered ensemble-averaged lift (phase,t_s,lift_n; \"-\": standard output).\n"
+	      "A trace cut short while recording (a crash) is refused unless\n"
+	      "--allow-truncated, which uses it up to its last whole block.\n",
 	      f);
 }
 
 int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 {
-	enum { O_ORDER = 256, O_ATTEN, O_MULT, O_HZ, O_SAVE, O_JSON, O_TRACE };
+	enum { O_ORDER = 256, O_ATTEN, O_MULT, O_HZ, O_SAVE, O_JSON, O_TRACE, O_TRUNC };
 	static const struct option options[] = {
 		{ "order", required_argument, NULL, O_ORDER },
 		{ "atten", required_argument, NULL, O_ATTEN },
@@ -44,6 +46,7 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		{ "save", no_argument, NULL, O_SAVE },
 		{ "json", no_argument, NULL, O_JSON },
 		{ "trace-out", required_argument, NULL, O_TRACE },
+		{ "allow-truncated", no_argument, NULL, O_TRUNC },
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
@@ -52,7 +55,7 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 	struct wb_filter_settings fs;
 	struct wb_result res;
 	const char *trace_out = NULL;
-	bool save = false, json = false;
+	bool save = false, json = false, truncated = false;
 	wb_stored_run *run = NULL;
 	wb_pipeline *p;
 	wb_store *s = NULL;
@@ -78,6 +81,9 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 		case O_TRACE:
 			trace_out = optarg;
 			break;
+		case O_TRUNC:
+			truncated = true;
+			break;
 		case 'h':
 			usage(stdout);
 			return WB_EXIT_OK;
@@ -97,7 +103,7 @@ int wb_cmd_replay(int argc, char **argv, const struct wb_globals *g)
 	s = wb_cmd_open_store(g, save ? 0 : WB_STORE_READONLY, &rc);
 	if (!s)
 		goto out;
-	run = wb_stored_run_load(s, id, WB_REPFILE_ALLOW_TRUNCATED, &e);
+	run = wb_stored_run_load(s, id, truncated ? WB_REPFILE_ALLOW_TRUNCATED : 0, &e);
 	if (!run)
 		goto fail;
 	p = wb_stored_run_pipeline(run);

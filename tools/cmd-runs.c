@@ -228,7 +228,7 @@ static void print_table(const struct rows *rows)
 	for (size_t i = 0; i < rows->n; i++) {
 		const struct row *r = &rows->v[i];
 		const struct wb_store_run *u = &r->run;
-		char id[24], veins[48], reps[24], lift[48] = "-", b[5][32], t[32];
+		char id[24], veins[48], reps[24], lift[48] = "-", b[5][32], t[32], op[256];
 
 		snprintf(id, sizeof(id), "%" PRId64, u->id);
 		snprintf(veins, sizeof(veins), "%g/%g", u->inner_mm, u->outer_mm);
@@ -244,7 +244,8 @@ static void print_table(const struct rows *rows)
 		       num(u->amplitude_deg, 6, b[2], sizeof(b[2])),
 		       num(u->k, 4, b[3], sizeof(b[3])), reps, lift,
 		       num(r->analysis > 0 ? r->lift_per_watt : (double)NAN, 4, b[4], sizeof(b[4])),
-		       t[0] ? t : "-", u->operator_name ? u->operator_name : "-");
+		       t[0] ? t : "-",
+		       u->operator_name ? wb_report_safe(u->operator_name, op, sizeof(op)) : "-");
 	}
 }
 

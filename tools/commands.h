@@ -150,6 +150,11 @@ int wb_report_trace(const char *path, const struct wb_result *r);
 typedef struct json_t json_t;
 int wb_report_json(const json_t *j);
 
+/* s for a table on a terminal: control characters (an escape sequence in
+ * an operator's name, say) written as \xNN or \uNNNN, never passed on;
+ * into buf (cut to size), which it returns. NULL for NULL. */
+const char *wb_report_safe(const char *s, char *buf, size_t size);
+
 /* A number for CSV output, shortest round trip; nothing when not finite. */
 void wb_report_csv_number(double x);
 

@@ -165,7 +165,7 @@ static void script_run(FILE *f, const struct wb_plot_output *o, const struct wb_
 
 int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 {
-	enum { OPT_CYCLES = 256, OPT_PHASE, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ };
+	enum { OPT_CYCLES = 256, OPT_PHASE, OPT_ORDER, OPT_ATTEN, OPT_MULT, OPT_HZ, OPT_TRUNC };
 	static const struct option options[] = {
 		{ "cycles", required_argument, NULL, OPT_CYCLES },
 		{ "phase", no_argument, NULL, OPT_PHASE },
@@ -173,13 +173,14 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 		{ "atten", required_argument, NULL, OPT_ATTEN },
 		{ "cutoff-mult", required_argument, NULL, OPT_MULT },
 		{ "cutoff-hz", required_argument, NULL, OPT_HZ },
+		{ "allow-truncated", no_argument, NULL, OPT_TRUNC },
 		WB_PLOT_OPTIONS,
 	};
 	struct wb_plot_output o = { .width = WB_PLOT_WIDTH, .height = WB_PLOT_HEIGHT };
 	static const char *const names[] = { "--order", "--atten", "--cutoff-mult", "--cutoff-hz" };
 	struct wb_filter_override fo = { 0 };
 	unsigned ncycles = 1;
-	bool phase = false;
+	bool phase = false, truncated = false;
 	int64_t run_id;
 	wb_store *s = NULL;
 	wb_stored_run *sr = NULL;
@@ -202,6 +203,9 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 			break;
 		case OPT_PHASE:
 			phase = true;
+			break;
+		case OPT_TRUNC:
+			truncated = true;
 			break;
 		case OPT_ORDER:
 		case OPT_ATTEN:
@@ -241,7 +245,7 @@ int wb_plot_run(int argc, char **argv, const struct wb_globals *g)
 	s = wb_cmd_open_store(g, WB_STORE_READONLY, &rc);
 	if (!s)
 		return rc;
-	sr = wb_stored_run_load(s, run_id, WB_REPFILE_ALLOW_TRUNCATED, &e);
+	sr = wb_stored_run_load(s, run_id, truncated ? WB_REPFILE_ALLOW_TRUNCATED : 0, &e);
 	if (!sr) {
 		wb_error_prefix(&e, "plot run");
 		rc = wb_fail(&e);

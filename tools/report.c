@@ -126,3 +126,24 @@ void wb_report_pm(double value, double ci95, int decimals, char *buf, size_t siz
 	else
 		snprintf(buf, size, "%.*f", decimals, value);
 }
+
+const char *wb_report_safe(const char *s, char *buf, size_t size)
+{
+	const unsigned char *p = (const unsigned char *)s;
+	size_t len = 0;
+
+	if (!s)
+		return NULL;
+	for (; *p && len + 7 < size; p++) {
+		/* C0 controls and DEL as \xNN; the C1 controls (U+0080..U+009F,
+		 * which some terminals take as escapes) as \uNNNN. */
+		if (*p < 0x20 || *p == 0x7f)
+			len += (size_t)snprintf(buf + len, size - len, "\\x%02x", *p);
+		else if (*p == 0xc2 && p[1] >= 0x80 && p[1] <= 0x9f)
+			len += (size_t)snprintf(buf + len, size - len, "\\u%04x", *++p);
+		else
+			buf[len++] = (char)*p;
+	}
+	buf[len] = '\0';
+	return buf;
+}
