@@ -890,8 +890,13 @@ static int open_connection(wb_store *s, const struct wb_store_migration *m, size
 	int64_t version, fk = 0;
 	int oflags, r, rc;
 
+	struct stat sb;
+	/* A FIFO or a device would block SQLite's open, or be no database. */
+	if (stat(s->path, &sb) == 0 && !S_ISREG(sb.st_mode))
+		return store_fail_at(s, S_ISDIR(sb.st_mode) ? -EISDIR : -EINVAL, s->path,
+		                     S_ISDIR(sb.st_mode) ? "Is a directory"
+		                                         : "not a regular file, no database");
 	if (!(flags & WB_STORE_CREATE) || s->readonly) {
-		struct stat sb;
 		if (stat(s->path, &sb) < 0)
 			return store_fail_errno(s, -errno, s->path);
 	} else if (access(s->path, F_OK) < 0 && errno == ENOENT) {

@@ -84,6 +84,7 @@ cli_tests = [
   'plot',
   'crash',
   'disk',
+  'hostile',
 ]
 foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),
