@@ -1,15 +1,22 @@
-project('wingbench', 'c',
+project('wingbench', 'c', 'cpp',
   version : '0.1.0',
   license : 'GPL-3.0-or-later',
   meson_version : '>= 1.0.0',
   default_options : [
     'c_std=c11',
+    'cpp_std=c++17',
     'warning_level=3',
     'buildtype=debugoptimized',
     'b_ndebug=if-release',
   ])
 
 cc = meson.get_compiler('c')
+# C++ only for lib/basic/dtoa.cc, the C side of libdouble-conversion. It
+# uses nothing of the C++ runtime, so every program is linked with the C
+# compiler (link_language : 'c'): the clang build (CC=clang) would
+# otherwise link with g++, which knows neither clang's sanitizer runtimes
+# nor -fsanitize=fuzzer. Give every new executable() the same.
+cxx = meson.get_compiler('cpp')
 
 add_project_arguments(
   '-D_GNU_SOURCE',
@@ -46,6 +53,12 @@ sqlite_dep = dependency('sqlite3', version : '>= 3.38')
 jansson_dep = dependency('jansson')
 expat_dep = dependency('expat')
 inih_dep = dependency('inih')
+double_conversion_dep = dependency('double-conversion')
+if not cxx.has_header_symbol('double-conversion/double-to-string.h',
+                             'double_conversion::DoubleToStringConverter',
+                             dependencies : double_conversion_dep)
+  error('double-conversion headers not found (Debian: libdouble-conversion-dev)')
+endif
 cmocka_dep = dependency('cmocka')
 
 # liquid-dsp 1.5 ships no pkg-config file.
@@ -94,6 +107,7 @@ subdir('tests')
 summary({
   'soxr' : soxr_dep.version(),
   'liquid-dsp' : liquid_lib.found(),
+  'double-conversion' : double_conversion_dep.found(),
   'sqlite3' : sqlite_dep.version(),
   'jansson' : jansson_dep.version(),
   'expat' : expat_dep.version(),

@@ -33,6 +33,7 @@ unit_tests = [
 
 foreach t : unit_tests
   exe = executable('test-' + t, 'test-' + t + '.c',
+    link_language : 'c',
     include_directories : config_inc,
     dependencies : [lib_dep, cmocka_dep])
   test(t, exe, suite : 'unit', env : test_env, timeout : 120)
@@ -44,6 +45,7 @@ golden_tests = [
 ]
 foreach t : golden_tests
   exe = executable('golden-' + t, 'golden-' + t + '.c',
+    link_language : 'c',
     include_directories : config_inc,
     dependencies : [lib_dep, cmocka_dep, jansson_dep])
   test('golden-' + t, exe, suite : 'golden', env : test_env, timeout : 300)
@@ -69,10 +71,10 @@ endif
 
 # Command-line tests: the installed command as a technician uses it.
 csv2trace = executable('csv2trace', 'csv2trace.c',
-  include_directories : config_inc, dependencies : [lib_dep])
+  link_language : 'c', include_directories : config_inc, dependencies : [lib_dep])
 test_env.set('CSV2TRACE', csv2trace.full_path())
 simrun = executable('simrun', 'simrun.c',
-  include_directories : config_inc, dependencies : [lib_dep])
+  link_language : 'c', include_directories : config_inc, dependencies : [lib_dep])
 test_env.set('SIMRUN', simrun.full_path())
 cli_tests = [
   'filter',
@@ -93,6 +95,7 @@ endforeach
 
 # Cross-checks against SciPy on cases generated across the working range.
 cheby2_dump = executable('cheby2-dump', 'cheby2-dump.c',
+  link_language : 'c',
   include_directories : config_inc,
   dependencies : [filters_dep])
 if scipy_found
@@ -134,7 +137,7 @@ foreach h : public_headers
     configuration : {'HEADER' : meson.project_source_root() / h},
     input : 'header.c.in')
   test('header-' + name, executable('header-' + name, src,
-      include_directories : config_inc, dependencies : [lib_dep],
+      link_language : 'c', include_directories : config_inc, dependencies : [lib_dep],
       c_args : ['-Werror', '-Wno-pedantic']),
     suite : 'unit')
 endforeach

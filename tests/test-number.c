@@ -17,6 +17,7 @@
 #include <inttypes.h>
 #include <locale.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -25,6 +26,10 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#if __has_include(<valgrind/valgrind.h>)
+#include <valgrind/valgrind.h>
+#endif
 
 #include "number.h"
 #include "testutil.h"
@@ -536,6 +541,214 @@ static void test_format_double(void **state)
 	assert_int_equal(wb_number_format(-DBL_MIN, buf, sizeof(buf)), 24);
 }
 
+/* ---- the writer against its first algorithm ------------------------ */
+
+/*
+ * The writer as it was before libdouble-conversion, the reference: the
+ * first of %.15g, %.16g and %.17g (for subnormal numbers from %.1g on)
+ * that reads back. Tests run in the C locale, so printf's point is '.'.
+ */
+static int reference_format(double x, char *buf, size_t size)
+{
+	int prec = (x != 0 && fabs(x) < DBL_MIN) ? 1 : 15;
+	int n;
+
+	for (;; prec++) {
+		double back;
+		n = snprintf(buf, size, "%.*g", prec, x);
+		if (n < 0 || (size_t)n >= size)
+			return -EIO;
+		if (prec >= 17)
+			break;
+		if (wb_number_parse(buf, (size_t)n, &back) == 0 && same_bits(back, x))
+			break;
+	}
+	return n;
+}
+
+/* A generator of one thread's own: splitmix64 from the seed and the
+ * thread's number. */
+struct draw {
+	uint64_t state;
+};
+
+static uint64_t draw_next(struct draw *g)
+{
+	return tu_mix(g->state += TU_GOLDEN);
+}
+
+static double draw_unit(struct draw *g)
+{
+	return (double)(draw_next(g) >> 11) * 0x1p-53;
+}
+
+static double from_bits(uint64_t b)
+{
+	double x;
+	memcpy(&x, &b, sizeof(x));
+	return x;
+}
+
+/* n random digits, the first not 0. */
+static void draw_digits(struct draw *g, char *out, unsigned n)
+{
+	for (unsigned i = 0; i < n; i++)
+		out[i] = (char)('0' + draw_next(g) % 10);
+	out[0] = (char)('1' + draw_next(g) % 9);
+	out[n] = '\0';
+}
+
+static double parsed(const char *s)
+{
+	double v = 0;
+	assert_int_equal(wb_number_parse(s, strlen(s), &v), 0);
+	return v;
+}
+
+/*
+ * Case i of the comparison, one of eight kinds in turn: random bits, the
+ * working range 1e-6..1e6, subnormal numbers, powers of ten and their
+ * neighbours, integers, the cases where printf's rounding differs from
+ * libdouble-conversion's (ties, powers of two), doubles nearest to
+ * decimals halfway between two of 16 or 17 digits, and short decimals as
+ * a DAQ or a clock writes them.
+ */
+static double writer_case(struct draw *g, uint64_t i)
+{
+	const uint64_t r = draw_next(g);
+	const double sign = r >> 63 ? -1.0 : 1.0;
+	char s[64], d[24];
+	double x;
+
+	switch (i % 8) {
+	case 0:
+		x = from_bits(r);
+		return isfinite(x) ? x : from_bits(r & ~(UINT64_C(1) << 62));
+	case 1:
+		return sign * pow(10.0, -6 + 12 * draw_unit(g));
+	case 2:
+		return from_bits(r & ((UINT64_C(1) << 52) - 1)) * sign;
+	case 3:
+		snprintf(s, sizeof(s), "1e%d", (int)(r % 632) - 323);
+		x = parsed(s);
+		for (int k = (int)(r >> 32) % 5 - 2; k != 0; k += k < 0 ? 1 : -1)
+			x = nextafter(x, k < 0 ? 0 : HUGE_VAL);
+		return sign * x;
+	case 4:
+		if (r & 2)
+			return sign * (double)(draw_next(g) >> (11 + r % 53)); /* below 2^53 */
+		return sign * (double)(draw_next(g) >> r % 12);
+	case 5:
+		if (r & 2) {
+			/* An odd 53-bit integer scaled by 2^e: the 17-digit ties
+			 * lie in [2^50, 2^51) (x = n + 0.25, n + 0.75). */
+			uint64_t mant = (UINT64_C(1) << 52) | (draw_next(g) >> 12) | 1;
+			int e = r & 4 ? -2 : (int)(r >> 8) % 80 - 60;
+			return sign * ldexp((double)mant, e);
+		}
+		/* Powers of two (their lower neighbour is nearer) and theirs. */
+		x = ldexp(1.0, (int)(r >> 8) % 2098 - 1074);
+		if (r & 4)
+			x = nextafter(x, r & 8 ? 0 : HUGE_VAL);
+		return sign * x;
+	case 6:
+		/* The double nearest 16 or 17 digits and a 5: halfway between
+		 * two decimals of the writer's longest forms. */
+		draw_digits(g, d, 16 + (unsigned)(r & 2) / 2);
+		snprintf(s, sizeof(s), "%s%c.%s5e%d", sign < 0 ? "-" : "", d[0], d + 1,
+		         r & 4 ? (int)(r >> 8) % 40 - 20 : (int)(r >> 8) % 600 - 300);
+		x = parsed(s);
+		if (r & 8)
+			x = nextafter(x, r & 16 ? 0 : HUGE_VAL);
+		return x;
+	default:
+		if (r & 2)
+			return (double)(r >> 8 & 0xfffff) / (r & 4 ? 2000 : 48000); /* t_s */
+		snprintf(s, sizeof(s), "%s%" PRIu64 "e-%d", sign < 0 ? "-" : "",
+		         (r >> 8) % 10000000, (int)(r >> 40) % 12);
+		return parsed(s);
+	}
+}
+
+struct writer_job {
+	uint64_t first, count, seed;
+	/* results */
+	uint64_t differ, unreadable;
+	double bad_x;
+	char got[WB_NUMBER_MAX], want[WB_NUMBER_MAX];
+};
+
+static void *writer_worker(void *arg)
+{
+	struct writer_job *j = arg;
+	struct draw g = { j->seed };
+	char got[WB_NUMBER_MAX], want[WB_NUMBER_MAX];
+
+	for (uint64_t i = j->first; i < j->first + j->count; i++) {
+		double x = writer_case(&g, i), back;
+		int n = wb_number_format(x, got, sizeof(got));
+		int m = reference_format(x, want, sizeof(want));
+		bool readable = n > 0 && wb_number_parse(got, (size_t)n, &back) == 0 &&
+		                same_bits(back, x);
+		if (n == m && strcmp(got, want) == 0 && readable)
+			continue;
+		if (j->differ + j->unreadable == 0) {
+			j->bad_x = x;
+			snprintf(j->got, sizeof(j->got), "%s", n > 0 ? got : "(error)");
+			snprintf(j->want, sizeof(j->want), "%s", want);
+		}
+		if (readable)
+			j->differ++;
+		else
+			j->unreadable++;
+	}
+	return NULL;
+}
+
+/*
+ * Millions of doubles, written by the writer and by its first algorithm:
+ * the same text for every one, and it reads back. Two threads, each its
+ * own half with a generator of its own; fewer numbers under valgrind.
+ */
+static void test_format_against_reference(void **state)
+{
+	enum { THREADS = 2 };
+	uint64_t total = 4000000;
+	struct writer_job jobs[THREADS];
+	pthread_t t[THREADS];
+
+	(void)state;
+#ifdef RUNNING_ON_VALGRIND
+	if (RUNNING_ON_VALGRIND)
+		total = 40000;
+#endif
+	const char *env = getenv("WB_NUMBER_WRITER_CASES");
+	if (env && *env)
+		total = strtoull(env, NULL, 10);
+	for (int k = 0; k < THREADS; k++) {
+		jobs[k] = (struct writer_job){ .first = total / THREADS * (uint64_t)k,
+			                       .count = total / THREADS,
+			                       .seed = tu_mix(tu_seed_value() + (uint64_t)k) };
+		assert_int_equal(pthread_create(&t[k], NULL, writer_worker, &jobs[k]), 0);
+	}
+	uint64_t differ = 0, unreadable = 0;
+	for (int k = 0; k < THREADS; k++) {
+		assert_int_equal(pthread_join(t[k], NULL), 0);
+		differ += jobs[k].differ;
+		unreadable += jobs[k].unreadable;
+	}
+	for (int k = 0; k < THREADS; k++)
+		if (jobs[k].differ + jobs[k].unreadable > 0)
+			fail_msg("WB_SEED=%" PRIu64 ": %" PRIu64 " of %" PRIu64
+			         " written differently, %" PRIu64
+			         " not read back; first %a: \"%s\", "
+			         "reference \"%s\"",
+			         tu_seed_value(), differ, total, unreadable, jobs[k].bad_x,
+			         jobs[k].got, jobs[k].want);
+	printf("# %" PRIu64 " doubles written as the reference writes them\n",
+	       total / THREADS * THREADS);
+}
+
 /* A locale with a decimal comma changes neither reading nor writing. */
 static void test_locale(void **state)
 {
@@ -572,6 +785,7 @@ int main(void)
 		cmocka_unit_test(test_number_grammar),
 		cmocka_unit_test(test_number_rejects),
 		cmocka_unit_test(test_format_double),
+		cmocka_unit_test(test_format_against_reference),
 		cmocka_unit_test(test_locale),
 	};
 	tu_seed();

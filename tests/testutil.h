@@ -14,13 +14,23 @@
 
 static uint64_t tu_state, tu_seed_used;
 
-static inline uint64_t tu_next(void)
+/* splitmix64's step: its state advances by TU_GOLDEN a number. */
+#define TU_GOLDEN UINT64_C(0x9e3779b97f4a7c15)
+
+/*
+ * splitmix64's output for the state z. Stateless, so threads can each run
+ * a generator of their own: tu_mix(s += TU_GOLDEN) is tu_next() on s.
+ */
+static inline uint64_t tu_mix(uint64_t z)
 {
-	/* splitmix64 */
-	uint64_t z = (tu_state += 0x9e3779b97f4a7c15u);
 	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
 	z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
 	return z ^ (z >> 31);
+}
+
+static inline uint64_t tu_next(void)
+{
+	return tu_mix(tu_state += TU_GOLDEN);
 }
 
 /*

@@ -16,6 +16,7 @@ wingbench_exe = executable('wingbench',
   'plot-compare.c',
   'plot-run.c',
   'report.c',
+  link_language : 'c',
   include_directories : config_inc,
   dependencies : [lib_dep],
   install : true)

@@ -20,7 +20,7 @@ packages=(
 	build-essential meson ninja-build pkgconf
 	libcomedi-dev libsoxr-dev libliquid-dev libsqlite3-dev sqlite3
 	libsystemd-dev systemd libjansson-dev libexpat1-dev libinih-dev
-	libcmocka-dev
+	libcmocka-dev libdouble-conversion-dev
 	python3 python3-numpy python3-scipy
 	valgrind clang libclang-rt-14-dev clang-format
 	gnuplot-nox groff-base

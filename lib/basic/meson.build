@@ -5,6 +5,7 @@ basic_src = files(
   'atomicfile.c',
   'crashpoint.c',
   'crc32.c',
+  'dtoa.cc',
   'error.c',
   'number.c',
   'readfile.c',
@@ -13,10 +14,11 @@ basic_src = files(
 
 libwbbasic = static_library('wbbasic', basic_src,
   include_directories : config_inc,
-  dependencies : [threads_dep, m_dep],
+  dependencies : [threads_dep, m_dep, double_conversion_dep],
+  cpp_args : ['-fno-exceptions', '-fno-rtti'],
   gnu_symbol_visibility : 'hidden')
 
 basic_dep = declare_dependency(
   link_with : libwbbasic,
   include_directories : include_directories('.'),
-  dependencies : [threads_dep, m_dep])
+  dependencies : [threads_dep, m_dep, double_conversion_dep])

@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "number.h"
+#include "dtoa.h"
 #include "number-scan.h"
 
 #include <errno.h>
@@ -205,23 +206,163 @@ int wb_number_parse(const char *s, size_t len, double *ret_value)
 }
 
 /*
- * printf's %g writes the locale's decimal point; the format wants '.'.
- * Whatever is not a digit, a sign or the 'e' is that point: one run of
- * bytes, replaced by '.'.
+ * The writer gives what its first version gave, the first of printf's
+ * %.15g, %.16g and %.17g (for subnormal numbers %.1g, %.2g, ...) that
+ * reads back, with digits from libdouble-conversion instead of up to three
+ * snprintf() calls and parses. Where the shortest digits have at most 15
+ * digits, %.15g gives them; with 16 or 17, %.16g or %.17g gives the
+ * nearest such digits, as libdouble-conversion does, but for two cases:
+ *
+ *  - A tie, where |x| lies exactly halfway between two decimals of 16 or
+ *    17 digits (x = n + 0.25 between 2^50 and 2^51, 2^-24): printf rounds
+ *    it to the even digit. libdouble-conversion's header promises the
+ *    digit away from zero; version 3.2 gives the even one for the
+ *    shortest digits (its exact bignum code), the one away from zero for
+ *    a given number of digits. Both are made even here.
+ *  - A power of two, whose lower neighbour is nearer than its upper one:
+ *    the shortest 16 digits may lie above it while the nearest 16 digits,
+ *    %.16g's, lie below and do not read back; then %.17g is written.
  */
-static int c_locale_point(char *s, int n)
+
+/*
+ * Whether |x| lies exactly halfway between the n-digit decimal d[0..n) x
+ * 10^(point - n) (n is 16 or 17) and the one a unit nearer zero, that is,
+ * is h x 10^q with h = 10 d - 5 (odd, below 10^18) and q = point - n - 1.
+ * h's odd part is above 2^53, so q >= 0 is impossible; for q < 0, |x| =
+ * (h / 5^-q) / 2^-q is dyadic only when 5^-q divides h (so -q <= 25), and
+ * then h / 5^-q is odd: |x|'s lowest bit is 2^q and its odd part times
+ * 5^-q is h.
+ */
+static bool halfway_below(double x, const char *d, int n, int point)
 {
-	int i = 0;
-	while (i < n && (wb_number_is_digit(s[i]) || s[i] == '-' || s[i] == '+' || s[i] == 'e'))
-		i++;
-	if (i == n || (s[i] == '.'))
+	static const uint64_t pow5[26] = {
+		1u,
+		5u,
+		25u,
+		125u,
+		625u,
+		3125u,
+		15625u,
+		78125u,
+		390625u,
+		1953125u,
+		9765625u,
+		48828125u,
+		244140625u,
+		1220703125u,
+		6103515625u,
+		30517578125u,
+		152587890625u,
+		762939453125u,
+		3814697265625u,
+		19073486328125u,
+		95367431640625u,
+		476837158203125u,
+		2384185791015625u,
+		11920928955078125u,
+		59604644775390625u,
+		298023223876953125u,
+	};
+	const int q = point - n - 1;
+	uint64_t b;
+
+	if (q >= 0 || q < -25)
+		return false;
+	memcpy(&b, &x, sizeof(b));
+	const unsigned biased = (unsigned)(b >> 52) & 0x7ff;
+	uint64_t mant = b & ((UINT64_C(1) << 52) - 1);
+	int e2 = -1074;
+	if (biased > 0) {
+		mant |= UINT64_C(1) << 52;
+		e2 = (int)biased - 1075;
+	}
+	const int zeros = __builtin_ctzll(mant); /* x is not zero */
+	if (e2 + zeros != q)
+		return false;
+
+	uint64_t h = 0, odd_times_pow5;
+	for (int i = 0; i < n; i++)
+		h = h * 10 + (unsigned)(d[i] - '0');
+	h = h * 10 - 5;
+	return !__builtin_mul_overflow(mant >> zeros, pow5[-q], &odd_times_pow5) &&
+	       odd_times_pow5 == h;
+}
+
+/*
+ * d[0..n) are |x| rounded to ndigits digits, to the nearest, ties away
+ * from zero (trailing zeros left out); makes them printf's rounding, ties
+ * to even: where |x| is exactly halfway between them and the decimal a
+ * unit nearer zero, and their last digit is odd, that nearer one. Returns
+ * the number of digits, trailing zeros left out again.
+ */
+static int ties_to_even(double x, char *d, int n, int ndigits, int point)
+{
+	if (n != ndigits || (d[n - 1] - '0') % 2 == 0 || !halfway_below(x, d, n, point))
 		return n;
-	int j = i;
-	while (j < n && !(wb_number_is_digit(s[j]) || s[j] == '-' || s[j] == '+' || s[j] == 'e'))
-		j++;
-	s[i] = '.';
-	memmove(s + i + 1, s + j, (size_t)(n - j) + 1);
-	return n - (j - i - 1);
+	d[n - 1]--; /* odd, so no borrow */
+	while (n > 1 && d[n - 1] == '0')
+		n--;
+	d[n] = '\0';
+	return n;
+}
+
+static bool is_power_of_two_above_min(double x)
+{
+	uint64_t b;
+	memcpy(&b, &x, sizeof(b));
+	uint64_t biased = (b >> 52) & 0x7ff;
+	return (b & ((UINT64_C(1) << 52) - 1)) == 0 && biased > 1;
+}
+
+/*
+ * Writes the digits d[0..n) (no trailing zeros) of the value 0.d x
+ * 10^point, negative when neg, as printf's %.{prec}g: exponent form when
+ * the exponent of the first digit is below -4 or at least prec ("1e-05",
+ * "1.5e+300"), else positional ("0.0001", "123.5", "1000"). out has room
+ * for WB_NUMBER_MAX bytes. Returns the length.
+ */
+static int lay_out(bool neg, const char *d, int n, int point, int prec, char *out)
+{
+	const int x10 = point - 1;
+	char *o = out;
+
+	if (neg)
+		*o++ = '-';
+	if (x10 < -4 || x10 >= prec) {
+		*o++ = d[0];
+		if (n > 1) {
+			*o++ = '.';
+			memcpy(o, d + 1, (size_t)n - 1);
+			o += n - 1;
+		}
+		int e = x10 < 0 ? -x10 : x10;
+		*o++ = 'e';
+		*o++ = x10 < 0 ? '-' : '+';
+		if (e >= 100)
+			*o++ = (char)('0' + e / 100);
+		*o++ = (char)('0' + e / 10 % 10);
+		*o++ = (char)('0' + e % 10);
+	} else if (x10 < 0) {
+		*o++ = '0';
+		*o++ = '.';
+		for (int i = 0; i < -point; i++)
+			*o++ = '0';
+		memcpy(o, d, (size_t)n);
+		o += n;
+	} else if (n <= point) {
+		memcpy(o, d, (size_t)n);
+		o += n;
+		for (int i = n; i < point; i++)
+			*o++ = '0';
+	} else {
+		memcpy(o, d, (size_t)point);
+		o += point;
+		*o++ = '.';
+		memcpy(o, d + point, (size_t)(n - point));
+		o += n - point;
+	}
+	*o = '\0';
+	return (int)(o - out);
 }
 
 static bool same_double(double a, double b)
@@ -231,29 +372,46 @@ static bool same_double(double a, double b)
 
 int wb_number_format(double x, char *buf, size_t size)
 {
-	char tmp[WB_NUMBER_MAX + 16];
-	int n = 0;
+	char tmp[WB_NUMBER_MAX], d[WB_DTOA_MAX];
+	/* Straight into buf where it has room for the longest. */
+	char *out = size >= WB_NUMBER_MAX ? buf : tmp;
+	int n, point, prec;
 
 	if (!isfinite(x))
 		return -EDOM;
-	/*
-	 * Any decimal of 15 significant digits or fewer survives the trip
-	 * through a double (DBL_DIG), so where the shortest form that reads
-	 * back has at most 15 digits, %.15g is it. Subnormal numbers carry
-	 * fewer bits, and fewer digits may do.
-	 */
-	int prec = (x != 0 && fabs(x) < DBL_MIN) ? 1 : 15;
-	for (;; prec++) {
-		double back;
-		n = snprintf(tmp, sizeof(tmp), "%.*g", prec, x);
-		if (n < 0 || (size_t)n >= sizeof(tmp))
-			return -EIO;
-		n = c_locale_point(tmp, n);
-		if (prec >= 17)
-			break;
-		if (wb_number_parse(tmp, (size_t)n, &back) == 0 && same_double(back, x))
-			break;
+	const bool neg = signbit(x);
+	if (x == 0) {
+		n = lay_out(neg, "0", 1, 1, 15, out);
+	} else {
+		n = wb_dtoa_shortest(x, d, &point);
+		if (fabs(x) < DBL_MIN) {
+			/* %.{n}g: exponent form, whatever n is. */
+			prec = n;
+		} else if (n <= 15) {
+			prec = 15;
+		} else if (n == 16 && !is_power_of_two_above_min(x)) {
+			prec = 16;
+		} else if (n == 17) {
+			n = ties_to_even(x, d, n, 17, point);
+			prec = 17;
+		} else {
+			/* A power of two: %.16g if it reads back, else %.17g. */
+			double back;
+			n = wb_dtoa_precision(x, 16, d, &point);
+			n = ties_to_even(x, d, n, 16, point);
+			prec = 16;
+			int len = lay_out(neg, d, n, point, prec, tmp);
+			if (wb_number_parse(tmp, (size_t)len, &back) != 0 ||
+			    !same_double(back, x)) {
+				n = wb_dtoa_precision(x, 17, d, &point);
+				n = ties_to_even(x, d, n, 17, point);
+				prec = 17;
+			}
+		}
+		n = lay_out(neg, d, n, point, prec, out);
 	}
+	if (out == buf)
+		return n;
 	if ((size_t)n >= size)
 		return -ENOBUFS;
 	memcpy(buf, tmp, (size_t)n + 1);

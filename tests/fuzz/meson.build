@@ -11,6 +11,7 @@ fuzz_targets = ['csv', 'atical', 'rig', 'trace']
 foreach f : fuzz_targets
   name = 'fuzz-' + f
   driver = executable(name, name + '.c', 'replay.c',
+    link_language : 'c',
     include_directories : config_inc,
     dependencies : [lib_dep])
   test(name, driver,
@@ -20,6 +21,7 @@ foreach f : fuzz_targets
   if get_option('fuzz')
     executable(name + '-libfuzzer', name + '.c',
       link_args : ['-fsanitize=fuzzer'],
+      link_language : 'c',
       include_directories : config_inc,
       dependencies : [lib_dep])
   endif
