@@ -95,15 +95,16 @@ while read -r file order atten stopband rate; do
 
 	# Several columns at once, t_s among them and not first, CRLF line
 	# ends, from stdin as "-": each column as it would be alone, t_s
-	# untouched. t_s holds i/3 ms written shortest (the first of %.15g,
-	# %.16g, %.17g that reads back), so it must come back byte for byte.
+	# untouched. t_s holds 1/3 s + i / rate written shortest (the first of
+	# %.15g, %.16g, %.17g that reads back), so it must come back byte for
+	# byte; it steps at the rate, so --rate agrees with it.
 	awk -F, -v rate="$rate" '
 		function shortest(v,   s, p) {
 			for (p = 15; p < 17; p++) { s = sprintf("%." p "g", v); if (s + 0 == v) return s }
 			return sprintf("%.17g", v)
 		}
 		NR == 1 { printf "a,t_s,b\r\n"; next }
-		{ printf "%s,%s,%.17g\r\n", $1, shortest((NR - 2) / (3 * rate)), -2 * $1 }
+		{ printf "%s,%s,%.17g\r\n", $1, shortest(1 / 3 + (NR - 2) / rate), -2 * $1 }
 	' "$ref" > multi.csv
 	# shellcheck disable=SC2086
 	if wb filter $opts - < multi.csv > multi-out.csv 2> err.txt; then
@@ -125,11 +126,43 @@ wb filter --order 2 --atten 20 --stopband 999 --rate 2000 zp.csv > again.csv 2> 
 	fail "reading its own output: $(cat err.txt)"
 pass
 
-# t_s alone passes through; a trace with the real header works.
-printf 't_s\n0\n0.0005\n0.001\n1e-05\n0.30000000000000004\n' > t.csv
-wb filter --order 4 --atten 40 --stopband 100 --rate 2000 t.csv > t-out.csv 2> err.txt ||
+# t_s alone passes through, byte for byte, and gives the rate: i x 10 us
+# ("1e-05", "3.0000000000000004e-05", "0.0001"), so 100 kHz.
+awk 'BEGIN {
+	print "t_s"
+	for (i = 0; i < 40; i++) {
+		v = i * 1e-05
+		for (p = 15; p < 17; p++) { s = sprintf("%." p "g", v); if (s + 0 == v) break }
+		if (p == 17) s = sprintf("%.17g", v)
+		print s
+	}
+}' > t.csv
+wb filter --order 4 --atten 40 --stopband 100 t.csv > t-out.csv 2> err.txt ||
 	fail "t_s only: $(cat err.txt)"
-cmp -s t.csv t-out.csv || fail "t_s only: output differs: $(cat t-out.csv)"
+cmp -s t.csv t-out.csv || fail "t_s only: output differs: $(diff t.csv t-out.csv | head -n 3)"
+pass
+
+# The rate comes from t_s: the same output as with --rate, which may
+# differ from it by rounding (1e-6 relative) but not more.
+awk 'BEGIN { print "t_s,a"; for (i = 0; i < 200; i++) printf "%s,%s\n", i / 2000, (i * 7919 % 101) / 100 }' > timed.csv
+wb filter --order 4 --atten 40 --stopband 100 --rate 2000 timed.csv > with-rate.csv 2> err.txt ||
+	fail "timed.csv with --rate: $(cat err.txt)"
+wb filter --order 4 --atten 40 --stopband 100 timed.csv > from-t.csv 2> err.txt ||
+	fail "timed.csv, rate from t_s: $(cat err.txt)"
+cmp -s with-rate.csv from-t.csv || fail "rate from t_s: output differs from --rate 2000"
+wb filter --order 4 --atten 40 --stopband 100 --rate 2000.001 timed.csv > near.csv 2> err.txt ||
+	fail "--rate 2000.001 against t_s at 2000 Hz: $(cat err.txt)"
+pass
+
+# Zero-phase needs more samples than its padding (SciPy's sosfiltfilt
+# raises ValueError at padlen or fewer): order 4 pads by 15, order 3 by 12.
+awk 'BEGIN { print "t_s,a"; for (i = 0; i < 16; i++) printf "%s,%s\n", i / 2000, i % 3 }' > pad16.csv
+head -n 16 pad16.csv > pad15.csv
+wb filter --order 4 --atten 40 --stopband 100 pad16.csv > pad-out.csv 2> err.txt ||
+	fail "16 rows, padding 15: $(cat err.txt)"
+[ "$(wc -l < pad-out.csv)" -eq 17 ] || fail "16 rows, padding 15: $(wc -l < pad-out.csv) lines out"
+wb filter --order 4 --atten 40 --stopband 100 --causal pad15.csv > pad-out.csv 2> err.txt ||
+	fail "--causal, 15 rows: $(cat err.txt)"
 pass
 
 rep=$WB_GOLDEN/run-wing8235-20hz/rep01.csv
@@ -172,7 +205,8 @@ expect() {
 
 F="filter --order 4 --atten 40 --stopband 100 --rate 2000"
 H='t_s,a,b'
-printf '%s\n0,1,2\n0.0005,1,2\n' "$H" > good.csv
+# Longer than the padding of order 4 (15), t_s at 2000 Hz.
+awk -v h="$H" 'BEGIN { print h; for (i = 0; i < 40; i++) printf "%s,1,2\n", i / 2000 }' > good.csv
 printf '%s\n0,1,2\n0.0005,abc,2\n' "$H" > non-numeric.csv
 printf '%s\n0,1,2\n0.0005,1\n' "$H" > missing.csv
 printf '%s\n0,1,2\n0.0005,1,2,3\n' "$H" > ragged.csv
@@ -185,6 +219,12 @@ printf 't_s,a,a\n0,1,2\n' > duplicate.csv
 printf 't_s,,b\n0,1,2\n' > empty-name.csv
 printf '%s\n' "$H" > header-only.csv
 : > empty.csv
+printf 'a,b\n1,2\n3,4\n' > no-t_s.csv
+printf '%s\n0,1,2\n0.0005,1,2\n' "$H" > two-rows.csv
+head -n 16 pad16.csv > fifteen-rows.csv
+printf '%s\n0,1,2\n' "$H" > one-row.csv
+awk -v h="$H" 'BEGIN { print h; for (i = 0; i < 40; i++) printf "%s,1,2\n", (i == 20 ? 21 : i) / 2000 }' > skipped.csv
+awk -v h="$H" 'BEGIN { print h; for (i = 0; i < 40; i++) printf "%s,1,2\n", -i / 2000 }' > backwards.csv
 
 # shellcheck disable=SC2086
 {
@@ -225,7 +265,20 @@ expect 2 '--stopband: number out of range, got "1e999"' filter --order 4 --atten
 expect 2 '--rate: sample rate' filter --order 4 --atten 40 --stopband 100 --rate 0 good.csv
 expect 2 '--rate: expected a finite number, got "nan"' filter --order 4 --atten 40 --stopband 100 --rate nan good.csv
 expect 2 '--rate: missing value' filter --order 4 --atten 40 --stopband 100 good.csv --rate
-expect 2 '--rate is required' filter --order 4 --atten 40 --stopband 100 good.csv
+expect 2 'no-t_s.csv has no t_s column to take the rate from: --rate is needed' filter --order 4 --atten 40 --stopband 100 no-t_s.csv
+expect 2 'good.csv: --rate 1000 Hz disagrees with t_s, which steps at 2000 Hz' filter --order 4 --atten 40 --stopband 100 --rate 1000 good.csv
+expect 2 'good.csv: --rate 2000.1 Hz disagrees with t_s, which steps at 2000 Hz' filter --order 4 --atten 40 --stopband 100 --rate 2000.1 good.csv
+expect 2 'one-row.csv: one row: t_s gives no rate, --rate is needed' filter --order 4 --atten 40 --stopband 100 --causal one-row.csv
+expect 2 'skipped.csv:22: column 1 (t_s): time step 0.001 s' filter --order 4 --atten 40 --stopband 100 skipped.csv
+expect 2 'skipped.csv:22: column 1 (t_s): time step 0.001 s' $F skipped.csv
+expect 2 'backwards.csv:3: column 1 (t_s): time must increase' filter --order 4 --atten 40 --stopband 100 backwards.csv
+expect 2 '--stopband: stop-band edge must lie between 0 Hz and half the sample rate (2000 Hz, from t_s)' filter --order 4 --atten 40 --stopband 1000 good.csv
+expect 2 'two-rows.csv: 2 rows: the signal must be longer than the padding of 15 samples' $F two-rows.csv
+expect 2 'fifteen-rows.csv: 15 rows: the signal must be longer than the padding of 15 samples' filter --order 4 --atten 40 --stopband 100 fifteen-rows.csv
+expect 2 'one-row.csv: 1 row: the signal must be longer than the padding of 12 samples of a zero-phase filter of order 3, as SciPy' filter --order 3 --atten 40 --stopband 100 --rate 2000 one-row.csv
+cp two-rows.csv stdin.csv
+expect 2 'stdin: 2 rows: the signal must be longer than the padding of 15 samples' $F
+: > stdin.csv
 expect 2 '--order is required' filter --atten 40 --stopband 100 --rate 2000 good.csv
 expect 2 '--frob: unknown option' $F --frob good.csv
 expect 2 '2 input files given' $F good.csv good.csv

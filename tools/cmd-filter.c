@@ -2,13 +2,16 @@
 /*
  * wingbench filter: every column of a CSV but t_s through a Chebyshev
  * type II low-pass, zero-phase (as SciPy's sosfiltfilt, odd extension)
- * unless --causal (as sosfilt from a zero state).
+ * unless --causal (as sosfilt from a zero state). The sample rate is
+ * --rate or t_s's; where both are there they must agree.
  *
  * The whole input is read and checked before anything is written: bad
  * input leaves stdout empty.
  */
 #include <errno.h>
+#include <float.h>
 #include <getopt.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -23,7 +26,7 @@
 
 static void usage(FILE *f)
 {
-	fputs("Usage: wingbench filter --order N --atten DB --stopband HZ --rate HZ\n"
+	fputs("Usage: wingbench filter --order N --atten DB --stopband HZ [--rate HZ]\n"
 	      "                        [--causal] [FILE|-]\n"
 	      "\n"
 	      "Runs every column of a CSV with a header line (all but t_s, which\n"
@@ -35,50 +38,87 @@ static void usage(FILE *f)
 	      "  --atten DB       stop-band attenuation, dB above 0\n"
 	      "  --stopband HZ    stop-band edge: where the attenuation first\n"
 	      "                   reaches DB; 0 < HZ < rate / 2\n"
-	      "  --rate HZ        the sample rate of the rows\n"
+	      "  --rate HZ        the sample rate of the rows; by default the one\n"
+	      "                   t_s steps at, and refused when it is not that one\n"
+	      "                   (needed when there is no t_s column)\n"
 	      "  --causal         filter forwards only, from rest (the live view);\n"
-	      "                   default: zero-phase, forwards and backwards\n"
+	      "                   default: zero-phase, forwards and backwards, which\n"
+	      "                   needs more rows than its padding (as SciPy's\n"
+	      "                   sosfiltfilt)\n"
 	      "  -h, --help       this text\n",
 	      f);
 }
 
-static void format_number(double x, char *buf)
+/* The processors there are, as many threads as the filter and the writer
+ * can use. */
+static unsigned threads_to_use(void)
 {
-	/* The input held only finite numbers and the filter is stable, so
-	 * -EDOM cannot happen; write something the reader refuses if it
-	 * does, rather than nothing. */
-	if (wb_number_format(x, buf, WB_NUMBER_MAX) < 0)
-		strcpy(buf, "nan");
+	long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+	return cpus < 1                         ? 1
+	       : cpus > WB_FILTFILT_MAX_THREADS ? WB_FILTFILT_MAX_THREADS
+	                                        : (unsigned)cpus;
 }
 
-static int write_csv(const wb_csv *t)
+/*
+ * The sample rate: --rate (rate_hz, when have_rate) or the t_s column's
+ * steps, which --rate must agree with. WB_EXIT_OK with *rate_hz set, or
+ * the exit status after the message.
+ */
+static int sample_rate(const wb_csv *t, const char *shown, bool have_rate, double *rate_hz,
+                       bool *ret_from_t_s)
 {
-	const size_t ncols = wb_csv_columns(t), nrows = wb_csv_rows(t);
-	const double **cols = malloc(ncols * sizeof(*cols));
-	char num[WB_NUMBER_MAX];
+	const long t_col = wb_csv_find(t, "t_s");
+	double t_rate_hz;
+	wb_error err;
 
-	if (!cols) {
-		wb_errorf("filter: %s", strerror(ENOMEM));
-		return WB_EXIT_FAILURE;
+	*ret_from_t_s = false;
+	if (t_col < 0) {
+		if (have_rate)
+			return WB_EXIT_OK;
+		wb_errorf("filter: %s has no t_s column to take the rate from: --rate is needed "
+		          "(see wingbench filter --help)",
+		          shown);
+		return WB_EXIT_BAD_INPUT;
 	}
-	for (size_t c = 0; c < ncols; c++) {
-		cols[c] = wb_csv_column(t, c);
-		fputs(wb_csv_column_name(t, c), stdout);
-		fputc(c + 1 < ncols ? ',' : '\n', stdout);
+	if (wb_csv_rows(t) < 2) {
+		if (have_rate)
+			return WB_EXIT_OK;
+		wb_errorf("filter: %s: one row: t_s gives no rate, --rate is needed", shown);
+		return WB_EXIT_BAD_INPUT;
 	}
-	for (size_t r = 0; r < nrows; r++) {
-		for (size_t c = 0; c < ncols; c++) {
-			format_number(cols[c][r], num);
-			fputs(num, stdout);
-			fputc(c + 1 < ncols ? ',' : '\n', stdout);
-		}
-	}
-	free(cols);
-	if (fflush(stdout) != 0 || ferror(stdout)) {
-		wb_errorf("stdout: %s", strerror(errno));
-		return WB_EXIT_FAILURE;
+	if (wb_csv_time_rate(t, (size_t)t_col, shown, &t_rate_hz, &err) < 0)
+		return wb_fail(&err);
+	if (!have_rate) {
+		*rate_hz = t_rate_hz;
+		*ret_from_t_s = true;
+	} else if (fabs(t_rate_hz - *rate_hz) > WB_CSV_RATE_TOLERANCE * *rate_hz) {
+		wb_errorf("filter: %s: --rate %.10g Hz disagrees with t_s, which steps at %.10g Hz",
+		          shown, *rate_hz, t_rate_hz);
+		return WB_EXIT_BAD_INPUT;
 	}
 	return WB_EXIT_OK;
+}
+
+/*
+ * The design's parameters, the option at fault named; rate_from_t_s says
+ * where the rate came from when the edge is judged against it.
+ * WB_EXIT_OK, or WB_EXIT_BAD_INPUT after the message.
+ */
+static int check_design(unsigned order, double atten_db, double stopband_hz, double rate_hz,
+                        bool rate_from_t_s)
+{
+	/* The options in the order of enum wb_cheby2_param. */
+	static const char *const option_of[] = { "", "--order", "--atten", "--stopband", "--rate" };
+	enum wb_cheby2_param bad;
+	const char *why;
+
+	if (wb_cheby2_check(order, atten_db, stopband_hz, rate_hz, &bad, &why) == 0)
+		return WB_EXIT_OK;
+	if (rate_from_t_s)
+		wb_errorf("%s: %s (%.10g Hz, from t_s)", option_of[bad], why, rate_hz);
+	else
+		wb_errorf("%s: %s", option_of[bad], why);
+	return WB_EXIT_BAD_INPUT;
 }
 
 int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
@@ -140,9 +180,9 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 
-	static const char *const names[] = { "--order", "--atten", "--stopband", "--rate" };
-	const bool have[] = { have_order, have_atten, have_stopband, have_rate };
-	for (size_t i = 0; i < 4; i++) {
+	static const char *const names[] = { "--order", "--atten", "--stopband" };
+	const bool have[] = { have_order, have_atten, have_stopband };
+	for (size_t i = 0; i < 3; i++) {
 		if (!have[i]) {
 			wb_errorf("filter: %s is required (see wingbench filter --help)", names[i]);
 			return WB_EXIT_BAD_INPUT;
@@ -153,15 +193,11 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 		          argc - optind);
 		return WB_EXIT_BAD_INPUT;
 	}
-	enum wb_cheby2_param bad;
-	const char *why;
-	if (wb_cheby2_check(order, atten_db, stopband_hz, rate_hz, &bad, &why) < 0) {
-		/* The options in the order of enum wb_cheby2_param. */
-		static const char *const option_of[] = { "", "--order", "--atten", "--stopband",
-			                                 "--rate" };
-		wb_errorf("%s: %s", option_of[bad], why);
-		return WB_EXIT_BAD_INPUT;
-	}
+	/* The options before the file; without --rate, the edge is judged
+	 * against t_s's rate once the file is read. */
+	ret = check_design(order, atten_db, stopband_hz, have_rate ? rate_hz : DBL_MAX, false);
+	if (ret != WB_EXIT_OK)
+		return ret;
 
 	/* Read and check everything first. */
 	const char *path = optind < argc ? argv[optind] : "-";
@@ -172,8 +208,16 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 	if (!t)
 		return wb_fail(&err);
 
+	bool rate_from_t_s;
+	ret = sample_rate(t, shown, have_rate, &rate_hz, &rate_from_t_s);
+	if (ret == WB_EXIT_OK)
+		ret = check_design(order, atten_db, stopband_hz, rate_hz, rate_from_t_s);
+	if (ret != WB_EXIT_OK)
+		goto out;
+
 	const size_t ncols = wb_csv_columns(t), nrows = wb_csv_rows(t);
 	const long t_col = wb_csv_find(t, "t_s");
+	const unsigned threads = threads_to_use();
 	size_t nx = 0;
 	x = malloc(ncols * sizeof(*x));
 	if (!x)
@@ -193,24 +237,40 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 			wb_sosfilt_reset(sos);
 			wb_sosfilt_run(sos, x[i], x[i], nrows);
 		}
-	} else if (nx > 0) {
+	} else {
 		ff = wb_filtfilt_new(design, nrows);
 		if (!ff)
 			goto fail_errno;
+		/* SciPy's sosfiltfilt refuses these; the odd extension would
+		 * reach past the signal. */
+		const size_t pad = wb_filtfilt_padlen(ff);
+		if (nrows <= pad) {
+			wb_errorf("filter: %s: %zu %s: the signal must be longer than the padding of "
+			          "%zu samples of a zero-phase filter of order %u, as SciPy's "
+			          "sosfiltfilt requires (--causal has none)",
+			          shown, nrows, nrows == 1 ? "row" : "rows", pad, order);
+			ret = WB_EXIT_BAD_INPUT;
+			goto out;
+		}
 		/* Four columns a thread, on the processors there are. */
-		long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-		wb_filtfilt_set_threads(ff, cpus < 1 ? 1
-		                            : cpus > WB_FILTFILT_MAX_THREADS
-		                                    ? WB_FILTFILT_MAX_THREADS
-		                                    : (unsigned)cpus);
-		int r = wb_filtfilt_run_multi(ff, (const double *const *)x, x, nx, nrows);
+		wb_filtfilt_set_threads(ff, threads);
+		int r = nx > 0 ? wb_filtfilt_run_multi(ff, (const double *const *)x, x, nx, nrows)
+		               : 0;
 		if (r < 0) {
 			errno = -r;
 			goto fail_errno;
 		}
 	}
 
-	ret = write_csv(t);
+	/* Nothing was written to stdout before; the table goes out through
+	 * the descriptor, in blocks formatted on every processor. */
+	int r = fflush(stdout) == 0 ? wb_csv_write(t, STDOUT_FILENO, threads) : -errno;
+	if (r < 0) {
+		wb_errorf("stdout: %s", strerror(-r));
+		ret = WB_EXIT_FAILURE;
+	} else {
+		ret = WB_EXIT_OK;
+	}
 	goto out;
 
 fail_errno:
