@@ -484,6 +484,149 @@ static void test_read_pipe(void **state)
 	wb_csv_free(t);
 }
 
+/* ---- writing and the time column ---------------------------------- */
+
+/* The whole of what fd holds, NUL-terminated; *ret_len its length. */
+static char *read_back(int fd, size_t *ret_len)
+{
+	struct stat st;
+	assert_int_equal(fstat(fd, &st), 0);
+	char *buf = malloc((size_t)st.st_size + 1);
+	assert_non_null(buf);
+	assert_int_equal(pread(fd, buf, (size_t)st.st_size, 0), (ssize_t)st.st_size);
+	buf[st.st_size] = '\0';
+	*ret_len = (size_t)st.st_size;
+	return buf;
+}
+
+/*
+ * A table of many blocks (about 11,000 rows of three columns a block)
+ * written on one to eight threads: the text is what wb_number_format()
+ * gives number by number, the same whatever the threads, and it reads
+ * back bit for bit.
+ */
+static void test_write(void **state)
+{
+	const size_t rows = 70001;
+	wb_error err;
+
+	(void)state;
+	/* The table, from numbers of every kind. */
+	size_t cap = rows * 3 * 32 + 64, len = 0;
+	char *text = malloc(cap);
+	assert_non_null(text);
+	len += (size_t)snprintf(text + len, cap - len, "t_s,volts,any\n");
+	for (size_t i = 0; i < rows; i++)
+		len += (size_t)snprintf(text + len, cap - len, "%.17g,%.9g,%.17g\n", i / 2000.0,
+		                        rnd_magnitude(4, 2), tu_bits_double() / 1e300);
+	wb_csv *t = wb_csv_parse(text, len, "table", &err);
+	assert_non_null(t);
+
+	/* What it must write. */
+	char *want = malloc(cap), num[WB_NUMBER_MAX];
+	size_t want_len = (size_t)snprintf(want, cap, "t_s,volts,any\n");
+	for (size_t i = 0; i < rows; i++)
+		for (size_t c = 0; c < 3; c++) {
+			int n = wb_number_format(wb_csv_column(t, c)[i], num, sizeof(num));
+			assert_true(n > 0);
+			memcpy(want + want_len, num, (size_t)n);
+			want_len += (size_t)n;
+			want[want_len++] = c < 2 ? ',' : '\n';
+		}
+	want[want_len] = '\0';
+
+	static const unsigned threads[] = { 0, 1, 2, 3, 8, 100 };
+	for (size_t k = 0; k < sizeof(threads) / sizeof(threads[0]); k++) {
+		char path[] = "/tmp/test-csv-write-XXXXXX";
+		int fd = mkstemp(path);
+		assert_true(fd >= 0);
+		unlink(path);
+		assert_int_equal(wb_csv_write(t, fd, threads[k]), 0);
+		size_t got_len;
+		char *got = read_back(fd, &got_len);
+		close(fd);
+		if (got_len != want_len || memcmp(got, want, want_len) != 0)
+			fail_msg("%u threads: the text differs", threads[k]);
+		wb_csv *back = wb_csv_parse(got, got_len, "back", &err);
+		assert_non_null(back);
+		for (size_t c = 0; c < 3; c++)
+			for (size_t i = 0; i < rows; i++)
+				if (!same_bits(wb_csv_column(back, c)[i], wb_csv_column(t, c)[i]))
+					fail_msg("column %zu row %zu reads back differently", c, i);
+		wb_csv_free(back);
+		free(got);
+	}
+
+	/* A number that is not finite: -EDOM, and what was written is the
+	 * rows before its block, whole. */
+	wb_csv_column_mut(t, 1)[rows - 100] = (double)NAN;
+	char path[] = "/tmp/test-csv-write-XXXXXX";
+	int fd = mkstemp(path);
+	assert_true(fd >= 0);
+	unlink(path);
+	assert_int_equal(wb_csv_write(t, fd, 2), -EDOM);
+	size_t got_len;
+	char *got = read_back(fd, &got_len);
+	close(fd);
+	assert_true(got_len > 0 && got_len < want_len && got[got_len - 1] == '\n');
+	assert_memory_equal(got, want, got_len);
+	free(got);
+
+	/* A descriptor that cannot be written to. */
+	fd = open("/dev/null", O_RDONLY);
+	assert_true(fd >= 0);
+	wb_csv_column_mut(t, 1)[rows - 100] = 1;
+	assert_int_equal(wb_csv_write(t, fd, 2), -EBADF);
+	close(fd);
+
+	wb_csv_free(t);
+	free(want);
+	free(text);
+}
+
+static void test_time_rate(void **state)
+{
+	char field[WB_ERROR_FIELD_MAX];
+	wb_error err;
+	double rate;
+
+	(void)state;
+	/* Uniform steps from anywhere, printed as shortest or %.9g. */
+	wb_csv *t = wb_csv_parse("a,t_s\n1,5.25\n2,5.2505\n3,5.251\n4,5.2515\n", 39, "x", &err);
+	assert_non_null(t);
+	assert_int_equal(wb_csv_time_rate(t, 1, "x", &rate, &err), 0);
+	assert_true(fabs(rate - 2000) < 1e-6 * 2000);
+	wb_csv_free(t);
+
+	/* A time out of step: the line of the step. */
+	const char *skipped = "a,t_s\n1,0\n2,0.0005\n3,0.0012\n4,0.0015\n5,0.002\n";
+	t = wb_csv_parse(skipped, strlen(skipped), "x", &err);
+	assert_non_null(t);
+	assert_int_equal(wb_csv_time_rate(t, 1, "skipped.csv", &rate, &err), -EBADMSG);
+	assert_int_equal(err.line, 4);
+	assert_string_equal(err.field, column_field(2, "t_s", field));
+	assert_string_equal(err.file, "skipped.csv");
+	assert_non_null(strstr(err.message, "time step 0.0007 s"));
+	/* Not a column; fewer than two rows. */
+	assert_int_equal(wb_csv_time_rate(t, 2, "x", &rate, &err), -EINVAL);
+	wb_csv_free(t);
+
+	const char *backwards = "t_s\n0.5\n0.25\n0\n";
+	t = wb_csv_parse(backwards, strlen(backwards), "x", &err);
+	assert_non_null(t);
+	assert_int_equal(wb_csv_time_rate(t, 0, "x", &rate, &err), -EBADMSG);
+	assert_int_equal(err.line, 3);
+	assert_string_equal(err.message, "time must increase");
+	wb_csv_free(t);
+
+	t = wb_csv_parse("t_s\n0\n", 6, "x", &err);
+	assert_non_null(t);
+	rate = 42;
+	assert_int_equal(wb_csv_time_rate(t, 0, "x", &rate, &err), -EINVAL);
+	assert_true(rate == 42);
+	wb_csv_free(t);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -496,6 +639,8 @@ int main(void)
 		cmocka_unit_test(test_error_format),
 		cmocka_unit_test(test_read_file),
 		cmocka_unit_test(test_read_pipe),
+		cmocka_unit_test(test_write),
+		cmocka_unit_test(test_time_rate),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);
