@@ -181,8 +181,8 @@ int wb_repfile_from_trace(wb_trace *tr, double rate_hz, unsigned flags, const ch
 		src[c] = wb_trace_channel(tr, (size_t)i);
 	}
 	if (frames < 2)
-		return bad(ret_err, name, 0, 0, NULL, "%zu frames: a repetition needs more",
-		           frames);
+		return bad(ret_err, name, 0, 0, NULL, "%zu frame%s: a repetition needs more",
+		           frames, frames == 1 ? "" : "s");
 	memset(&t, 0, sizeof(t));
 	r = take_channels(&t, src, frames, frate, flags & WB_REPFILE_OWN_RATE ? frate : rate_hz,
 	                  name, ret_err);

@@ -198,6 +198,29 @@ static void test_trace_files(void **state)
 	assert_int_equal(b.n, n / 2);
 	wb_repfile_clear(&a);
 	wb_repfile_clear(&b);
+
+	/* Closed traces of 0 and 1 frames: refused, the frames counted in the
+	 * message (once read after the trace was freed: ASan's finding). */
+	for (size_t k = 0; k < 2; k++) {
+		char name[32], want[64];
+		snprintf(name, sizeof(name), "short%zu.wbt", k);
+		w = wb_trace_create(path_of(name), &info, NULL);
+		assert_non_null(w);
+		assert_int_equal(wb_trace_append(w, frames, k), 0);
+		assert_int_equal(wb_trace_close(w, NULL), 0);
+		wb_trace_writer_free(w);
+		memset(&err, 0, sizeof(err));
+		assert_int_equal(wb_repfile_load(path_of(name), 2000, 0, &b, &err), -EBADMSG);
+		snprintf(want, sizeof(want), "%zu frame%s: a repetition needs more", k,
+		         k == 1 ? "" : "s");
+		assert_string_equal(err.message, want);
+	}
+	/* A file at more than 64 times the rate asked, or less than 1/64. */
+	assert_int_equal(wb_repfile_load(path_of("tr.wbt"), 2000.0 / 65, 0, &b, &err), -EBADMSG);
+	assert_non_null(strstr(err.message, "more than 64 times"));
+	assert_int_equal(wb_repfile_load(path_of("tr.wbt"), 2000.0 * 65, 0, &b, &err), -EBADMSG);
+	assert_int_equal(wb_repfile_load(path_of("tr.wbt"), 2000.0 * 64, 0, &b, &err), 0);
+	wb_repfile_clear(&b);
 	free(frames);
 	free_ch(ch);
 }

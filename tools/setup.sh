@@ -109,7 +109,7 @@ test)
 		-Db_sanitize=address,undefined -Db_lundef=false -Dlocalstatedir=/var
 	ASAN_OPTIONS=abort_on_error=1:detect_leaks=1 \
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-		meson test -C build-clang --suite unit --suite fuzz --print-errorlogs \
+		meson test -C build-clang --suite unit --suite fuzz --suite fuzz-run --print-errorlogs \
 			--num-processes 2 || rc=1
 	summarise "${logs[@]}" || rc=1
 	exit $rc

@@ -6,23 +6,29 @@
 # hand or by tools/fuzz.sh:
 #   build-fuzz/tests/fuzz/fuzz-csv-libfuzzer -max_total_time=60 \
 #       tests/fuzz/corpus-csv
-fuzz_targets = ['csv', 'atical', 'rig', 'trace']
+fuzz_targets = ['csv', 'atical', 'rig', 'trace', 'repfile', 'import']
+fuzz_inc = include_directories('..')
 
 foreach f : fuzz_targets
   name = 'fuzz-' + f
   driver = executable(name, name + '.c', 'replay.c',
     link_language : 'c',
-    include_directories : config_inc,
+    include_directories : [config_inc, fuzz_inc],
     dependencies : [lib_dep])
   test(name, driver,
     args : [meson.current_source_dir() / 'corpus-' + f],
     suite : 'fuzz', timeout : 120)
 
   if get_option('fuzz')
-    executable(name + '-libfuzzer', name + '.c',
+    libfuzzer = executable(name + '-libfuzzer', name + '.c',
       link_args : ['-fsanitize=fuzzer'],
       link_language : 'c',
-      include_directories : config_inc,
+      include_directories : [config_inc, fuzz_inc],
       dependencies : [lib_dep])
+    # About 30 s of fuzzing a target, under the build's sanitizers (the
+    # clang build of .ci/run has ASan and UBSan).
+    test(name + '-30s', find_program('run-libfuzzer.sh'),
+      args : [libfuzzer, meson.current_source_dir() / 'corpus-' + f, '30'],
+      suite : 'fuzz-run', timeout : 90)
   endif
 endforeach
