@@ -34,6 +34,12 @@
 #include "number.h"
 #include "testutil.h"
 
+#ifdef __has_feature
+#define WB_HAS_FEATURE(f) __has_feature(f)
+#else
+#define WB_HAS_FEATURE(f) 0
+#endif
+
 /* A double of random sign and magnitude 10^[-lo, hi]. */
 static double rnd_magnitude(int lo, int hi)
 {
@@ -708,7 +714,8 @@ static void *writer_worker(void *arg)
 /*
  * Millions of doubles, written by the writer and by its first algorithm:
  * the same text for every one, and it reads back. Two threads, each its
- * own half with a generator of its own; fewer numbers under valgrind.
+ * own half with a generator of its own; fewer numbers under valgrind and
+ * AddressSanitizer.
  */
 static void test_format_against_reference(void **state)
 {
@@ -721,6 +728,9 @@ static void test_format_against_reference(void **state)
 #ifdef RUNNING_ON_VALGRIND
 	if (RUNNING_ON_VALGRIND)
 		total = 40000;
+#endif
+#if defined(__SANITIZE_ADDRESS__) || WB_HAS_FEATURE(address_sanitizer)
+	total = 1000000; /* several times slower, and at -O0 in build-asan */
 #endif
 	const char *env = getenv("WB_NUMBER_WRITER_CASES");
 	if (env && *env)
