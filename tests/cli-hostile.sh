@@ -143,4 +143,30 @@ if [ -w /dev/full ]; then
 	[ "$st" -eq 1 ] || fail "analyse >/dev/full: exit $st, expected 1: $(cat err)"
 fi
 
+# --- stored traces and the database -----------------------------------------------------
+# (A stored trace cut short, recorded so, is refused by replay unless
+# --allow-truncated: tests/test-pipeline.c; the schema lets no one change
+# a stored repetition here to make one.)
+# An escape sequence in --operator never reaches the terminal through runs.
+wb --db "$DB" import --rig rig.ini --wing Wing8235 --veins 0.5,0.8 --freq 20 --amplitude 45 \
+	--k 1.282 --operator $'\e[31mred\e[0m\x9b' rep01.csv >/dev/null 2>err || fail "import: $(cat err)"
+wb --db "$DB" runs >runs.txt 2>err || fail "runs: $(cat err)"
+checks=$((checks + 1))
+! grep -q $'\e' runs.txt && grep -q '\\x1b\[31mred' runs.txt || fail "runs: the escape reached the table: $(tail -1 runs.txt | od -c | head -3)"
+# A new database where one may not write: said so (as nobody, when root).
+mkdir -m 555 nowrite
+if [ "$(id -u)" -eq 0 ]; then
+	chmod 755 "$tmp"
+	setpriv --reuid=nobody --regid=nogroup --clear-groups "$WINGBENCH" --db nowrite/new.db \
+		import --rig rig.ini --wing Wing8235 --veins 0.5,0.8 --freq 20 --amplitude 45 --k 1.282 \
+		rep01.csv >out 2>err
+else
+	wb --db nowrite/new.db import --rig rig.ini --wing Wing8235 --veins 0.5,0.8 --freq 20 \
+		--amplitude 45 --k 1.282 rep01.csv >out 2>err
+fi
+checks=$((checks + 1))
+grep -q 'cannot make a new database in .*nowrite: Permission denied' err || fail "new database in a read-only folder: $(cat err)"
+# A relative database path above the working folder.
+mkdir -p sub && (cd sub && "$WINGBENCH" --db ../lab.db runs >/dev/null 2>"$tmp/err") || fail "--db ../lab.db: $(cat err)"
+
 finish

@@ -267,6 +267,74 @@ static void test_changed_trace(void **state)
 	wb_rig_free(rig);
 }
 
+/*
+ * A stored trace cut short while recording (a crash), recorded so: replay
+ * refuses it, saying so, unless asked to use its whole blocks.
+ */
+static void test_truncated_trace(void **state)
+{
+	const char *paths[3];
+	wb_rig *rig = golden_rig();
+	wb_store *s = new_store("truncated.db");
+	struct wb_store_run run;
+	struct wb_store_rep *reps;
+	size_t nreps;
+	int64_t run_id, id2;
+	wb_error e;
+
+	(void)state;
+	golden_reps(paths);
+	assert_int_equal(wb_run_import(s, rig, paths, 3, &params, &run_id, &e), 0);
+	assert_int_equal(wb_store_run_get(s, run_id, &run, &e), 0);
+	assert_int_equal(wb_store_reps_get(s, run_id, &reps, &nreps, &e), 0);
+	/* A second run of the same wing and rig, its one repetition the
+	 * first run's trace less its end: as a crash leaves it. */
+	struct wb_store_run run2 = run;
+	run2.reps_planned = 1;
+	run2.state = WB_STORE_RUN_ABORTED;
+	run2.state_reason = "the daemon was killed";
+	assert_int_equal(wb_store_run_add(s, &run2, &id2, &e), 0);
+	char *rel, *abs, src[700];
+	assert_int_equal(wb_store_rep_trace_path(s, id2, 1, &rel, &abs, &e), 0);
+	snprintf(src, sizeof(src), "%s/%s", wb_store_trace_dir(s), reps[0].trace_path);
+	FILE *in = fopen(src, "rb"), *out = fopen(abs, "wb");
+	assert_non_null(in);
+	assert_non_null(out);
+	fseek(in, 0, SEEK_END);
+	long size = ftell(in);
+	rewind(in);
+	char *buf = malloc((size_t)size);
+	assert_int_equal(fread(buf, 1, (size_t)size, in), (size_t)size);
+	assert_int_equal(fwrite(buf, 1, (size_t)size - 30000, out), (size_t)size - 30000);
+	fclose(in);
+	fclose(out);
+	free(buf);
+	struct wb_store_rep r2 = reps[0];
+	uint8_t sha[WB_SHA256_DIGEST_SIZE];
+	assert_int_equal(wb_sha256_file(abs, sha), 0);
+	wb_sha256_to_hex(sha, r2.sha256_hex);
+	r2.rep = 1;
+	r2.trace_path = rel;
+	r2.source_name = NULL;
+	assert_int_equal(wb_store_rep_add(s, id2, &r2, &e), 0);
+
+	memset(&e, 0, sizeof(e));
+	assert_null(wb_stored_run_load(s, id2, 0, &e));
+	assert_int_equal(e.kind, WB_ERROR_INPUT);
+	assert_string_equal(e.file, abs);
+	assert_non_null(strstr(e.message, "cut short while recording"));
+	assert_non_null(strstr(e.message, "--allow-truncated"));
+	wb_stored_run *sr = wb_stored_run_load(s, id2, WB_REPFILE_ALLOW_TRUNCATED, &e);
+	assert_non_null(sr);
+	wb_stored_run_free(sr);
+	free(rel);
+	free(abs);
+	wb_store_reps_free(reps, nreps);
+	wb_store_run_clear(&run);
+	wb_store_close(s);
+	wb_rig_free(rig);
+}
+
 static int count_entries(const char *path)
 {
 	DIR *d = opendir(path);
@@ -470,6 +538,7 @@ int main(void)
 		cmocka_unit_test(test_import_failure),
 		cmocka_unit_test(test_rig_errors),
 		cmocka_unit_test(test_saturation),
+		cmocka_unit_test(test_truncated_trace),
 		cmocka_unit_test(test_duplicate),
 	};
 	return cmocka_run_group_tests(tests, setup, teardown);
