@@ -276,6 +276,7 @@ expect 2 '--stopband: stop-band edge must lie between 0 Hz and half the sample r
 expect 2 'two-rows.csv: 2 rows: the signal must be longer than the padding of 15 samples' $F two-rows.csv
 expect 2 'fifteen-rows.csv: 15 rows: the signal must be longer than the padding of 15 samples' filter --order 4 --atten 40 --stopband 100 fifteen-rows.csv
 expect 2 'one-row.csv: 1 row: the signal must be longer than the padding of 12 samples of a zero-phase filter of order 3, as SciPy' filter --order 3 --atten 40 --stopband 100 --rate 2000 one-row.csv
+expect 2 'timed.csv:2: column 2 (a): order 16, 1000 dB from 1e-09 Hz at 2000 Hz gives a number that is not finite' filter --order 16 --atten 1000 --stopband 1e-9 timed.csv
 cp two-rows.csv stdin.csv
 expect 2 'stdin: 2 rows: the signal must be longer than the padding of 15 samples' $F
 : > stdin.csv

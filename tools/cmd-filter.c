@@ -262,6 +262,24 @@ int wb_cmd_filter(int argc, char **argv, const struct wb_globals *g)
 		}
 	}
 
+	/* A design at the edge of double precision (an edge a billionth of
+	 * the rate, 1000 dB) can blow up: refuse it rather than write what
+	 * does not read back. */
+	for (size_t i = 0; i < ncols; i++) {
+		const double *y = wb_csv_column(t, i);
+		for (size_t k = 0; (long)i != t_col && k < nrows; k++) {
+			if (isfinite(y[k]))
+				continue;
+			wb_errorf("filter: %s:%zu: column %zu (%s): order %u, %g dB from %g Hz at %g Hz "
+			          "gives a number that is not finite (a design beyond double "
+			          "precision)",
+			          shown, k + 2, i + 1, wb_csv_column_name(t, i), order, atten_db,
+			          stopband_hz, rate_hz);
+			ret = WB_EXIT_BAD_INPUT;
+			goto out;
+		}
+	}
+
 	/* Nothing was written to stdout before; the table goes out through
 	 * the descriptor, in blocks formatted on every processor. */
 	int r = fflush(stdout) == 0 ? wb_csv_write(t, STDOUT_FILENO, threads) : -errno;
