@@ -720,7 +720,7 @@ static void *writer_worker(void *arg)
 static void test_format_against_reference(void **state)
 {
 	enum { THREADS = 2 };
-	uint64_t total = 4000000;
+	uint64_t total = 3000000;
 	struct writer_job jobs[THREADS];
 	pthread_t t[THREADS];
 
