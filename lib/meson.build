@@ -30,7 +30,7 @@ lib_src = files(
 # The migrations, embedded: nothing reads the source tree at run time. Each
 # file becomes an array of lines (-Wpedantic warns on string literals over
 # 4095 bytes); fs.read() makes meson reconfigure when a .sql file changes.
-store_migrations = ['001-initial.sql']
+store_migrations = ['001-initial.sql', '002-run-source.sql']
 fs = import('fs')
 store_migration_entries = []
 foreach f : store_migrations

@@ -120,6 +120,7 @@ json_t *wb_run_json(const struct wb_store_run *run)
 
 	r |= json_object_set_new(o, "id", json_integer((json_int_t)run->id));
 	r |= json_object_set_new(o, "state", json_string(wb_store_run_state_name(run->state)));
+	r |= json_object_set_new(o, "source", json_string(wb_store_source_name(run->source)));
 	r |= wb_json_add_wing(o, run);
 	r |= json_object_set_new(o, "freq_hz", wb_json_real(run->freq_hz));
 	r |= json_object_set_new(o, "reps_recorded", json_integer((json_int_t)run->reps_recorded));

@@ -12,7 +12,7 @@
  *   {
  *    "format": "wingbench run 1",
  *    "run": { the run as `runs --format json` gives it },
- *    "source": "import" (or the rig's [daq] source: "comedi", "sim"),
+ *    "source": "import", "comedi", "sim" or "replay" (the run's),
  *    "imported_from": [ the file each repetition was imported from, or null ],
  *    "rig": "rig.ini",
  *    "calibration": "FT90017.cal",

@@ -349,6 +349,6 @@ int store_run_exists(wb_store *s, int64_t run_id);
 
 /* The values of the run filter's parameters: first as ?1, then ?2..?7 as
  * FILTER_WHERE in store-sql.c has them (store-runs.c). */
-#define STORE_FILTER_VALUES 7
+#define STORE_FILTER_VALUES 8
 void store_filter_values(const struct wb_store_run_filter *f, struct store_value first,
                          struct store_value ret[STORE_FILTER_VALUES]);

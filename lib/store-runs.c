@@ -23,6 +23,16 @@ static const char *const state_names[WB_STORE_RUN_STATE_MAX] = {
 DEFINE_NAME_LOOKUP(wb_store_run_state, state_names, WB_STORE_RUN_STATE_MAX, wb_store_run_state_name,
                    wb_store_run_state_from_name)
 
+static const char *const source_names[WB_STORE_SOURCE_MAX] = {
+	[WB_STORE_SOURCE_IMPORT] = "import",
+	[WB_STORE_SOURCE_COMEDI] = "comedi",
+	[WB_STORE_SOURCE_SIM] = "sim",
+	[WB_STORE_SOURCE_REPLAY] = "replay",
+};
+
+DEFINE_NAME_LOOKUP(wb_store_source, source_names, WB_STORE_SOURCE_MAX, wb_store_source_name,
+                   wb_store_source_from_name)
+
 static bool needs_reason(enum wb_store_run_state state)
 {
 	return state == WB_STORE_RUN_ABORTED || state == WB_STORE_RUN_FAILED;
@@ -32,6 +42,8 @@ static int run_check(wb_store *s, const struct wb_store_run *run)
 {
 	if (!run)
 		return store_fail(s, -EINVAL, "run: none given");
+	if ((unsigned)run->source >= WB_STORE_SOURCE_MAX)
+		return store_fail(s, -EINVAL, "run: unknown source %d", (int)run->source);
 	if (run->wing_id <= 0 || run->mechanism_id < 0 || run->calibration_id <= 0 ||
 	    run->rig_id <= 0)
 		return store_fail(s, -EINVAL,
@@ -113,6 +125,7 @@ static int run_add(wb_store *s, const struct wb_store_run *run, int64_t *ret_run
 		sv_int(run->queued_at_ns ? run->queued_at_ns : store_now_ns()),
 		sv_id(run->started_at_ns),
 		sv_id(run->ended_at_ns),
+		sv_text(source_names[run->source]),
 	};
 
 	r = store_op_begin(s);
@@ -191,7 +204,7 @@ int wb_store_run_set_state(wb_store *s, int64_t run_id, enum wb_store_run_state 
 static int run_from_row(wb_store *s, sqlite3_stmt *st, struct wb_store_run *ret)
 {
 	struct wb_store_run run = { 0 };
-	const char *state = NULL;
+	const char *state = NULL, *source = NULL;
 
 	store_read(s, st, 0,
 	           COLUMNS(sc_i64(&run.id), sc_i64(&run.wing_id), sc_i64(&run.mechanism_id),
@@ -202,10 +215,13 @@ static int run_from_row(wb_store *s, sqlite3_stmt *st, struct wb_store_run *ret)
 	                   sc_i64(&run.queued_at_ns), sc_i64(&run.started_at_ns),
 	                   sc_i64(&run.ended_at_ns), sc_uint(&run.reps_recorded),
 	                   sc_text(&run.layout), sc_real(&run.inner_mm), sc_real(&run.outer_mm),
-	                   sc_real(&run.mass_g)));
+	                   sc_real(&run.mass_g), sc_text(&source)));
 	if (wb_store_run_state_from_name(state, &run.state) < 0)
 		return store_fail(s, -EBADMSG, "run %" PRId64 ": unknown state \"%s\"", run.id,
 		                  state ? state : "(null)");
+	if (wb_store_source_from_name(source, &run.source) < 0)
+		return store_fail(s, -EBADMSG, "run %" PRId64 ": unknown source \"%s\"", run.id,
+		                  source ? source : "(null)");
 	*ret = run;
 	return 0;
 }
@@ -264,6 +280,7 @@ void store_filter_values(const struct wb_store_run_filter *f, struct store_value
 		sv_opt(f->outer_mm),
 		sv_opt(f->amplitude_deg),
 		sv_opt(f->k),
+		sv_id(f->no_sim ? 1 : 0),
 	};
 	memcpy(ret, v, sizeof(v));
 }

@@ -14,7 +14,7 @@
 	"r.measure_s, r.operator, r.state, r.state_reason, r.queued_at_ns, " \
 	"r.started_at_ns, r.ended_at_ns, " \
 	"(SELECT count(*) FROM repetition AS p WHERE p.run_id = r.id), " \
-	"l.name, w.inner_vein_mm, w.outer_vein_mm, w.mass_g " \
+	"l.name, w.inner_vein_mm, w.outer_vein_mm, w.mass_g, r.source " \
 	"FROM run AS r JOIN wing AS w ON w.id = r.wing_id " \
 	"JOIN layout AS l ON l.id = w.layout_id "
 
@@ -24,7 +24,8 @@
 	"AND (?4 IS NULL OR w.inner_vein_mm = ?4) " \
 	"AND (?5 IS NULL OR w.outer_vein_mm = ?5) " \
 	"AND (?6 IS NULL OR abs(r.amplitude_deg - ?6) <= ?6 * ?2) " \
-	"AND (?7 IS NULL OR abs(r.k - ?7) <= ?7 * ?2) "
+	"AND (?7 IS NULL OR abs(r.k - ?7) <= ?7 * ?2) " \
+	"AND (?8 IS NULL OR r.source <> 'sim') "
 
 /* The analysis, and last its run's nominal frequency. */
 #define ANALYSIS_COLUMNS \
@@ -47,9 +48,9 @@
  */
 /* A row is one wing (a layout and a vein pair; its mass aside): by layout
  * the vein pairs come first, so that each pair's layouts are together, by
- * veins the layouts. The analysis: with ?8 NULL the default one; with ?8
+ * veins the layouts. The analysis: with ?9 NULL the default one; with ?9
  * set the newest whose settings are the default's with those given laid
- * over (?9 order, ?10 attenuation, ?11 cut-off multiple, ?12 cut-off in
+ * over (?10 order, ?11 attenuation, ?12 cut-off multiple, ?13 cut-off in
  * Hz; NULL: the default's), NULL where the run has none. */
 #define COMPARE_SQL(ORDER) \
 	"WITH col(pos, hz) AS (SELECT CAST(key AS INTEGER), value FROM json_each(?1)), " \
@@ -69,11 +70,11 @@
 	"JOIN layout AS l ON l.id = w.layout_id " \
 	"JOIN run_default_analysis AS d ON d.run_id = r.id " \
 	"LEFT JOIN analysis AS a ON a.id = (SELECT max(x.id) FROM analysis AS x " \
-	"WHERE x.run_id = r.id AND ((?8 IS NULL AND x.id = d.id) OR (?8 IS NOT NULL " \
-	"AND x.filter_order = coalesce(?9, d.filter_order) " \
-	"AND x.atten_db = coalesce(?10, d.atten_db) " \
-	"AND CASE WHEN ?11 IS NOT NULL THEN x.cutoff_mult IS ?11 " \
-	"WHEN ?12 IS NOT NULL THEN x.cutoff_hz IS ?12 " \
+	"WHERE x.run_id = r.id AND ((?9 IS NULL AND x.id = d.id) OR (?9 IS NOT NULL " \
+	"AND x.filter_order = coalesce(?10, d.filter_order) " \
+	"AND x.atten_db = coalesce(?11, d.atten_db) " \
+	"AND CASE WHEN ?12 IS NOT NULL THEN x.cutoff_mult IS ?12 " \
+	"WHEN ?13 IS NOT NULL THEN x.cutoff_hz IS ?13 " \
 	"ELSE x.cutoff_mult IS d.cutoff_mult AND x.cutoff_hz IS d.cutoff_hz END))) " \
 	"ORDER BY " ORDER ", cell.pos"
 
@@ -128,9 +129,9 @@ const char *const wb_store_sql[ST_MAX] = {
 			   "EXISTS (SELECT 1 FROM rig WHERE id = ?4)",
 	[ST_RUN_ADD] = "INSERT INTO run (wing_id, mechanism_id, calibration_id, rig_id, freq_hz, "
 		       "amplitude_deg, k, reps_planned, tare_s, settle_s, measure_s, operator, "
-		       "state, state_reason, queued_at_ns, started_at_ns, ended_at_ns) "
+		       "state, state_reason, queued_at_ns, started_at_ns, ended_at_ns, source) "
 		       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
-		       "?15, ?16, ?17)",
+		       "?15, ?16, ?17, ?18)",
 	[ST_RUN_EXISTS] = "SELECT 1 FROM run WHERE id = ?1",
 	[ST_RUN_STATE] = "SELECT state FROM run WHERE id = ?1",
 	[ST_RUN_SET_STATE] = "UPDATE run SET state = ?2, state_reason = ?3, "

@@ -263,6 +263,22 @@ enum wb_store_run_state {
 /* "queued", "running", "done", "aborted", "failed"; NULL out of range. */
 const char *wb_store_run_state_name(enum wb_store_run_state state);
 
+/* Where a run's frames came from. A simulated run is never a measurement:
+ * comparisons leave it out unless asked (no_sim). */
+enum wb_store_source {
+	WB_STORE_SOURCE_IMPORT, /* files imported (wingbench import) */
+	WB_STORE_SOURCE_COMEDI, /* the DAQ card */
+	WB_STORE_SOURCE_SIM,    /* the simulated rig */
+	WB_STORE_SOURCE_REPLAY, /* a stored trace replayed by the daemon */
+	WB_STORE_SOURCE_MAX,
+};
+
+/* "import", "comedi", "sim", "replay"; NULL out of range. */
+const char *wb_store_source_name(enum wb_store_source source);
+
+/* The source of that name; -EINVAL for any other string. */
+int wb_store_source_from_name(const char *name, enum wb_store_source *ret_source);
+
 /* The state of that name; -EINVAL for any other string. */
 int wb_store_run_state_from_name(const char *name, enum wb_store_run_state *ret_state);
 
@@ -287,10 +303,11 @@ struct wb_store_run {
 	/* in: any state (the daemon queues, an import adds a done run);
 	 * aborted and failed need a reason. */
 	enum wb_store_run_state state;
-	const char *state_reason; /* in: NULL, or why */
-	int64_t queued_at_ns;     /* in: 0 = now */
-	int64_t started_at_ns;    /* in: 0 = not (yet) known */
-	int64_t ended_at_ns;      /* in: 0 = not (yet) known */
+	const char *state_reason;    /* in: NULL, or why */
+	int64_t queued_at_ns;        /* in: 0 = now */
+	int64_t started_at_ns;       /* in: 0 = not (yet) known */
+	int64_t ended_at_ns;         /* in: 0 = not (yet) known */
+	enum wb_store_source source; /* in: 0 = import */
 	/* Read back only: */
 	unsigned reps_recorded; /* repetitions in the database */
 	const char *layout;     /* the wing's */
@@ -334,6 +351,7 @@ struct wb_store_run_filter {
 	double k;             /* within WB_STORE_REL_TOL */
 	unsigned states;      /* bit (1u << state) per state wanted; 0: all;
 	                         * ignored by compare (done runs only) */
+	bool no_sim;          /* leave out the simulated rig's runs */
 };
 
 /*

@@ -94,7 +94,7 @@ check "runs --wing --veins --freq" [ "$(ids --wing Wing8235 --veins 0.5,0.8 --fr
 check "runs --wing of no run" [ "$(ids --wing Wing00)" = "" ]
 
 wb --db "$DB" runs --format csv >runs.csv 2>err || fail "runs --format csv: $(cat err)"
-check "runs CSV header" [ "$(head -1 runs.csv)" = "id,state,wing,inner_mm,outer_mm,wing_mass_g,freq_hz,amplitude_deg,k,reps_recorded,reps_planned,operator,queued_at,started_at,ended_at,state_reason,analysis,mean_lift_n,ci95_n,lift_per_watt" ]
+check "runs CSV header" [ "$(head -1 runs.csv)" = "id,state,wing,inner_mm,outer_mm,wing_mass_g,freq_hz,amplitude_deg,k,reps_recorded,reps_planned,operator,queued_at,started_at,ended_at,state_reason,analysis,mean_lift_n,ci95_n,lift_per_watt,source" ]
 check "runs CSV: run A's line" grep -q "^$A,done,Wing8235,0\\.5,0\\.8,,20,45,1\\.28,10,10,\"Ann Lee, lab 2\",20[0-9-]*T[0-9:]*Z," runs.csv
 lineA=$(grep "^$A," runs.csv | sed 's/"[^"]*"//')
 lineE=$(grep "^$E," runs.csv)
@@ -115,8 +115,8 @@ check "runs JSON: unknown mass is null" grep -q '^  "wing_mass_g": null,$' runs.
 
 wb --db "$DB" runs >runs.txt 2>err || fail "runs: $(cat err)"
 check "runs table: a header and six runs" [ "$(wc -l <runs.txt)" -eq 7 ]
-check "runs table: run A" grep -Eq "^ *$A +done +Wing8235 +0\\.5/0\\.8 .* 10/10 .*\\+- .*Ann Lee, lab 2\$" runs.txt
-check "runs table: run E, no ci95" grep -Eq "^ *$E +done +Wing6535 +0\\.8/1 .* 1/1 +[0-9.]+ +[0-9.]+ " runs.txt
+check "runs table: run A" grep -Eq "^ *$A +done +import +Wing8235 +0\\.5/0\\.8 .* 10/10 .*\\+- .*Ann Lee, lab 2\$" runs.txt
+check "runs table: run E, no ci95" grep -Eq "^ *$E +done +import +Wing6535 +0\\.8/1 .* 1/1 +[0-9.]+ +[0-9.]+ " runs.txt
 # The lift column: one number of decimals, never "0 +- 0".
 checks=$((checks + 1))
 awk 'NR > 1 { for (i = 1; i <= NF; i++) if ($i ~ /\//) r = i; }

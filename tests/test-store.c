@@ -2040,6 +2040,74 @@ static void test_compare(void **state)
 	wb_store_close(s);
 }
 
+/* ---- the source of a run -------------------------------------------------- */
+
+static int collect_sources(const struct wb_store_run *run, void *userdata)
+{
+	unsigned *seen = userdata;
+	seen[run->source]++;
+	return 0;
+}
+
+static int count_cells(const struct wb_store_compare_row *row, void *userdata)
+{
+	for (size_t c = 0; c < row->ncols; c++)
+		*(size_t *)userdata += row->cells[c].run_id > 0;
+	return 0;
+}
+
+/* Every run records where its frames came from; a simulated run is left
+ * out of comparisons that ask so, never out of the listing. */
+static void test_source(void **state)
+{
+	wb_store *s = open_new(new_path("source.db"));
+	struct basics b = add_basics(s);
+	int64_t wing, ids[WB_STORE_SOURCE_MAX];
+	struct wb_store_run got;
+
+	assert_int_equal(wb_store_wing_get_or_add(s, "Wing8235", 0.5, 0.8, (double)NAN, &wing,
+	                                          NULL),
+	                 0);
+	for (int k = 0; k < WB_STORE_SOURCE_MAX; k++) {
+		struct wb_store_run run = run_template(wing, &b, 20 + k);
+		run.source = (enum wb_store_source)k;
+		ids[k] = add_run(s, &run);
+		add_reps(s, ids[k], 3);
+		struct wb_result res = result_of(0.25, 0.01);
+		add_analysis(s, ids[k], true, &res, 3);
+		assert_int_equal(wb_store_run_get(s, ids[k], &got, &e), 0);
+		assert_int_equal(got.source, k);
+		wb_store_run_clear(&got);
+		enum wb_store_source back;
+		assert_int_equal(wb_store_source_from_name(wb_store_source_name(run.source), &back),
+		                 0);
+		assert_int_equal(back, k);
+	}
+	assert_null(wb_store_source_name(WB_STORE_SOURCE_MAX));
+	enum wb_store_source back;
+	assert_int_equal(wb_store_source_from_name("simulated", &back), -EINVAL);
+	struct wb_store_run bad = run_template(wing, &b, 20);
+	bad.source = WB_STORE_SOURCE_MAX;
+	int64_t id;
+	check_fail(wb_store_run_add(s, &bad, &id, &e), EINVAL, "unknown source");
+
+	unsigned seen[WB_STORE_SOURCE_MAX] = { 0 };
+	assert_int_equal(wb_store_runs_list(s, NULL, collect_sources, seen, &e), 0);
+	for (int k = 0; k < WB_STORE_SOURCE_MAX; k++)
+		assert_int_equal(seen[k], 1);
+	size_t all = 0, measured = 0;
+	struct wb_store_run_filter no_sim = { .no_sim = true };
+	assert_int_equal(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N, NULL,
+	                                  NULL, 0, NULL, count_cells, &all, &e),
+	                 0);
+	assert_int_equal(wb_store_compare(s, WB_STORE_BY_LAYOUT, WB_STORE_METRIC_MEAN_LIFT_N,
+	                                  &no_sim, NULL, 0, NULL, count_cells, &measured, &e),
+	                 0);
+	assert_int_equal(all, WB_STORE_SOURCE_MAX);
+	assert_int_equal(measured, WB_STORE_SOURCE_MAX - 1);
+	wb_store_close(s);
+}
+
 /* ---- two writers -------------------------------------------------------- */
 
 static double now_s(void)
@@ -2254,6 +2322,7 @@ int main(void)
 		cmocka_unit_test(test_pragmas),
 		cmocka_unit_test(test_schema_files),
 		cmocka_unit_test(test_migrations),
+		cmocka_unit_test(test_source),
 		cmocka_unit_test(test_newer_refused),
 		cmocka_unit_test(test_missing_and_corrupt),
 		cmocka_unit_test(test_trace_dir),

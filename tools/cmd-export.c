@@ -260,11 +260,7 @@ int wb_cmd_export(int argc, char **argv, const struct wb_globals *g)
 			goto nomem;
 		}
 	{
-		bool imported = false;
-		for (size_t i = 0; i < nreps; i++)
-			imported |= reps[i].source_name != NULL;
-		const char *source = imported ? "import" : wb_rig_source_name(rig->daq.source);
-		json_t *doc = wb_run_folder_json(&run, source && *source ? source : NULL, names[0],
+		json_t *doc = wb_run_folder_json(&run, wb_store_source_name(run.source), names[0],
 		                                 names[1], reps, (const char *const *)names + 2,
 		                                 nreps, analyses, nanalyses);
 		run_json = doc ? wb_json_encode(doc, WB_JSON_PRETTY, NULL) : NULL;

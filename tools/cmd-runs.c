@@ -29,7 +29,8 @@ static void usage(FILE *f)
 	      "it is the default one, and its mean lift +- ci95 and lift per watt: what replay\n"
 	      "--save made, for compare and plot to use with those filter options.\n"
 	      "\n"
-	      "Lists the runs of the results database in id order: state, wing, veins, mass,\n"
+	      "Lists the runs of the results database in id order: state, source (import,\n"
+	      "comedi, sim: the simulated rig, replay), wing, veins, mass,\n"
 	      "nominal frequency, amplitude and k, repetitions recorded of planned, operator,\n"
 	      "times, and the newest default analysis's mean lift +- ci95 and lift per watt.\n"
 	      "\n"
@@ -130,7 +131,7 @@ static void print_csv(const struct rows *rows)
 
 	puts("id,state,wing,inner_mm,outer_mm,wing_mass_g,freq_hz,amplitude_deg,k,reps_recorded,"
 	     "reps_planned,operator,queued_at,started_at,ended_at,state_reason,analysis,"
-	     "mean_lift_n,ci95_n,lift_per_watt");
+	     "mean_lift_n,ci95_n,lift_per_watt,source");
 	for (size_t i = 0; i < rows->n; i++) {
 		const struct row *r = &rows->v[i];
 		const struct wb_store_run *u = &r->run;
@@ -158,7 +159,7 @@ static void print_csv(const struct rows *rows)
 			wb_report_csv_number(r->lift_per_watt);
 		} else
 			fputs(",,,", stdout);
-		putchar('\n');
+		printf(",%s\n", wb_store_source_name(u->source));
 	}
 }
 
@@ -204,7 +205,7 @@ static const char *num(double x, int digits, char *buf, size_t size)
 }
 
 /* One format for the header and the rows, so that they line up. */
-#define TABLE_LINE "%4s  %-7s  %-9s  %-9s  %6s  %7s  %7s  %5s  %7s  %-20s  %10s  %-16s  %s\n"
+#define TABLE_LINE "%4s  %-7s  %-6s  %-9s  %-9s  %6s  %7s  %7s  %5s  %7s  %-20s  %10s  %-16s  %s\n"
 
 static void print_table(const struct rows *rows)
 {
@@ -223,8 +224,8 @@ static void print_table(const struct rows *rows)
 	}
 	free(v);
 	free(ci);
-	printf(TABLE_LINE, "id", "state", "wing", "veins mm", "mass g", "freq Hz", "amp deg", "k",
-	       "reps", "mean lift N", "lift/W N/W", "time", "operator");
+	printf(TABLE_LINE, "id", "state", "source", "wing", "veins mm", "mass g", "freq Hz",
+	       "amp deg", "k", "reps", "mean lift N", "lift/W N/W", "time", "operator");
 	for (size_t i = 0; i < rows->n; i++) {
 		const struct row *r = &rows->v[i];
 		const struct wb_store_run *u = &r->run;
@@ -238,7 +239,8 @@ static void print_table(const struct rows *rows)
 		/* When it ran; a run that has not started (or an import, which
 		 * does not know) shows when it was queued. */
 		when(u->started_at_ns ? u->started_at_ns : u->queued_at_ns, false, t, sizeof(t));
-		printf(TABLE_LINE, id, wb_store_run_state_name(u->state), u->layout, veins,
+		printf(TABLE_LINE, id, wb_store_run_state_name(u->state),
+		       wb_store_source_name(u->source), u->layout, veins,
 		       num(u->mass_g, 5, b[0], sizeof(b[0])),
 		       num(u->freq_hz, 6, b[1], sizeof(b[1])),
 		       num(u->amplitude_deg, 6, b[2], sizeof(b[2])),

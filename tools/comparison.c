@@ -56,6 +56,9 @@ int wb_compare_option(struct wb_compare_query *q, int c, const char *arg)
 			return -EINVAL;
 		}
 		return 0;
+	case WB_CMP_OPT_SIM:
+		q->include_sim = true;
+		return 0;
 	case WB_CMP_OPT_ORDER:
 	case WB_CMP_OPT_ATTEN:
 	case WB_CMP_OPT_MULT:
@@ -144,7 +147,9 @@ int wb_compare_read(wb_store *s, const struct wb_compare_query *q, struct wb_com
 	int r;
 
 	*ret = (struct wb_compare_table){ 0 };
-	r = wb_store_compare(s, q->by, q->metric, &q->flt, q->freqs, q->nfreqs,
+	struct wb_store_run_filter flt = q->flt;
+	flt.no_sim = !q->include_sim;
+	r = wb_store_compare(s, q->by, q->metric, &flt, q->freqs, q->nfreqs,
 	                     q->have_fo ? &q->fo : NULL, collect, ret, ret_err);
 	if (r == -ENOMEM)
 		wb_error_errno(ret_err, ENOMEM, NULL);

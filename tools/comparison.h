@@ -27,6 +27,7 @@ enum {
 	WB_CMP_OPT_ATTEN,
 	WB_CMP_OPT_MULT,
 	WB_CMP_OPT_HZ,
+	WB_CMP_OPT_SIM,
 };
 
 #define WB_COMPARE_OPTIONS \
@@ -59,7 +60,8 @@ enum {
 	"                     only runs at that amplitude, quick-return ratio\n" \
 	"  --order N, --atten DB, --cutoff-mult M, --cutoff-hz HZ\n" \
 	"                     each run's analysis with its default filter with these\n" \
-	"                     laid over (made by replay --save), not its default one\n"
+	"                     laid over (made by replay --save), not its default one\n" \
+	"  --include-sim      the simulated rig's runs too (left out: no measurement)\n"
 
 struct wb_compare_query {
 	bool have_by;
@@ -70,6 +72,7 @@ struct wb_compare_query {
 	struct wb_store_run_filter flt;
 	bool have_fo;
 	struct wb_filter_override fo;
+	bool include_sim; /* --include-sim */
 };
 
 /* Takes getopt's answer c with its argument: 0, -EINVAL (said), -ENOMEM,
