@@ -862,21 +862,31 @@ wb_rig *wb_rig_new(void)
 	return &rig->pub;
 }
 
+char *wb_rig_resolve_path(const wb_rig *r, const char *path)
+{
+	char *p;
+
+	if (path[0] == '/' || strcmp(r->dir, ".") == 0) {
+		p = strdup(path);
+	} else {
+		size_t dl = strlen(r->dir);
+		const char *sep = dl && r->dir[dl - 1] == '/' ? "" : "/";
+		size_t n = dl + 1 + strlen(path) + 1;
+		p = malloc(n);
+		if (p)
+			snprintf(p, n, "%s%s%s", r->dir, sep, path);
+	}
+	if (!p)
+		errno = ENOMEM;
+	return p;
+}
+
 static int resolve(wb_rig *r)
 {
 	const char *cal = r->sensor.calibration;
 	if (!cal)
 		return 0;
-	if (cal[0] == '/' || strcmp(r->dir, ".") == 0) {
-		r->sensor.calibration_path = strdup(cal);
-	} else {
-		size_t dl = strlen(r->dir);
-		const char *sep = dl && r->dir[dl - 1] == '/' ? "" : "/";
-		size_t n = dl + 1 + strlen(cal) + 1;
-		r->sensor.calibration_path = malloc(n);
-		if (r->sensor.calibration_path)
-			snprintf(r->sensor.calibration_path, n, "%s%s%s", r->dir, sep, cal);
-	}
+	r->sensor.calibration_path = wb_rig_resolve_path(r, cal);
 	return r->sensor.calibration_path ? 0 : -ENOMEM;
 }
 
@@ -1028,4 +1038,96 @@ const char *wb_rig_axis_name(enum wb_rig_axis axis)
 	if ((unsigned)axis > WB_RIG_AXIS_TZ)
 		return NULL;
 	return axis_names[axis];
+}
+
+/* Whether line (len bytes) is the header of section sec: "[sec]" with
+ * blanks around, a comment after. */
+static bool is_section_line(const char *line, size_t len, const char *sec)
+{
+	size_t i = 0, n = strlen(sec);
+
+	while (i < len && (line[i] == ' ' || line[i] == '\t'))
+		i++;
+	if (i >= len || line[i] != '[' || len - i - 1 < n + 1)
+		return false;
+	if (strncmp(line + i + 1, sec, n) != 0 || line[i + 1 + n] != ']')
+		return false;
+	for (i += n + 2; i < len; i++)
+		if (line[i] == ';' || line[i] == '#')
+			return true;
+		else if (line[i] != ' ' && line[i] != '\t' && line[i] != '\r')
+			return false;
+	return true;
+}
+
+char *wb_rig_text_with(const wb_rig *rig, const char *const *names, const char *const *values,
+                       size_t n)
+{
+	const char *text = rig->text ? rig->text : "";
+	size_t nlines = 1;
+	char *out = NULL;
+	size_t len = 0;
+	FILE *m;
+
+	for (const char *p = text; *p; p++)
+		nlines += *p == '\n';
+	m = open_memstream(&out, &len);
+	if (!m)
+		return NULL;
+	bool *done = calloc(n ? n : 1, sizeof(bool));
+	if (!done) {
+		fclose(m);
+		free(out);
+		return NULL;
+	}
+	const char *p = text;
+	for (size_t ln = 1; *p; ln++) {
+		const char *end = strchr(p, '\n');
+		size_t l = end ? (size_t)(end - p) : strlen(p);
+		bool replaced = false;
+		/* A key set on this line: its new value instead. */
+		for (size_t k = 0; k < n; k++)
+			if (!done[k] && wb_rig_key_line(rig, names[k]) == (long)ln) {
+				fprintf(m, "%s = %s\n", strchr(names[k], '.') + 1, values[k]);
+				done[k] = replaced = true;
+			}
+		if (!replaced)
+			fprintf(m, "%.*s\n", (int)l, p);
+		/* A section header: the keys of it the file does not set. */
+		for (size_t k = 0; k < n; k++) {
+			const char *dot = strchr(names[k], '.');
+			char sec[32];
+			if (done[k] || !dot || (size_t)(dot - names[k]) >= sizeof(sec) ||
+			    wb_rig_key_line(rig, names[k]) != 0)
+				continue;
+			snprintf(sec, sizeof(sec), "%.*s", (int)(dot - names[k]), names[k]);
+			if (is_section_line(p, l, sec)) {
+				fprintf(m, "%s = %s\n", dot + 1, values[k]);
+				done[k] = true;
+			}
+		}
+		p = end ? end + 1 : p + l;
+	}
+	/* Keys of sections the file does not have: new sections at its end. */
+	for (size_t k = 0; k < n; k++) {
+		const char *dot = strchr(names[k], '.');
+		if (done[k] || !dot)
+			continue;
+		fprintf(m, "[%.*s]\n", (int)(dot - names[k]), names[k]);
+		for (size_t j = k; j < n; j++) {
+			const char *d2 = strchr(names[j], '.');
+			if (!done[j] && d2 && d2 - names[j] == dot - names[k] &&
+			    strncmp(names[j], names[k], (size_t)(dot - names[k])) == 0) {
+				fprintf(m, "%s = %s\n", d2 + 1, values[j]);
+				done[j] = true;
+			}
+		}
+	}
+	free(done);
+	(void)nlines;
+	if (fclose(m) != 0) {
+		free(out);
+		return NULL;
+	}
+	return out;
 }

@@ -273,6 +273,26 @@ int wb_rig_require_source(const wb_rig *rig, wb_error *ret_err);
  */
 long wb_rig_key_line(const wb_rig *rig, const char *key);
 
+/*
+ * A path as the rig file gives it, resolved as sensor.calibration is (an
+ * absolute path as is, a relative one against rig->dir): for [daq] device
+ * naming a replay's trace. A new string to free; NULL with errno ENOMEM.
+ */
+char *wb_rig_resolve_path(const wb_rig *rig, const char *path);
+
+/*
+ * The rig file's text with the n keys ("run.tare_s") set to values (text,
+ * as a rig file writes them): a key the file sets on a line gets that line
+ * replaced, one it does not gets a line after its section's header, or a
+ * new section at the end. What a run records as its rig when it asks for
+ * other tare, settle or measurement times than the rig file's, so that a
+ * replay analyses it the same. Comments and other lines are kept. The
+ * result is not checked: parse it (wb_rig_parse). NULL on ENOMEM; keys
+ * must be known keys.
+ */
+char *wb_rig_text_with(const wb_rig *rig, const char *const *names, const char *const *values,
+                       size_t n);
+
 /* "comedi", "sim", "replay"; "" for WB_RIG_SOURCE_NONE; NULL for other
  * values. */
 const char *wb_rig_source_name(enum wb_rig_source source);

@@ -1376,6 +1376,43 @@ static void test_round_trip(void **state)
 	fprintf(stderr, "# %u random rig files read back\n", rounds);
 }
 
+/* The text with keys set: replaced where the file sets them, inserted
+ * under their section where it does not, a section appended where it has
+ * none; the rest kept; the result reads back with the values. */
+static void test_text_with(void **state)
+{
+	const char *text = "; a rig\n[daq]\nrate_hz = 2000\n[run]  ; times\ntare_s = 0.5\n"
+	                   "repetitions = 10\n[trigger]\nthreshold_v = 2.5\n";
+	const char *names[] = { "run.tare_s", "run.settle_s", "filter.order", "run.measure_s" };
+	const char *values[] = { "0.25", "0.75", "6", "2.5" };
+	wb_error e;
+	wb_rig *r = parse(text, &e), *back;
+	char *out;
+
+	(void)state;
+	assert_non_null(r);
+	out = wb_rig_text_with(r, names, values, 4);
+	assert_non_null(out);
+	back = parse(out, &e);
+	if (!back)
+		fail_msg("%s: %s", e.message, out);
+	assert_true(back->run.tare_s == 0.25 && back->run.settle_s == 0.75 &&
+	            back->run.measure_s == 2.5 && back->filter.order == 6);
+	assert_true(back->daq.rate_hz == 2000 && back->run.repetitions == 10 &&
+	            back->trigger.threshold_v == 2.5);
+	assert_non_null(strstr(out, "; a rig\n"));
+	assert_non_null(strstr(out, "[run]  ; times\nsettle_s = 0.75\nmeasure_s = 2.5\n"));
+	assert_null(strstr(out, "0.5\n"));
+	assert_non_null(strstr(out, "[filter]\norder = 6\n"));
+	/* Nothing to set: the same text. */
+	char *same = wb_rig_text_with(r, names, values, 0);
+	assert_string_equal(same, text);
+	free(same);
+	free(out);
+	wb_rig_free(back);
+	wb_rig_free(r);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -1384,7 +1421,7 @@ int main(void)
 		cmocka_unit_test(test_structure),     cmocka_unit_test(test_comments_and_syntax),
 		cmocka_unit_test(test_channel_clash), cmocka_unit_test(test_cross_checks),
 		cmocka_unit_test(test_paths),         cmocka_unit_test(test_files),
-		cmocka_unit_test(test_round_trip),
+		cmocka_unit_test(test_round_trip),    cmocka_unit_test(test_text_with),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);
