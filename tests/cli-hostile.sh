@@ -19,13 +19,23 @@ DB=$tmp/lab.db
 wb --db "$DB" import --rig rig.ini --wing Wing8235 --veins 0.5,0.8 --freq 20 --amplitude 45 \
 	--k 1.282 rep01.csv rep02.csv >/dev/null 2>err || { echo "FAIL: import: $(cat err)"; exit 1; }
 
+# The address-space limit: 2 GB, but not under AddressSanitizer, which
+# reserves terabytes of shadow memory before main() (its own allocator
+# limit, 2 GB, stands in).
+if [ -n "${ASAN_OPTIONS:-}" ] || ldd "$WINGBENCH" 2>/dev/null | grep -q libasan; then
+	export ASAN_OPTIONS="${ASAN_OPTIONS:-}:allocator_may_return_null=1:max_allocation_size_mb=2048"
+	vlimit=unlimited
+else
+	vlimit=2000000
+fi
+
 # bounded WANT PATTERN ARGS...: wingbench ARGS, under 2 GB of address space
 # and 20 s, exits WANT (0, or 2 with PATTERN on stderr), is not killed.
 bounded() {
 	local want=$1 pattern=$2 st
 	shift 2
 	checks=$((checks + 1))
-	(ulimit -v 2000000 && exec timeout -s KILL 20 "$WINGBENCH" "$@") >out 2>err </dev/null
+	(ulimit -v "$vlimit" && exec timeout -s KILL 20 "$WINGBENCH" "$@") >out 2>err </dev/null
 	st=$?
 	if [ "$st" -eq 137 ] || [ "$st" -eq 124 ]; then
 		fail "$*: killed or out of time (exit $st)"
@@ -106,9 +116,12 @@ bounded 2 'cycles' --db "$DB" plot run 1 --cycles 4000000000 -o x.png
 
 # --- outputs ------------------------------------------------------------------------------
 mkfifo out.fifo
-cat out.fifo >from-fifo.csv &
+timeout 30 cat out.fifo >from-fifo.csv &
 reader=$!
 bounded 0 '' analyse --rig rig.ini --freq 20 --trace-out out.fifo rep01.csv rep02.csv
+# A reader that got no writer (the command failed first) is let go: an
+# empty writer gives it its end of file.
+timeout 2 sh -c ': >out.fifo' 2>/dev/null &
 wait "$reader"
 checks=$((checks + 1))
 [ "$(head -1 from-fifo.csv)" = phase,t_s,lift_n ] || fail "--trace-out into a FIFO: $(head -c 80 from-fifo.csv)"
@@ -129,7 +142,7 @@ bounded 0 '' analyse --rig rig.ini --freq 20 --trace-out /dev/null rep01.csv rep
 checks=$((checks + 1))
 [ -c /dev/null ] || fail "/dev/null is no longer a device"
 if [ -w /dev/full ]; then
-	(ulimit -v 2000000 && exec timeout -s KILL 20 "$WINGBENCH" analyse --rig rig.ini --freq 20 \
+	(ulimit -v "$vlimit" && exec timeout -s KILL 20 "$WINGBENCH" analyse --rig rig.ini --freq 20 \
 		--trace-out /dev/full rep01.csv rep02.csv) >out 2>err
 	st=$?
 	checks=$((checks + 1))

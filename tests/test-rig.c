@@ -1382,7 +1382,7 @@ static void test_round_trip(void **state)
 static void test_text_with(void **state)
 {
 	const char *text = "; a rig\n[daq]\nrate_hz = 2000\n[run]  ; times\ntare_s = 0.5\n"
-	                   "repetitions = 10\n[trigger]\nthreshold_v = 2.5\n";
+			   "repetitions = 10\n[trigger]\nthreshold_v = 2.5\n";
 	const char *names[] = { "run.tare_s", "run.settle_s", "filter.order", "run.measure_s" };
 	const char *values[] = { "0.25", "0.75", "6", "2.5" };
 	wb_error e;
