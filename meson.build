@@ -85,15 +85,19 @@ endif
 
 golden_dir = meson.project_source_root() / '..' / 'shared' / 'golden'
 
-# The daemon's folders (lib/paths.h): under systemd, StateDirectory= and
-# RuntimeDirectory= give /var/lib/wingbench and /run/wingbench.
+# The daemon's folders (lib/paths.h): under systemd, StateDirectory= gives
+# /var/lib/wingbench and the socket unit makes /run/wingbench (systemd/).
 state_dir = get_option('prefix') / get_option('localstatedir') / 'lib' / 'wingbench'
 sysconf_dir = get_option('prefix') / get_option('sysconfdir') / 'wingbench'
+runtime_dir = '/run/wingbench'
+# lib/paths.c's wb_default_socket_path(), for the socket unit and the man
+# page (tests/units-verify.sh checks that they agree).
+socket_path = runtime_dir / 'wingbenchd.sock'
 
 conf = configuration_data()
 conf.set_quoted('WB_VERSION', meson.project_version())
 conf.set_quoted('WB_STATE_DIR', state_dir)
-conf.set_quoted('WB_RUNTIME_DIR', '/run/wingbench')
+conf.set_quoted('WB_RUNTIME_DIR', runtime_dir)
 conf.set_quoted('WB_SYSCONF_DIR', sysconf_dir)
 configure_file(output : 'config.h', configuration : conf)
 config_inc = include_directories('.')
@@ -101,6 +105,7 @@ config_inc = include_directories('.')
 subdir('filters')
 subdir('lib')
 subdir('daemon')
+subdir('systemd')
 subdir('tools')
 subdir('tests')
 
@@ -116,7 +121,9 @@ summary({
   'scipy reference' : scipy_found,
   'libFuzzer targets' : get_option('fuzz'),
   'golden data' : golden_dir,
-  'systemd units' : systemd_unit_dir,
+  'systemd units' : get_option('systemd') ? systemd_unit_dir : 'not installed',
+  'sysusers.d' : get_option('systemd') ? sysusers_dir : 'not installed',
+  'udev rules' : get_option('systemd') ? udev_rules_dir : 'not installed',
   'state folder' : state_dir,
   'rig file' : sysconf_dir / 'rig.ini',
 }, section : 'Dependencies')

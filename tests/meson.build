@@ -165,3 +165,22 @@ endif
 test('comedi-vm', find_program('vm/test-comedi-probe.sh'),
   args : [meson.current_build_dir()],
   suite : 'comedi', timeout : 120)
+
+# The daemon's systemd files (systemd/): the units pass systemd-analyze
+# verify and agree with lib/paths.c, the sysusers.d entry makes the user,
+# systemd-analyze security's figures are printed; the udev rule through
+# udevadm test in a mount namespace. Skipped (77) without the tools.
+paths_dump = executable('paths-dump', 'paths-dump.c',
+  link_language : 'c', include_directories : config_inc, dependencies : [lib_dep])
+test('units-verify', find_program('units-verify.sh'),
+  args : [wingbenchd_service, wingbenchd_socket, wingbench_sysusers, paths_dump,
+          wingbenchd_man, files('../tools/wingbench.1', '../tools/wingbench-rig.5')],
+  suite : 'install', env : test_env, timeout : 60)
+test('udev-verify', find_program('udev-verify.sh'),
+  args : [wingbench_udev_rule],
+  suite : 'install', timeout : 60)
+if groff.found()
+  test('man-wingbenchd.8', find_program('sh'),
+    args : ['-c', '! groff -man -ww -z "$1" 2>&1 | grep .', 'sh', wingbenchd_man],
+    suite : 'unit')
+endif
