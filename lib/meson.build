@@ -13,6 +13,7 @@ lib_src = files(
   'pipeline.c',
   'repfile.c',
   'results-json.c',
+  'ring.c',
   'runfolder.c',
   'rig.c',
   'simrig.c',
