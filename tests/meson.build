@@ -30,6 +30,7 @@ unit_tests = [
   'pipeline',
   'simrig',
   'ring',
+  'source',
 ]
 
 foreach t : unit_tests
