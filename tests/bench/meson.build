@@ -16,3 +16,8 @@ executable('bench-simrig', 'bench-simrig.c',
   link_language : 'c',
   include_directories : config_inc,
   dependencies : [lib_dep])
+
+executable('bench-source', 'bench-source.c',
+  link_language : 'c',
+  include_directories : config_inc,
+  dependencies : [lib_dep])
