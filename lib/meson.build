@@ -8,6 +8,7 @@ lib_src = files(
   'import.c',
   'json.c',
   'linkage.c',
+  'lock.c',
   'params.c',
   'paths.c',
   'pipeline.c',

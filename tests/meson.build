@@ -29,6 +29,7 @@ unit_tests = [
   'store',
   'pipeline',
   'simrig',
+  'lock',
   'ring',
   'source',
 ]
