@@ -17,6 +17,8 @@ lib_src = files(
   'ring.c',
   'runfolder.c',
   'rig.c',
+  'rpc.c',
+  'rpc-messages.c',
   'simrig.c',
   'source.c',
   'source-comedi.c',

@@ -30,6 +30,7 @@ unit_tests = [
   'pipeline',
   'simrig',
   'lock',
+  'rpc',
   'ring',
   'source',
 ]
@@ -131,7 +132,8 @@ public_headers = [
   'lib/basic/number-scan.h', 'lib/basic/readfile.h', 'lib/basic/sha256.h',
   'lib/analysis.h', 'lib/atical.h', 'lib/csv.h', 'lib/import.h', 'lib/json.h',
   'lib/linkage.h', 'lib/params.h', 'lib/paths.h', 'lib/pipeline.h', 'lib/repfile.h',
-  'lib/result.h', 'lib/results-json.h', 'lib/rig.h', 'lib/source.h', 'lib/store.h',
+  'lib/result.h', 'lib/results-json.h', 'lib/rig.h', 'lib/rpc.h', 'lib/source.h',
+  'lib/store.h',
   'lib/storedrun.h', 'lib/trace.h',
 ]
 foreach h : public_headers

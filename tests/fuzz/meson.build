@@ -6,7 +6,7 @@
 # hand or by tools/fuzz.sh:
 #   build-fuzz/tests/fuzz/fuzz-csv-libfuzzer -max_total_time=60 \
 #       tests/fuzz/corpus-csv
-fuzz_targets = ['csv', 'atical', 'rig', 'trace', 'repfile', 'import']
+fuzz_targets = ['csv', 'atical', 'rig', 'trace', 'repfile', 'import', 'rpc']
 fuzz_inc = include_directories('..')
 
 foreach f : fuzz_targets
