@@ -4,9 +4,11 @@ subdir('basic')
 lib_src = files(
   'analysis.c',
   'atical.c',
+  'client.c',
   'csv.c',
   'import.c',
   'json.c',
+  'linebuf.c',
   'linkage.c',
   'lock.c',
   'params.c',

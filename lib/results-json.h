@@ -12,6 +12,7 @@
 #include <jansson.h>
 #include <stdint.h>
 
+#include "error.h"
 #include "result.h"
 #include "store.h"
 
@@ -54,3 +55,27 @@ struct wb_run_params;
 /* A run's parameters as they are asked for: wing, veins_mm, wing_mass_g,
  * freq_hz, amplitude_deg, k, operator. */
 json_t *wb_run_params_json(const struct wb_run_params *p);
+
+/* ---- decoding: a client's side ------------------------------------------ */
+
+/* A result read back from its JSON, with the arrays it owns. */
+struct wb_result_decoded {
+	struct wb_result result; /* points into the arrays below */
+	/* The filter as asked: cutoff_mult or cutoff_hz when the JSON says
+	 * (a stored analysis's), else the multiple the stop-band edge is of
+	 * the frequency. */
+	struct wb_filter_settings settings;
+	double *rep_mean_lift_n;
+	struct wb_rep_result *rep; /* NULL without "repetitions" */
+};
+
+/*
+ * The reverse of wb_result_json() (and of the results in
+ * wb_analysis_record_json(), whose filter has no rate_hz and which has no
+ * repetitions): every field there, of its type (null for NaN). 0, or
+ * -EBADMSG naming the field, or -ENOMEM; *ret untouched on failure. The
+ * repetitions' mean power and peak lift, which the JSON does not carry,
+ * are NaN. Free with wb_result_decoded_clear().
+ */
+int wb_result_json_decode(const json_t *j, struct wb_result_decoded *ret, wb_error *ret_err);
+void wb_result_decoded_clear(struct wb_result_decoded *d);

@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "linkage.h"
+#include "number.h"
 #include "simrig.h"
 
 #define DEG (180.0 / M_PI)
@@ -596,6 +597,45 @@ void wb_simrig_default_cal(double ret_cal[6][WB_SIMRIG_GAUGES])
 {
 	if (ret_cal)
 		memcpy(ret_cal, default_cal, sizeof(default_cal));
+}
+
+char *wb_simrig_cal_text(void)
+{
+	static const char *const axes[6] = { "Fx", "Fy", "Fz", "Tx", "Ty", "Tz" };
+	/* The Nano17 SI-25-0.25's rated loads, N and N mm. */
+	static const double rated[6] = { 25, 25, 35, 250, 250, 250 };
+	char *text = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&text, &len);
+
+	if (!f)
+		return NULL;
+	fputs("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n"
+	      "<!-- The simulated rig's sensor: wingbench's built-in matrix. -->\n"
+	      "<FTSensor Serial=\"SIM-FT90017\" BodyStyle=\"Nano17\" Family=\"DAQ\" "
+	      "NumGages=\"6\" CalFileVersion=\"1.0\">\n"
+	      "  <Calibration PartNumber=\"SI-25-0.25\" CalDate=\"1/1/2026\" ForceUnits=\"N\" "
+	      "TorqueUnits=\"N-mm\" DistUnits=\"mm\">\n",
+	      f);
+	for (int a = 0; a < 6; a++) {
+		fprintf(f, "    <Axis Name=\"%s\" values=\"", axes[a]);
+		for (int g = 0; g < WB_SIMRIG_GAUGES; g++) {
+			char num[WB_NUMBER_MAX];
+			wb_number_format(default_cal[a][g], num, sizeof(num));
+			fprintf(f, "%s%s", g ? " " : "", num);
+		}
+		fprintf(f, "\" max=\"%g\" scale=\"1\"/>\n", rated[a]);
+	}
+	fputs("    <BasicTransform Dx=\"0\" Dy=\"0\" Dz=\"0\" Rx=\"0\" Ry=\"0\" Rz=\"0\"/>\n"
+	      "  </Calibration>\n"
+	      "</FTSensor>\n",
+	      f);
+	if (fclose(f) != 0 || !text) {
+		free(text);
+		errno = ENOMEM;
+		return NULL;
+	}
+	return text;
 }
 
 /* Fills s->tab and s->truth, s->cbar. */

@@ -293,6 +293,15 @@ struct wb_simrig_truth {
 void wb_simrig_default_cal(double ret_cal[6][WB_SIMRIG_GAUGES]);
 
 /*
+ * An ATI calibration file (lib/atical.h; version 1.0, N and N-mm, scale 1,
+ * no basic transform) whose working matrix is exactly the built-in one:
+ * serial "SIM-FT90017", the Nano17's rated loads. For a rig file of the
+ * simulated rig written on the spot (wingbench demo). A new string, or
+ * NULL with errno ENOMEM.
+ */
+char *wb_simrig_cal_text(void);
+
+/*
  * A simulated rig at rest (drive 0 V, time 0, the crank half a turn from
  * the trigger's angle, so the trigger is low), configured by *cfg
  * (checked as its comments say; copied). NULL with errno EINVAL (a field

@@ -30,6 +30,7 @@ unit_tests = [
   'pipeline',
   'simrig',
   'lock',
+  'linebuf',
   'rpc',
   'ring',
   'source',
@@ -130,10 +131,10 @@ public_headers = [
   'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
   'lib/basic/atomicfile.h', 'lib/basic/crc32.h', 'lib/basic/error.h', 'lib/basic/number.h',
   'lib/basic/number-scan.h', 'lib/basic/readfile.h', 'lib/basic/sha256.h',
-  'lib/analysis.h', 'lib/atical.h', 'lib/csv.h', 'lib/import.h', 'lib/json.h',
-  'lib/linkage.h', 'lib/params.h', 'lib/paths.h', 'lib/pipeline.h', 'lib/repfile.h',
-  'lib/result.h', 'lib/results-json.h', 'lib/rig.h', 'lib/rpc.h', 'lib/source.h',
-  'lib/store.h',
+  'lib/analysis.h', 'lib/atical.h', 'lib/client.h', 'lib/csv.h', 'lib/import.h', 'lib/json.h',
+  'lib/linebuf.h', 'lib/linkage.h', 'lib/lock.h', 'lib/params.h', 'lib/paths.h',
+  'lib/pipeline.h', 'lib/repfile.h', 'lib/result.h', 'lib/results-json.h', 'lib/rig.h',
+  'lib/ring.h', 'lib/rpc.h', 'lib/source.h', 'lib/source-sim.h', 'lib/store.h',
   'lib/storedrun.h', 'lib/trace.h',
 ]
 foreach h : public_headers

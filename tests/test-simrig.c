@@ -35,6 +35,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "atical.h"
 #include "simrig.h"
 #include "testutil.h"
 
@@ -1161,24 +1162,38 @@ static void test_bad_config(void **state)
 	wb_simrig_free(make(&c));
 }
 
+/* The calibration file of the built-in matrix reads back as exactly that
+ * matrix, through the parser the analysis uses. */
+static void test_cal_text(void **state)
+{
+	char *text = wb_simrig_cal_text();
+	double want[6][6], got[6][6], rated[6];
+	wb_error e;
+
+	assert_non_null(text);
+	wb_atical *cal = wb_atical_parse(text, strlen(text), 0, "sim.cal", &e);
+	if (!cal)
+		fail_msg("%s: %s", e.field, e.message);
+	wb_simrig_default_cal(want);
+	wb_atical_matrix(cal, got);
+	assert_memory_equal(want, got, sizeof(want));
+	wb_atical_rated(cal, rated);
+	assert_true(rated[2] == 35 && rated[5] == 250);
+	wb_atical_free(cal);
+	free(text);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_reference),
-		cmocka_unit_test(test_determinism),
-		cmocka_unit_test(test_truth_matches_steady),
-		cmocka_unit_test(test_lift_scaling),
-		cmocka_unit_test(test_lift_shape),
-		cmocka_unit_test(test_trigger),
-		cmocka_unit_test(test_jitter),
-		cmocka_unit_test(test_motor_lag),
-		cmocka_unit_test(test_drive_zero),
-		cmocka_unit_test(test_calibration),
-		cmocka_unit_test(test_vibration),
-		cmocka_unit_test(test_hum_and_noise),
-		cmocka_unit_test(test_drift_tare),
-		cmocka_unit_test(test_chain),
-		cmocka_unit_test(test_bad_config),
+		cmocka_unit_test(test_cal_text),      cmocka_unit_test(test_reference),
+		cmocka_unit_test(test_determinism),   cmocka_unit_test(test_truth_matches_steady),
+		cmocka_unit_test(test_lift_scaling),  cmocka_unit_test(test_lift_shape),
+		cmocka_unit_test(test_trigger),       cmocka_unit_test(test_jitter),
+		cmocka_unit_test(test_motor_lag),     cmocka_unit_test(test_drive_zero),
+		cmocka_unit_test(test_calibration),   cmocka_unit_test(test_vibration),
+		cmocka_unit_test(test_hum_and_noise), cmocka_unit_test(test_drift_tare),
+		cmocka_unit_test(test_chain),         cmocka_unit_test(test_bad_config),
 	};
 	tu_seed();
 	return cmocka_run_group_tests(tests, NULL, NULL);
