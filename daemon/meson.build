@@ -3,7 +3,15 @@
 # (notify, watchdog, socket activation) and sd-journal.
 systemd_dep = dependency('libsystemd')
 
-# (the daemon's executable('wingbenchd', ...) goes here, install : true)
+wingbenchd_exe = executable('wingbenchd',
+  'wingbenchd.c',
+  'acquire.c',
+  'control.c',
+  'run.c',
+  link_language : 'c',
+  include_directories : config_inc,
+  dependencies : [lib_dep, systemd_dep, threads_dep],
+  install : true)
 
 # The man page, with the paths this build was configured with.
 wingbenchd_man = configure_file(

@@ -1,0 +1,108 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "acquire.h"
+
+#include <errno.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <time.h>
+#include <unistd.h>
+
+/* Frames a read asks for at most: 50 ms at 2 kHz, a few ms at 200 kHz. */
+#define CHUNK_FRAMES 1024
+
+struct wbd_acquire {
+	pthread_t thread;
+	wb_source *src;
+	wb_ring *ring;
+	int notify_fd;
+	atomic_bool stop;
+	/* The latest frame handed on and when. */
+	atomic_uint_least64_t last_index;
+	atomic_int_least64_t last_ns;
+	double frames[CHUNK_FRAMES * WB_SOURCE_CHANNELS];
+};
+
+static int64_t now_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static void *run(void *p)
+{
+	wbd_acquire *a = p;
+	int64_t last_wake = 0;
+
+	while (!atomic_load_explicit(&a->stop, memory_order_acquire)) {
+		uint64_t first = 0;
+		/* A short timeout: the stop flag is looked at often. */
+		ssize_t n = wb_source_read(a->src, a->frames, CHUNK_FRAMES, 20, &first);
+		if (n < 0) {
+			wb_ring_set_error(a->ring, (int)n);
+			break;
+		}
+		if (n == 0)
+			continue;
+		size_t put = wb_ring_write(a->ring, a->frames, (size_t)n);
+		int64_t t = now_ns();
+		atomic_store_explicit(&a->last_index, first + (uint64_t)n - 1,
+		                      memory_order_relaxed);
+		atomic_store_explicit(&a->last_ns, t, memory_order_release);
+		if (put < (size_t)n) {
+			/* The main loop fell behind by a whole ring: an overrun
+			 * of ours, counted in the ring, never hidden. */
+			wb_ring_set_error(a->ring, -ENOBUFS);
+			break;
+		}
+		if (a->notify_fd >= 0 && t - last_wake >= 10000000) {
+			uint64_t one = 1;
+			(void)!write(a->notify_fd, &one, sizeof(one));
+			last_wake = t;
+		}
+	}
+	if (a->notify_fd >= 0) {
+		uint64_t one = 1;
+		(void)!write(a->notify_fd, &one, sizeof(one));
+	}
+	return NULL;
+}
+
+wbd_acquire *wbd_acquire_start(wb_source *src, wb_ring *ring, int notify_fd)
+{
+	wbd_acquire *a = calloc(1, sizeof(*a));
+	int r;
+
+	if (!a)
+		return NULL;
+	a->src = src;
+	a->ring = ring;
+	a->notify_fd = notify_fd;
+	wb_ring_reset(ring);
+	r = pthread_create(&a->thread, NULL, run, a);
+	if (r != 0) {
+		free(a);
+		errno = r;
+		return NULL;
+	}
+	return a;
+}
+
+wbd_acquire *wbd_acquire_stop(wbd_acquire *a)
+{
+	if (!a)
+		return NULL;
+	atomic_store_explicit(&a->stop, true, memory_order_release);
+	pthread_join(a->thread, NULL);
+	free(a);
+	return NULL;
+}
+
+void wbd_acquire_last(const wbd_acquire *a, uint64_t *ret_index, int64_t *ret_ns)
+{
+	*ret_ns = atomic_load_explicit(&((wbd_acquire *)a)->last_ns, memory_order_acquire);
+	*ret_index = atomic_load_explicit(&((wbd_acquire *)a)->last_index, memory_order_relaxed);
+}
