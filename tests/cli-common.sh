@@ -81,7 +81,7 @@ refused() {
 		fail "$*: exit $st, expected $want ($(cat err))"
 	elif [ -s out ]; then
 		fail "$*: wrote to stdout on failure"
-	elif ! grep -Eq "$pattern" err; then
+	elif ! grep -Eq -e "$pattern" err; then
 		fail "$*: stderr '$(cat err)' does not match '$pattern'"
 	elif ! grep -q '^wingbench: ' err; then
 		fail "$*: message does not start with 'wingbench: '"

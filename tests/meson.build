@@ -97,6 +97,11 @@ foreach t : cli_tests
   test('cli-' + t, find_program('cli-' + t + '.sh'),
     suite : 'cli', env : test_env, depends : [wingbench_exe, csv2trace, simrun], timeout : 300)
 endforeach
+# The daemon's commands, against a daemon of the test's own.
+cli_env = test_env
+cli_env.set('WINGBENCHD', wingbenchd_exe.full_path())
+test('cli-daemon', find_program('cli-daemon.sh'),
+  suite : 'cli', env : cli_env, depends : [wingbench_exe, wingbenchd_exe], timeout : 300)
 
 # Cross-checks against SciPy on cases generated across the working range.
 cheby2_dump = executable('cheby2-dump', 'cheby2-dump.c',

@@ -183,25 +183,10 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 			                 isnan(rp.k) };
 		static const char *const names[] = { "--rig",  "--wing",      "--veins",
 			                             "--freq", "--amplitude", "--k" };
-		char list[128] = "";
-		size_t n = 0, k = 0, len = 0;
-		for (size_t i = 0; i < 6; i++)
-			n += missing[i];
-		for (size_t i = 0; i < 6; i++)
-			if (missing[i]) {
-				k++;
-				len += (size_t)snprintf(list + len, sizeof(list) - len, "%s%s",
-				                        k == 1   ? ""
-				                        : k == n ? " and "
-				                                 : ", ",
-				                        names[i]);
-			}
-		if (n > 0) {
-			wb_errorf("import: %s %s required (see wingbench import --help, or "
-			          "--from DIR for an exported run)",
-			          list, n == 1 ? "is" : "are");
+		if (wb_opt_missing("import",
+		                   "see wingbench import --help, or --from DIR for an exported run",
+		                   names, missing, 6) < 0)
 			goto out;
-		}
 	}
 	if (wb_run_params_check(&rp, &e) < 0) {
 		rc = wb_fail(&e);

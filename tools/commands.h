@@ -17,11 +17,17 @@
  * tools/meson.build.
  */
 
+#include <signal.h>
 #include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 
 #include "error.h"
+#include "rpc.h"
+
+typedef struct json_t json_t;
 
 /* Options given before the subcommand; NULL when not given (the
  * subcommand then uses the daemon's defaults, lib/paths.h). */
@@ -40,6 +46,11 @@ int wb_cmd_plot(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_runs(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g);
 int wb_cmd_export(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_start(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_status(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_watch(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_stop(int argc, char **argv, const struct wb_globals *g);
+int wb_cmd_demo(int argc, char **argv, const struct wb_globals *g);
 
 /* Exit statuses. */
 enum {
@@ -93,6 +104,12 @@ int wb_opt_freqs(const char *arg, double **freqs, size_t *n);
  * the command whose --help to see, e.g. "plot") and returns -EINVAL. */
 int wb_opt_no_args(const char *cmd, const char *help, int argc, char **argv);
 
+/* Names the options that must be given and were not (missing[i] for
+ * names[i], n of them) in one message, "cmd: --wing and --k are required
+ * (hint)", and returns -EINVAL; 0 when none is missing. */
+int wb_opt_missing(const char *cmd, const char *hint, const char *const *names, const bool *missing,
+                   size_t n);
+
 /*
  * Reports a getopt_long() failure (it returned '?' or ':', with opterr 0
  * and an optstring starting with ':') for subcommand cmd, naming the
@@ -128,13 +145,62 @@ struct wb_store;
  */
 struct wb_store *wb_cmd_open_store(const struct wb_globals *g, unsigned flags, int *ret_rc);
 
+/* ---- the daemon (tools/daemon.c) -------------------------------------- */
+
+struct wb_client;
+
+/* The connection to the daemon at --socket (or lib/paths.h's); on
+ * failure says why and how to start one, and returns NULL with *ret_rc
+ * the exit status (1). */
+struct wb_client *wb_cmd_connect(const struct wb_globals *g, int *ret_rc);
+
+/* Says what the daemon refused or why it could not answer (a refusal
+ * for want of permission says who may); returns the exit status. */
+int wb_cmd_daemon_fail(wb_error *e);
+
+/* A call (params taken) that says what failed: an exit status, and the
+ * result in *ret_result when 0. */
+int wb_cmd_call(struct wb_client *c, enum wb_rpc_method method, json_t *params,
+                json_t **ret_result);
+
+/* A run followed to its end, and how it ended. */
+struct wb_followed {
+	int64_t run;
+	int state;        /* enum wb_store_run_state */
+	char reason[512]; /* why it failed or was aborted; "" */
+	json_t *results;  /* run.results' results (a reference), or NULL */
+};
+
+/* How progress is shown: one line (start --wait, demo), or watch's view
+ * (bars, frequency, counts, the live lift). On a terminal (stderr) both
+ * redraw in place; otherwise they print plain lines. */
+enum wb_follow_view { WB_FOLLOW_LINE, WB_FOLLOW_WATCH };
+
+/*
+ * Follows the runs *runs (*n of them; the client subscribed already) until
+ * each has ended, showing their progress on stderr; with until_idle (watch
+ * without RUN) also the ones that start after them, until nothing runs or
+ * waits, *runs and *n growing (from none: the run in progress). Stops
+ * early when *interrupted (NULL: never) becomes true. Returns 0 when
+ * every run ended done, else 1 (or the exit status of what failed).
+ * Free *runs with wb_followed_free().
+ */
+int wb_follow(struct wb_client *c, struct wb_followed **runs, size_t *n, bool until_idle,
+              enum wb_follow_view view, volatile sig_atomic_t *interrupted);
+void wb_followed_free(struct wb_followed *runs, size_t n);
+
+/* A run's results as analyse prints them (wb_report_table), or how it
+ * ended when not done. Returns an exit status. */
+int wb_cmd_print_results(struct wb_client *c, const struct wb_followed *r);
+
 /* ---- what analyse and replay print (tools/report.c) ------------------- */
 
 struct wb_result;
 struct wb_filter_settings;
 
-/* The results as a table a technician reads: the metrics, then one line a
- * repetition named files[i], recorded at file_rate[i] Hz. */
+/* The results as a table a technician reads: the metrics, then (when
+ * r->rep is there) one line a repetition named files[i], recorded at
+ * file_rate[i] Hz. */
 void wb_report_table(const struct wb_result *r, const struct wb_filter_settings *fs,
                      const char *const *files, const double *file_rate);
 
@@ -147,7 +213,6 @@ int wb_report_trace(const char *path, const struct wb_result *r);
 
 /* Writes the JSON document j to stdout (lib/json.h, indented); prints
  * what failed. Returns an exit status. Does not take j. */
-typedef struct json_t json_t;
 int wb_report_json(const json_t *j);
 
 /* s for a table on a terminal: control characters (an escape sequence in

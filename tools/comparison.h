@@ -41,8 +41,9 @@ enum {
 		{ "order", required_argument, NULL, WB_CMP_OPT_ORDER }, \
 		{ "atten", required_argument, NULL, WB_CMP_OPT_ATTEN }, \
 		{ "cutoff-mult", required_argument, NULL, WB_CMP_OPT_MULT }, \
+		{ "cutoff-hz", required_argument, NULL, WB_CMP_OPT_HZ }, \
 	{ \
-		"cutoff-hz", required_argument, NULL, WB_CMP_OPT_HZ \
+		"include-sim", no_argument, NULL, WB_CMP_OPT_SIM \
 	}
 
 /* The options' help, for both usages. */

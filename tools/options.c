@@ -33,13 +33,22 @@ static const struct {
 	{ "atten_db", "--atten" },
 	{ "cutoff_mult", "--cutoff-mult" },
 	{ "cutoff_hz", "--cutoff-hz" },
+	{ "reps", "--reps" },
+	{ "tare_s", "--tare" },
+	{ "settle_s", "--settle" },
+	{ "measure_s", "--measure" },
+	{ "operator", "--operator" },
 };
 
 int wb_fail(wb_error *e)
 {
+	/* "freq_hz[2]", the daemon's name of a sweep's third frequency, is
+	 * --freq too: the message says which value. */
+	size_t n = strcspn(e->field, "[");
 	if (e->file[0] == '\0')
 		for (size_t i = 0; i < sizeof(option_of) / sizeof(option_of[0]); i++)
-			if (strcmp(e->field, option_of[i].field) == 0) {
+			if (strlen(option_of[i].field) == n &&
+			    strncmp(e->field, option_of[i].field, n) == 0) {
 				snprintf(e->field, sizeof(e->field), "%s", option_of[i].option);
 				break;
 			}
@@ -200,6 +209,29 @@ int wb_opt_no_args(const char *cmd, const char *help, int argc, char **argv)
 		return 0;
 	wb_errorf("%s: unexpected argument \"%s\" (see wingbench %s --help)", cmd, argv[optind],
 	          help);
+	return -EINVAL;
+}
+
+int wb_opt_missing(const char *cmd, const char *hint, const char *const *names, const bool *missing,
+                   size_t n)
+{
+	char list[256] = "";
+	size_t count = 0, k = 0, len = 0;
+
+	for (size_t i = 0; i < n; i++)
+		count += missing[i];
+	if (count == 0)
+		return 0;
+	for (size_t i = 0; i < n && len < sizeof(list); i++)
+		if (missing[i]) {
+			k++;
+			len += (size_t)snprintf(list + len, sizeof(list) - len, "%s%s",
+			                        k == 1       ? ""
+			                        : k == count ? " and "
+			                                     : ", ",
+			                        names[i]);
+		}
+	wb_errorf("%s: %s %s required (%s)", cmd, list, count == 1 ? "is" : "are", hint);
 	return -EINVAL;
 }
 

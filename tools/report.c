@@ -67,7 +67,10 @@ void wb_report_table(const struct wb_result *r, const struct wb_filter_settings 
 	printf("mean power         %12.6f W\n", r->mean_power_w);
 	printf("energy per cycle   %12.6f J\n", r->energy_per_cycle_j);
 	printf("lift per watt      %12.6f N/W\n", r->lift_per_watt);
-	printf("power loading      %12.6f g/W\n\n", r->power_loading_g_per_w);
+	printf("power loading      %12.6f g/W\n", r->power_loading_g_per_w);
+	if (!r->rep)
+		return;
+	putchar('\n');
 	printf("%3s  %-24s %12s %7s %10s %10s %9s\n", "#", "file", "mean lift N", "cycles",
 	       "freq Hz", "file Hz", "saturated");
 	for (size_t i = 0; i < r->reps; i++) {

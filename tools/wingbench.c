@@ -23,6 +23,11 @@ static const struct command {
 	command_fn run;
 	const char *summary;
 } commands[] = {
+	{ "start", wb_cmd_start, "queue a test run (or a sweep) on the daemon; --wait follows it" },
+	{ "status", wb_cmd_status, "what the daemon is doing: its source, the run, the queue" },
+	{ "watch", wb_cmd_watch, "follow a run as it happens: progress, frequency, live lift" },
+	{ "stop", wb_cmd_stop, "abort a run on the daemon (the repetition in flight kept)" },
+	{ "demo", wb_cmd_demo, "the whole stand in software: a private daemon, a run, results" },
 	{ "import", wb_cmd_import,
 	  "store a recorded run (CSV repetitions) and its default analysis" },
 	{ "replay", wb_cmd_replay, "analyse a stored run again, after checking its traces" },
