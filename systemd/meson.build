@@ -1,8 +1,8 @@
 # The daemon under systemd: its service and socket units, its system user
-# (sysusers.d) and the udev rule that gives it the DAQ card. The units are
-# generated so that ExecStart= follows the install prefix and the socket
-# is where lib/paths.c looks for it. tmpfiles.d: nothing to install,
-# StateDirectory= and the socket unit make the two folders.
+# (sysusers.d), its folders from boot (tmpfiles.d) and the udev rule that
+# gives it the DAQ card. The units are generated so that ExecStart=
+# follows the install prefix and the socket is where lib/paths.c looks
+# for it.
 #
 # Folders from systemd.pc and udev.pc, where this system's systemd looks;
 # without them, under the prefix (/usr/local/lib/... is searched too).
@@ -10,8 +10,11 @@
 if systemd_pc.found()
   sysusers_dir = systemd_pc.get_variable(pkgconfig : 'sysusersdir',
     default_value : get_option('prefix') / 'lib' / 'sysusers.d')
+  tmpfiles_dir = systemd_pc.get_variable(pkgconfig : 'tmpfilesdir',
+    default_value : get_option('prefix') / 'lib' / 'tmpfiles.d')
 else
   sysusers_dir = get_option('prefix') / 'lib' / 'sysusers.d'
+  tmpfiles_dir = get_option('prefix') / 'lib' / 'tmpfiles.d'
 endif
 udev_pc = dependency('udev', required : false)
 udev_dir = ''
@@ -44,9 +47,12 @@ wingbenchd_socket = configure_file(
   configuration : unit_conf,
   install : install_units, install_dir : systemd_unit_dir, install_tag : 'runtime')
 wingbench_sysusers = files('wingbench.sysusers')
+wingbench_tmpfiles = files('wingbench.tmpfiles')
 wingbench_udev_rule = files('60-wingbench-comedi.rules')
 if install_units
   install_data(wingbench_sysusers, install_dir : sysusers_dir, rename : 'wingbench.conf',
+    install_tag : 'runtime')
+  install_data(wingbench_tmpfiles, install_dir : tmpfiles_dir, rename : 'wingbench.conf',
     install_tag : 'runtime')
   install_data(wingbench_udev_rule, install_dir : udev_rules_dir, install_tag : 'runtime')
 endif

@@ -184,7 +184,8 @@ test('comedi-vm', find_program('vm/test-comedi-probe.sh'),
 paths_dump = executable('paths-dump', 'paths-dump.c',
   link_language : 'c', include_directories : config_inc, dependencies : [lib_dep])
 test('units-verify', find_program('units-verify.sh'),
-  args : [wingbenchd_service, wingbenchd_socket, wingbench_sysusers, paths_dump,
+  args : [wingbenchd_service, wingbenchd_socket, wingbench_sysusers, wingbench_tmpfiles,
+          paths_dump,
           wingbenchd_man, files('../tools/wingbench.1', '../tools/wingbench-rig.5')],
   suite : 'install', env : test_env, timeout : 60)
 test('udev-verify', find_program('udev-verify.sh'),

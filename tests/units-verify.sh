@@ -3,7 +3,7 @@
 #
 # The daemon's systemd files as systemd reads them:
 #
-#   units-verify.sh SERVICE SOCKET SYSUSERS PATHS-DUMP MANPAGE...
+#   units-verify.sh SERVICE SOCKET SYSUSERS TMPFILES PATHS-DUMP MANPAGE...
 #
 # - `systemd-analyze verify` passes on the generated units without a word.
 #   It needs ExecStart= to be an executable: a copy of the service names
@@ -12,16 +12,19 @@
 # - The units agree with lib/paths.c: ListenStream= is the command's
 #   default socket, /var/lib/ + StateDirectory= its default state folder.
 # - ExecStart= is where meson installs wingbenchd (once it is built).
-# - The sysusers.d entry makes the user and its group, in an empty root.
+# - The sysusers.d entry makes the user and its group, in an empty root;
+#   the tmpfiles.d entry then makes the state and socket folders there,
+#   owned by them, where the units and lib/paths.c put them.
 # - `systemd-analyze security`'s figures for the service, printed: no
 #   threshold.
 #
 # No systemd needs to run: verify and security work on the files offline.
 # Skips (77) only without systemd-analyze.
 set -u
-[ $# -ge 4 ] || { echo "usage: units-verify.sh SERVICE SOCKET SYSUSERS PATHS-DUMP MANPAGE..."; exit 2; }
-service=$(realpath "$1") socket=$(realpath "$2") sysusers=$(realpath "$3") paths_dump=$(realpath "$4")
-shift 4
+[ $# -ge 5 ] || { echo "usage: units-verify.sh SERVICE SOCKET SYSUSERS TMPFILES PATHS-DUMP MANPAGE..."; exit 2; }
+service=$(realpath "$1") socket=$(realpath "$2") sysusers=$(realpath "$3") tmpfiles=$(realpath "$4")
+paths_dump=$(realpath "$5")
+shift 5
 build=${WB_BUILD:?WB_BUILD must name the build tree}
 
 if ! command -v systemd-analyze >/dev/null; then
@@ -112,6 +115,22 @@ if command -v systemd-sysusers >/dev/null; then
 		*/nologin | */false) ;;
 		*) bad "the user wingbench has a login shell: $user" ;;
 		esac
+		# The folders, owned by the user made above.
+		if command -v systemd-tmpfiles >/dev/null; then
+			if systemd-tmpfiles --root="$tmp/root" --create "$tmpfiles" >"$tmp/tmpfiles.out" 2>&1; then
+				# Numbers: the root's user, not the host's.
+				want=$(echo "$user" | cut -d: -f3):$gid
+				for dir in "$(default state_dir)" "$(dirname "$(default socket_path)")"; do
+					owner=$(stat -c %u:%g "$tmp/root$dir" 2>/dev/null)
+					[ "$owner" = "$want" ] ||
+						bad "tmpfiles.d: $dir is owned by ${owner:-nobody: not made}, not wingbench ($want)"
+				done
+				echo "tmpfiles: $(default state_dir) $(stat -c %a "$tmp/root$(default state_dir)"), $(dirname "$(default socket_path)") $(stat -c %a "$tmp/root$(dirname "$(default socket_path)")")"
+			else
+				cat "$tmp/tmpfiles.out"
+				bad "systemd-tmpfiles refused $tmpfiles"
+			fi
+		fi
 	else
 		cat "$tmp/sysusers.out"
 		bad "systemd-sysusers refused $sysusers"

@@ -3,8 +3,9 @@
 # need, configures and builds, then runs what was asked for.
 #
 #   tools/setup.sh            install and build only
-#   tools/setup.sh demo       ... then run the main job: until the daemon
-#                             exists, the analysis of the golden run
+#   tools/setup.sh demo       ... then run the main job: wingbench demo, a
+#                             private wingbenchd on the simulated rig running
+#                             ten repetitions, their results and comparison
 #   tools/setup.sh test       ... then run the whole test suite (gcc, gcc
 #                             with ASan+UBSan, clang -Werror with the
 #                             libFuzzer targets) and print "N passed, N failed"
@@ -23,7 +24,7 @@ packages=(
 	libcmocka-dev libdouble-conversion-dev
 	python3 python3-numpy python3-scipy
 	valgrind clang libclang-rt-14-dev clang-format
-	gnuplot-nox groff-base
+	gnuplot-nox groff-base man-db udev
 	qemu-system-x86 busybox-static cpio
 )
 
@@ -76,18 +77,17 @@ PY
 }
 
 install_packages
-# localstatedir=/var: the daemon's state folder is /var/lib/wingbench, as
-# systemd's StateDirectory= makes it (lib/paths.h).
-build build --buildtype=debugoptimized -Dlocalstatedir=/var
+# localstatedir=/var, sysconfdir=/etc: the daemon's state folder is
+# /var/lib/wingbench, as systemd's StateDirectory= makes it, and its rig
+# file /etc/wingbench/rig.ini (lib/paths.h), whatever the prefix.
+dirs=(-Dlocalstatedir=/var -Dsysconfdir=/etc)
+build build --buildtype=debugoptimized "${dirs[@]}"
 
 case "${1:-}" in
 "")
 	;;
 demo)
-	run=$(cd "$top/.." && pwd)/shared/golden/run-wing8235-20hz
-	[ -d "$run" ] || { echo "setup: no golden run at $run (../shared beside the checkout)" >&2; exit 1; }
-	echo "wingbench analyse: Wing8235, veins [0.5, 0.8] mm, 20 Hz, ten repetitions" >&2
-	exec build/tools/wingbench analyse --rig "$run/rig.ini" --freq 20 "$run"/rep*.csv
+	exec build/tools/wingbench demo
 	;;
 test)
 	rc=0
@@ -98,7 +98,7 @@ test)
 	# The unit, golden, command-line and fuzz-corpus tests once more with
 	# AddressSanitizer and UBSan; any report aborts the test and so fails it.
 	build build-asan --buildtype=debug -Db_sanitize=address,undefined -Db_lundef=false \
-		-Dlocalstatedir=/var
+		"${dirs[@]}"
 	ASAN_OPTIONS=abort_on_error=1:detect_leaks=1 \
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
 		meson test -C build-asan --suite unit --suite golden --suite cli --suite fuzz \
@@ -106,7 +106,7 @@ test)
 	# clang, warnings as errors, with the libFuzzer targets (-Dfuzz=true)
 	# and the sanitizers: builds everything, runs the unit and fuzz suites.
 	CC=clang build build-clang --buildtype=debugoptimized -Dwerror=true -Dfuzz=true \
-		-Db_sanitize=address,undefined -Db_lundef=false -Dlocalstatedir=/var
+		-Db_sanitize=address,undefined -Db_lundef=false "${dirs[@]}"
 	ASAN_OPTIONS=abort_on_error=1:detect_leaks=1 \
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
 		meson test -C build-clang --suite unit --suite fuzz --suite fuzz-run --print-errorlogs \
