@@ -51,6 +51,8 @@ enum type {
 	T_PATH,   /* may be empty: none */
 	T_SOURCE,
 	T_AXIS,
+	T_AREF,
+	T_DRIVE,
 	T_GAUGES,
 };
 
@@ -83,6 +85,7 @@ static const struct key keys[] = {
 	DBL(daq, rate_hz, 0, OPEN, RATE_MAX_HZ, CLOSED, "Hz"),
 	UNS(daq, oversample, 1, 64),
 	DBL(daq, range_v, 0, OPEN, 100, CLOSED, "V"),
+	OTHER(daq, aref, T_AREF),
 
 	OTHER(channels, gauges, T_GAUGES),
 	UNS(channels, motor_voltage, 0, 255),
@@ -118,6 +121,7 @@ static const struct key keys[] = {
 	DBL(filter, cutoff_mult, 0, OPEN, 1000, CLOSED, ""),
 	DBL(filter, cutoff_hz, 0, OPEN, RATE_MAX_HZ, CLOSED, "Hz"),
 
+	OTHER(motor, drive, T_DRIVE),
 	UNS(motor, drive_subdevice, 0, 255),
 	UNS(motor, drive_channel, 0, 255),
 	DBL(motor, volts_per_hz, 0, OPEN, 100, CLOSED, "V/Hz"),
@@ -358,7 +362,7 @@ static bool parse_gauges(struct parser *ps, int ki, const char *value, unsigned 
 {
 	unsigned ch[WB_RIG_GAUGES];
 	const char *p = value;
-	size_t n = 0;
+	size_t n = 0, wired = 0;
 	char q[QUOTE_BUF];
 
 	for (;;) {
@@ -369,7 +373,13 @@ static bool parse_gauges(struct parser *ps, int ki, const char *value, unsigned 
 			s++;
 		while (e > s && (e[-1] == ' ' || e[-1] == '\t'))
 			e--;
-		if (n == WB_RIG_GAUGES || !whole_number(s, (size_t)(e - s), 255, &ch[n]))
+		if (n == WB_RIG_GAUGES)
+			goto bad;
+		if (e - s == 4 && memcmp(s, "none", 4) == 0)
+			ch[n] = WB_RIG_CHANNEL_NONE;
+		else if (whole_number(s, (size_t)(e - s), 255, &ch[n]))
+			wired++;
+		else
 			goto bad;
 		n++;
 		if (!comma)
@@ -378,9 +388,13 @@ static bool parse_gauges(struct parser *ps, int ki, const char *value, unsigned 
 	}
 	if (n != WB_RIG_GAUGES)
 		goto bad;
+	if (wired == 0) {
+		key_error(ps, ps->line, ki, "no gauge is wired: at least one must be a channel");
+		return false;
+	}
 	for (size_t i = 0; i < n; i++)
 		for (size_t j = 0; j < i; j++)
-			if (ch[i] == ch[j]) {
+			if (ch[i] == ch[j] && ch[i] != WB_RIG_CHANNEL_NONE) {
 				key_error(ps, ps->line, ki,
 				          "channel %u is listed twice (SG%zu and SG%zu)", ch[i], j,
 				          i);
@@ -391,13 +405,38 @@ static bool parse_gauges(struct parser *ps, int ki, const char *value, unsigned 
 bad:
 	key_error(ps, ps->line, ki,
 	          "expected six channel numbers from 0 to 255 separated by commas "
-	          "(SG0 to SG5), got %s",
+	          "(SG0 to SG5; none for a gauge not wired), got %s",
 	          quote_str(value, q));
 	return false;
 }
 
 static const char *const source_names[] = { "", "comedi", "sim", "replay" };
 static const char *const axis_names[] = { "Fx", "Fy", "Fz", "Tx", "Ty", "Tz" };
+static const char *const aref_names[] = { "diff", "ground", "common", "other" };
+static const char *const drive_names[] = { "comedi", "none" };
+
+#define N_OF(a) (sizeof(a) / sizeof((a)[0]))
+
+/* Which of names[first .. n) value is; -1, with the error "expected a, b
+ * or c", when none. */
+static int parse_choice(struct parser *ps, int ki, const char *value, const char *const *names,
+                        size_t first, size_t n)
+{
+	char list[WB_ERROR_MESSAGE_MAX / 2], q[QUOTE_BUF];
+	size_t o = 0;
+
+	for (size_t i = first; i < n; i++)
+		if (strcmp(value, names[i]) == 0)
+			return (int)i;
+	for (size_t i = first; i < n && o < sizeof(list); i++)
+		o += (size_t)snprintf(list + o, sizeof(list) - o, "%s%s",
+		                      i == first   ? ""
+		                      : i + 1 == n ? " or "
+		                                   : ", ",
+		                      names[i]);
+	key_error(ps, ps->line, ki, "expected %s, got %s", list, quote_str(value, q));
+	return -1;
+}
 
 static bool set_string(struct parser *ps, char **slot, const char *value)
 {
@@ -416,6 +455,7 @@ static bool parse_value(struct parser *ps, int ki, const char *value)
 	const struct key *k = &keys[ki];
 	void *slot = (char *)&ps->rig->pub + k->offset;
 	char q[QUOTE_BUF];
+	int c;
 
 	switch (k->type) {
 	case T_DOUBLE:
@@ -436,23 +476,26 @@ static bool parse_value(struct parser *ps, int ki, const char *value)
 		key_error(ps, ps->line, ki, "expected 1 or -1, got %s", quote_str(value, q));
 		return false;
 	case T_SOURCE:
-		for (int i = WB_RIG_SOURCE_COMEDI; i <= WB_RIG_SOURCE_REPLAY; i++)
-			if (strcmp(value, source_names[i]) == 0) {
-				*(enum wb_rig_source *)slot = (enum wb_rig_source)i;
-				return true;
-			}
-		key_error(ps, ps->line, ki, "expected comedi, sim or replay, got %s",
-		          quote_str(value, q));
-		return false;
+		c = parse_choice(ps, ki, value, source_names, WB_RIG_SOURCE_COMEDI,
+		                 N_OF(source_names));
+		if (c >= 0)
+			*(enum wb_rig_source *)slot = (enum wb_rig_source)c;
+		return c >= 0;
 	case T_AXIS:
-		for (int i = WB_RIG_AXIS_FX; i <= WB_RIG_AXIS_TZ; i++)
-			if (strcmp(value, axis_names[i]) == 0) {
-				*(enum wb_rig_axis *)slot = (enum wb_rig_axis)i;
-				return true;
-			}
-		key_error(ps, ps->line, ki, "expected Fx, Fy, Fz, Tx, Ty or Tz, got %s",
-		          quote_str(value, q));
-		return false;
+		c = parse_choice(ps, ki, value, axis_names, 0, N_OF(axis_names));
+		if (c >= 0)
+			*(enum wb_rig_axis *)slot = (enum wb_rig_axis)c;
+		return c >= 0;
+	case T_AREF:
+		c = parse_choice(ps, ki, value, aref_names, 0, N_OF(aref_names));
+		if (c >= 0)
+			*(enum wb_rig_aref *)slot = (enum wb_rig_aref)c;
+		return c >= 0;
+	case T_DRIVE:
+		c = parse_choice(ps, ki, value, drive_names, 0, N_OF(drive_names));
+		if (c >= 0)
+			*(enum wb_rig_drive *)slot = (enum wb_rig_drive)c;
+		return c >= 0;
 	case T_STRING:
 		if (!*value) {
 			key_error(ps, ps->line, ki, "expected a device path, got \"\"");
@@ -664,7 +707,8 @@ static void check_channels(struct parser *ps)
 	int kg = key_index("channels", "gauges");
 
 	for (int i = 0; i < WB_RIG_GAUGES; i++)
-		s[n++] = (struct slot){ r->channels.gauges[i], kg, i };
+		if (r->channels.gauges[i] != WB_RIG_CHANNEL_NONE)
+			s[n++] = (struct slot){ r->channels.gauges[i], kg, i };
 	s[n++] = (struct slot){ r->channels.motor_voltage, key_index("channels", "motor_voltage"),
 		                -1 };
 	s[n++] = (struct slot){ r->channels.shunt, key_index("channels", "shunt"), -1 };
@@ -763,7 +807,7 @@ static void check_all(struct parser *ps)
 	}
 
 	const int k_drive = key_index("motor", "drive_subdevice");
-	if (r->motor.drive_subdevice == r->daq.subdevice)
+	if (r->motor.drive == WB_RIG_DRIVE_COMEDI && r->motor.drive_subdevice == r->daq.subdevice)
 		cross_error(ps, k_drive, k_sub,
 		            "motor.drive_subdevice and daq.subdevice are both %u: the drive "
 		            "needs the analog-output subdevice, not the analog input",
@@ -782,6 +826,7 @@ static int set_defaults(wb_rig *r)
 	r->daq.rate_hz = 2000;
 	r->daq.oversample = 1;
 	r->daq.range_v = 10;
+	r->daq.aref = WB_RIG_AREF_DIFF;
 	for (unsigned i = 0; i < WB_RIG_GAUGES; i++)
 		r->channels.gauges[i] = i;
 	r->channels.motor_voltage = 6;
@@ -806,6 +851,7 @@ static int set_defaults(wb_rig *r)
 	r->filter.atten_db = 40;
 	r->filter.cutoff_mult = 8;
 	r->filter.cutoff_hz = 0;
+	r->motor.drive = WB_RIG_DRIVE_COMEDI;
 	r->motor.drive_subdevice = 1;
 	r->motor.drive_channel = 0;
 	r->motor.volts_per_hz = 0.2;
@@ -1038,6 +1084,16 @@ const char *wb_rig_axis_name(enum wb_rig_axis axis)
 	if ((unsigned)axis > WB_RIG_AXIS_TZ)
 		return NULL;
 	return axis_names[axis];
+}
+
+const char *wb_rig_aref_name(enum wb_rig_aref aref)
+{
+	return (unsigned)aref < N_OF(aref_names) ? aref_names[aref] : NULL;
+}
+
+const char *wb_rig_drive_name(enum wb_rig_drive drive)
+{
+	return (unsigned)drive < N_OF(drive_names) ? drive_names[drive] : NULL;
 }
 
 /* Whether line (len bytes) is the header of section sec: "[sec]" with

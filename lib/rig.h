@@ -36,9 +36,10 @@
  * The keys (the struct fields below carry their names, units and defaults):
  *
  *   [daq]      source (comedi|sim|replay; none), device (/dev/comedi0),
- *              subdevice (0), rate_hz (2000), oversample (1), range_v (10)
- *   [channels] gauges (0,1,2,3,4,5), motor_voltage (6), shunt (7),
- *              trigger (8); all nine distinct
+ *              subdevice (0), rate_hz (2000), oversample (1), range_v (10),
+ *              aref (diff|ground|common|other; diff)
+ *   [channels] gauges (0,1,2,3,4,5; a gauge may be none), motor_voltage (6),
+ *              shunt (7), trigger (8); all nine distinct
  *   [sensor]   calibration (none), calibration_index (0), lift_axis (Fz),
  *              lift_sign (1), tool_dx_mm tool_dy_mm tool_dz_mm (0),
  *              tool_rx_deg tool_ry_deg tool_rz_deg (0)
@@ -47,8 +48,8 @@
  *   [run]      tare_s (0.5), settle_s (1.0), measure_s (4.0),
  *              repetitions (10), freq_tolerance_pct (10)
  *   [filter]   order (4), atten_db (40), cutoff_mult (8) or cutoff_hz
- *   [motor]    drive_subdevice (1), drive_channel (0), volts_per_hz (0.2),
- *              max_v (10)
+ *   [motor]    drive (comedi|none; comedi), drive_subdevice (1),
+ *              drive_channel (0), volts_per_hz (0.2), max_v (10)
  *
  * Errors name the file, line and key and say what is allowed:
  *
@@ -61,6 +62,9 @@
 
 #define WB_RIG_GAUGES 6
 
+/* A gauge that is not wired ("none" in [channels] gauges). */
+#define WB_RIG_CHANNEL_NONE 0xffffffffu
+
 /* Longest line (without its line end) the reader takes. */
 #define WB_RIG_LINE_MAX 197
 
@@ -69,6 +73,21 @@ enum wb_rig_source {
 	WB_RIG_SOURCE_COMEDI,   /* a Comedi device: [daq] device, subdevice */
 	WB_RIG_SOURCE_SIM,      /* the simulated rig */
 	WB_RIG_SOURCE_REPLAY,   /* stored traces played back */
+};
+
+/* How the analog inputs are referenced (Comedi's AREF_DIFF, AREF_GROUND,
+ * AREF_COMMON, AREF_OTHER). */
+enum wb_rig_aref {
+	WB_RIG_AREF_DIFF = 0, /* differential: the Nano17's amplifier */
+	WB_RIG_AREF_GROUND,   /* single-ended against the board's ground */
+	WB_RIG_AREF_COMMON,   /* single-ended against a common reference */
+	WB_RIG_AREF_OTHER,    /* the board's own meaning */
+};
+
+/* What turns the motor. */
+enum wb_rig_drive {
+	WB_RIG_DRIVE_COMEDI = 0, /* an analog output of the DAQ card */
+	WB_RIG_DRIVE_NONE,       /* the technician, by hand */
 };
 
 /* The six components of the calibrated load, in the order of the ATI
@@ -115,14 +134,21 @@ typedef struct wb_rig {
 		 * the recorder decimates to rate_hz; 1..64. Default 1. */
 		unsigned oversample;
 		/* ADC input range +-range_v, V (saturation); above 0, at most
-		 * 100. Default 10. */
+		 * 100. Default 10. The Comedi source takes the board's
+		 * narrowest range that holds it. */
 		double range_v;
+		/* How the nine inputs are referenced: diff, ground, common or
+		 * other; the subdevice must offer it. Default diff. */
+		enum wb_rig_aref aref;
 	} daq;
 
 	/* Analog-input channel numbers, 0..255, all nine distinct. */
 	struct wb_rig_channels {
 		/* Strain gauges SG0..SG5, in that order: six numbers separated
-		 * by commas. Default 0,1,2,3,4,5. */
+		 * by commas. A gauge may be "none" (WB_RIG_CHANNEL_NONE): not
+		 * wired, so not acquired, and 0 V in the frames (a board with
+		 * fewer inputs than the nine, a transducer with fewer outputs);
+		 * at least one is wired. Default 0,1,2,3,4,5. */
 		unsigned gauges[WB_RIG_GAUGES];
 		/* Motor voltage. Default 6. */
 		unsigned motor_voltage;
@@ -217,8 +243,14 @@ typedef struct wb_rig {
 	 * max_v. Not used by the simulated rig. Set these for the motor
 	 * driver at hand. */
 	struct wb_rig_motor {
-		/* Analog-output subdevice, 0..255, not daq.subdevice.
-		 * Default 1. */
+		/* comedi: the analog output below drives the motor; none: the
+		 * technician starts it (the daemon asks, and waits for the
+		 * trigger), and drive_subdevice and drive_channel are not
+		 * used. Read by the Comedi source only.
+		 * Default comedi. */
+		enum wb_rig_drive drive;
+		/* Analog-output subdevice, 0..255, not daq.subdevice (unless
+		 * drive is none). Default 1. */
 		unsigned drive_subdevice;
 		/* Its channel, 0..255. Default 0. */
 		unsigned drive_channel;
@@ -299,3 +331,9 @@ const char *wb_rig_source_name(enum wb_rig_source source);
 
 /* "Fx" .. "Tz"; NULL for other values. */
 const char *wb_rig_axis_name(enum wb_rig_axis axis);
+
+/* "diff", "ground", "common", "other"; NULL for other values. */
+const char *wb_rig_aref_name(enum wb_rig_aref aref);
+
+/* "comedi", "none"; NULL for other values. */
+const char *wb_rig_drive_name(enum wb_rig_drive drive);

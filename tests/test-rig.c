@@ -122,6 +122,7 @@ static void expect_defaults(const wb_rig *r)
 	assert_true(r->daq.rate_hz == 2000);
 	assert_int_equal(r->daq.oversample, 1);
 	assert_true(r->daq.range_v == 10);
+	assert_int_equal(r->daq.aref, WB_RIG_AREF_DIFF);
 	for (unsigned i = 0; i < WB_RIG_GAUGES; i++)
 		assert_int_equal(r->channels.gauges[i], i);
 	assert_int_equal(r->channels.motor_voltage, 6);
@@ -148,6 +149,7 @@ static void expect_defaults(const wb_rig *r)
 	assert_true(r->filter.atten_db == 40);
 	assert_true(r->filter.cutoff_mult == 8);
 	assert_true(r->filter.cutoff_hz == 0);
+	assert_int_equal(r->motor.drive, WB_RIG_DRIVE_COMEDI);
 	assert_int_equal(r->motor.drive_subdevice, 1);
 	assert_int_equal(r->motor.drive_channel, 0);
 	assert_true(r->motor.volts_per_hz == 0.2);
@@ -611,10 +613,66 @@ static void test_other_values(void **state)
 		char text[128];
 		snprintf(text, sizeof(text), "[channels]\ngauges = %s\n", gauges[i]);
 		expect_error(text, 2, "channels.gauges",
-		             "expected six channel numbers from 0 to 255 separated by commas");
+		             "expected six channel numbers from 0 to 255 separated by commas "
+		             "(SG0 to SG5; none for a gauge not wired)");
 	}
 	expect_error("[channels]\ngauges = 0,1,2,3,4,0\n", 2, "channels.gauges",
 	             "channel 0 is listed twice (SG0 and SG5)");
+
+	/* gauges not wired: none, as often as wanted, never all six */
+	r = expect_ok("[channels]\ngauges = 0, none,2,none ,4,\tnone\n");
+	for (unsigned i = 0; i < 6; i++)
+		assert_int_equal(r->channels.gauges[i], i % 2 ? WB_RIG_CHANNEL_NONE : i);
+	wb_rig_free(r);
+	static const char *const nones[] = { "None,1,2,3,4,5", "0,1,2,3,4,non\xd0\xb5",
+		                             "0,1,2,3,4,non", "0,1,2,3,4,none5",
+		                             "0,1,2,3,4,n one" };
+	for (size_t i = 0; i < sizeof(nones) / sizeof(nones[0]); i++) {
+		char text[128];
+		snprintf(text, sizeof(text), "[channels]\ngauges = %s\n", nones[i]);
+		expect_error(text, 2, "channels.gauges", "none for a gauge not wired");
+	}
+	expect_error("[channels]\ngauges = none,none,none,none,none,none\n", 2, "channels.gauges",
+	             "no gauge is wired: at least one must be a channel");
+	/* a gauge that is none frees its channel for another role */
+	r = expect_ok("[channels]\ngauges = 0,1,2,3,4,none\ntrigger = 5\nshunt = 8\n");
+	assert_int_equal(r->channels.gauges[5], WB_RIG_CHANNEL_NONE);
+	assert_int_equal(r->channels.trigger, 5);
+	wb_rig_free(r);
+	/* the kernel's comedi_test board: eight inputs for nine roles */
+	r = expect_ok("[channels]\ngauges = 0,2,3,4,5,none\nmotor_voltage = 6\nshunt = 7\n"
+	              "trigger = 1\n");
+	wb_rig_free(r);
+
+	/* aref */
+	static const char *const arefs[] = { "diff", "ground", "common", "other" };
+	for (int i = 0; i < 4; i++) {
+		char text[64];
+		snprintf(text, sizeof(text), "[daq]\naref = %s\n", arefs[i]);
+		r = expect_ok(text);
+		assert_int_equal(r->daq.aref, i);
+		assert_string_equal(wb_rig_aref_name(r->daq.aref), arefs[i]);
+		wb_rig_free(r);
+	}
+	assert_null(wb_rig_aref_name((enum wb_rig_aref)4));
+	expect_error("[daq]\naref = DIFF\n", 2, "daq.aref",
+	             "expected diff, ground, common or other, got \"DIFF\"");
+	expect_error("[daq]\naref =\n", 2, "daq.aref", "got \"\"");
+
+	/* the motor drive */
+	r = expect_ok("[motor]\ndrive = none\n");
+	assert_int_equal(r->motor.drive, WB_RIG_DRIVE_NONE);
+	assert_string_equal(wb_rig_drive_name(r->motor.drive), "none");
+	wb_rig_free(r);
+	r = expect_ok("[motor]\ndrive = comedi\n");
+	assert_int_equal(r->motor.drive, WB_RIG_DRIVE_COMEDI);
+	assert_string_equal(wb_rig_drive_name(r->motor.drive), "comedi");
+	wb_rig_free(r);
+	assert_null(wb_rig_drive_name((enum wb_rig_drive)2));
+	expect_error("[motor]\ndrive = off\n", 2, "motor.drive",
+	             "expected comedi or none, got \"off\"");
+	expect_error("[motor]\ndrive = none\ndrive = comedi\n", 3, "motor.drive",
+	             "given twice (first on line 2)");
 
 	/* calibration: empty means none */
 	r = expect_ok("[sensor]\ncalibration =\n");
@@ -838,6 +896,11 @@ static void test_cross_checks(void **state)
 	expect_error("[daq]\nsubdevice = 1\n", 2, "daq.subdevice", "are both 1");
 	r = expect_ok("[daq]\nsubdevice = 1\n[motor]\ndrive_subdevice = 0\n");
 	wb_rig_free(r);
+	/* without a drive, its subdevice does not matter */
+	r = expect_ok("[motor]\ndrive = none\ndrive_subdevice = 0\n");
+	wb_rig_free(r);
+	expect_error("[motor]\ndrive = comedi\ndrive_subdevice = 0\n", 3, "motor.drive_subdevice",
+	             "are both 0");
 }
 
 /* ---- paths and files ---------------------------------------------------- */
@@ -1093,6 +1156,10 @@ static void test_round_trip(void **state)
 			snprintf(v, sizeof(v), "%.17g", want->daq.range_v);
 			key_line(sec[0], &ns[0], "range_v", v);
 		}
+		if (MAYBE) {
+			want->daq.aref = (enum wb_rig_aref)tu_int(0, 3);
+			key_line(sec[0], &ns[0], "aref", wb_rig_aref_name(want->daq.aref));
+		}
 
 		/* [channels]: nine distinct of 0..255 */
 		if (MAYBE) {
@@ -1105,12 +1172,22 @@ static void test_round_trip(void **state)
 				if (!dup)
 					ch[used++] = c;
 			}
+			/* now and then gauges not wired, never all six */
+			char g[6][12];
+			for (unsigned i = 0; i < 6; i++) {
+				if (i > 0 && tu_int(0, 7) == 0)
+					ch[i] = WB_RIG_CHANNEL_NONE;
+				if (ch[i] == WB_RIG_CHANNEL_NONE)
+					snprintf(g[i], sizeof(g[i]), "none");
+				else
+					snprintf(g[i], sizeof(g[i]), "%u", ch[i]);
+			}
 			memcpy(want->channels.gauges, ch, sizeof(want->channels.gauges));
 			want->channels.motor_voltage = ch[6];
 			want->channels.shunt = ch[7];
 			want->channels.trigger = ch[8];
-			snprintf(v, sizeof(v), "%u,%s%u,%u, %u,%u ,%u", ch[0],
-			         tu_int(0, 1) ? " " : "", ch[1], ch[2], ch[3], ch[4], ch[5]);
+			snprintf(v, sizeof(v), "%s,%s%s,%s, %s,%s ,%s", g[0],
+			         tu_int(0, 1) ? " " : "", g[1], g[2], g[3], g[4], g[5]);
 			key_line(sec[1], &ns[1], "gauges", v);
 			snprintf(v, sizeof(v), "%u", ch[6]);
 			key_line(sec[1], &ns[1], "motor_voltage", v);
@@ -1241,6 +1318,10 @@ static void test_round_trip(void **state)
 		}
 
 		/* [motor] */
+		if (MAYBE) {
+			want->motor.drive = (enum wb_rig_drive)tu_int(0, 1);
+			key_line(sec[7], &ns[7], "drive", wb_rig_drive_name(want->motor.drive));
+		}
 		/* not the analog input's subdevice (default 1 for the drive) */
 		if (MAYBE || want->daq.subdevice == want->motor.drive_subdevice) {
 			do
@@ -1317,6 +1398,7 @@ static void test_round_trip(void **state)
 		assert_memory_equal(&got->daq.rate_hz, &want->daq.rate_hz, sizeof(double));
 		assert_int_equal(got->daq.oversample, want->daq.oversample);
 		assert_memory_equal(&got->daq.range_v, &want->daq.range_v, sizeof(double));
+		assert_int_equal(got->daq.aref, want->daq.aref);
 		assert_memory_equal(&got->channels, &want->channels, sizeof(got->channels));
 		if (want->sensor.calibration) {
 			assert_string_equal(got->sensor.calibration, want->sensor.calibration);
@@ -1347,6 +1429,7 @@ static void test_round_trip(void **state)
 		                    sizeof(double));
 		assert_memory_equal(&got->filter.cutoff_hz, &want->filter.cutoff_hz,
 		                    sizeof(double));
+		assert_int_equal(got->motor.drive, want->motor.drive);
 		assert_int_equal(got->motor.drive_subdevice, want->motor.drive_subdevice);
 		assert_int_equal(got->motor.drive_channel, want->motor.drive_channel);
 		assert_memory_equal(&got->motor.volts_per_hz, &want->motor.volts_per_hz,

@@ -54,13 +54,21 @@ static void check_rig(const wb_rig *r, const uint8_t *data, size_t size)
 	ch[6] = r->channels.motor_voltage;
 	ch[7] = r->channels.shunt;
 	ch[8] = r->channels.trigger;
+	unsigned wired = 0;
 	for (int i = 0; i < 9; i++) {
+		/* only a gauge may be not wired, and not all six */
+		if (ch[i] == WB_RIG_CHANNEL_NONE && i < 6)
+			continue;
+		wired += i < 6;
 		if (ch[i] > 255)
 			abort();
 		for (int j = 0; j < i; j++)
 			if (ch[i] == ch[j])
 				abort();
 	}
+
+	if (wired == 0 || !wb_rig_aref_name(r->daq.aref) || !wb_rig_drive_name(r->motor.drive))
+		abort();
 
 	if (!r->sensor.calibration != !r->sensor.calibration_path)
 		abort();
@@ -102,7 +110,7 @@ static void check_rig(const wb_rig *r, const uint8_t *data, size_t size)
 	if (r->filter.cutoff_mult > 0)
 		check_range(r->filter.cutoff_mult, 0, 1000, 1);
 	if (r->motor.drive_subdevice > 255 || r->motor.drive_channel > 255 ||
-	    r->motor.drive_subdevice == r->daq.subdevice)
+	    (r->motor.drive == WB_RIG_DRIVE_COMEDI && r->motor.drive_subdevice == r->daq.subdevice))
 		abort();
 	check_range(r->motor.volts_per_hz, 0, 100, 1);
 	check_range(r->motor.max_v, 0, 100, 1);
