@@ -138,13 +138,6 @@ static void notify_msg(wbd_runs *r, const char *method, json_t *msg)
 	json_decref(msg);
 }
 
-/* One of this daemon's own notifications (rep.done, run.results,
- * run.message: schemas/protocol.md), params taken. */
-static void notify(wbd_runs *r, const char *method, json_t *params)
-{
-	notify_msg(r, method, wb_rpc_notification_new(method, params));
-}
-
 static void run_free(struct run *run)
 {
 	if (!run)
@@ -555,12 +548,9 @@ static void live_flush(wbd_runs *r)
 	int64_t src_ns = ns - (int64_t)((double)(idx > newest ? idx - newest : 0) / rate * 1e9);
 	r->live_index = newest;
 	r->live_source_ns = src_ns;
+	l->source_ns = src_ns;
 	json_t *msg = wb_rpc_notify_live(l);
 	free(l);
-	/* Beside the protocol's members: for the latency figures. */
-	json_t *params = msg ? json_object_get(msg, "params") : NULL;
-	if (params)
-		json_object_set_new(params, "source_ns", json_integer((json_int_t)src_ns));
 	notify_msg(r, "live", msg);
 	rep->live_n = 0;
 	rep->live_sent_ns = now_ns();
@@ -665,9 +655,9 @@ static void tare_done(wbd_runs *r)
 	if (wb_source_get_info(r->src)->has_drive)
 		drive(r, v);
 	else
-		notify(r, "run.message",
-		       json_pack("{s:I, s:s}", "run", (json_int_t)run->id, "message",
-		                 "no motor drive: start the motor now at the run's frequency"));
+		notify_msg(r, "run.message",
+		           wb_rpc_notify_run_message(run->id, "no motor drive: start the motor now "
+		                                              "at the run's frequency"));
 	notify_progress(r, true);
 }
 
@@ -734,11 +724,14 @@ static void drain(wbd_runs *r)
 				run_end(r, WB_STORE_RUN_FAILED, e.message);
 				return;
 			}
-			notify(r, "rep.done",
-			       json_pack("{s:I, s:i, s:i, s:o, s:I}", "run", (json_int_t)run->id,
-			                 "rep", (int)rep->index, "reps", (int)run->reps,
-			                 "measured_freq_hz", wb_json_real(rep_freq_hz(r)),
-			                 "saturated", (json_int_t)rep->saturated));
+			struct wb_rpc_rep_done done = {
+				.run = run->id,
+				.rep = rep->index,
+				.reps = run->reps,
+				.measured_freq_hz = rep_freq_hz(r),
+				.saturated = rep->saturated,
+			};
+			notify_msg(r, "rep.done", wb_rpc_notify_rep_done(&done));
 			unsigned next = rep->index + 1;
 			rep_clear(rep);
 			if (next > run->reps) {
@@ -921,8 +914,7 @@ static int on_analysis(sd_event_source *es, int fd, uint32_t revents, void *user
 		                              wb_json_real(truth.mean_lift_n), "mean_power_w",
 		                              wb_json_real(truth.mean_power_w), "crank_hz",
 		                              wb_json_real(truth.crank_hz)));
-	notify(r, "run.results",
-	       json_pack("{s:I, s:o}", "run", (json_int_t)j->run->id, "results", res));
+	notify_msg(r, "run.results", wb_rpc_notify_run_results(j->run->id, res));
 	notify_state(r, j->run->id, WB_STORE_RUN_DONE, NULL);
 	struct run *run = r->cur;
 	r->queue = run->next;

@@ -626,6 +626,8 @@ json_t *wb_rpc_notify_live(const struct wb_rpc_live *l)
 	bad |= json_object_set_new(o, "rep", json_integer(l->rep));
 	bad |= json_object_set_new(o, "t_s", t);
 	bad |= json_object_set_new(o, "lift_n", lift);
+	if (l->source_ns)
+		bad |= json_object_set_new(o, "source_ns", json_integer(l->source_ns));
 	o = finish(o, bad);
 	return o ? wb_rpc_notification_new("live", o) : NULL;
 }
@@ -917,6 +919,12 @@ int wb_rpc_live_decode(const json_t *params, struct wb_rpc_live *ret, wb_error *
 	if (l.n != n_lift)
 		return rpc_fail(ret_err, EBADMSG, "lift_n", "%zu values for %zu times", n_lift,
 		                l.n);
+	bool has_ns;
+	json_int_t ns = 0;
+	if ((r = get_integer(&rd, "source_ns", OPTIONAL, "a time in ns, an integer from 1", 1,
+	                     INT64_MAX, &has_ns, &ns)) < 0)
+		return r;
+	l.source_ns = has_ns ? ns : 0;
 	*ret = l;
 	return 0;
 }
@@ -931,5 +939,100 @@ int wb_rpc_dropped_decode(const json_t *params, uint64_t *ret_count, wb_error *r
 	    (r = get_count(&rd, "count", REQUIRED, &n)) < 0)
 		return r;
 	*ret_count = n;
+	return 0;
+}
+
+/* ---- the daemon's own notifications ----------------------------------- */
+
+json_t *wb_rpc_notify_rep_done(const struct wb_rpc_rep_done *d)
+{
+	json_t *o = json_object();
+	int bad = !o;
+
+	bad |= json_object_set_new(o, "run", json_integer(d->run));
+	bad |= json_object_set_new(o, "rep", json_integer(d->rep));
+	bad |= json_object_set_new(o, "reps", json_integer(d->reps));
+	bad |= json_object_set_new(o, "measured_freq_hz", wb_json_real(d->measured_freq_hz));
+	bad |= json_object_set_new(o, "saturated", json_count(d->saturated));
+	o = finish(o, bad);
+	return o ? wb_rpc_notification_new("rep.done", o) : NULL;
+}
+
+int wb_rpc_rep_done_decode(const json_t *params, struct wb_rpc_rep_done *ret, wb_error *ret_err)
+{
+	struct wb_rpc_rep_done d = { 0 };
+	struct reader rd;
+	int r;
+
+	if ((r = result_reader(params, "rep.done", &rd, ret_err)) < 0 ||
+	    (r = get_id(&rd, "run", REQUIRED, NULL, &d.run)) < 0 ||
+	    (r = get_unsigned(&rd, "rep", REQUIRED, "a repetition, an integer from 1", 1, UINT_MAX,
+	                      NULL, &d.rep)) < 0 ||
+	    (r = get_unsigned(&rd, "reps", REQUIRED, "repetitions, an integer from 1", 1, UINT_MAX,
+	                      NULL, &d.reps)) < 0 ||
+	    (r = get_number_or_null(&rd, "measured_freq_hz", REQUIRED, &d.measured_freq_hz)) < 0 ||
+	    (r = get_count(&rd, "saturated", REQUIRED, &d.saturated)) < 0)
+		return r;
+	if (d.rep > d.reps)
+		return rpc_fail(ret_err, EBADMSG, "rep", "repetition %u of %u", d.rep, d.reps);
+	*ret = d;
+	return 0;
+}
+
+json_t *wb_rpc_notify_run_results(int64_t run, json_t *results)
+{
+	json_t *o = json_object();
+	int bad = !o || !json_is_object(results);
+
+	bad |= json_object_set_new(o, "run", json_integer(run));
+	bad |= json_object_set_new(o, "results", results);
+	o = finish(o, bad);
+	return o ? wb_rpc_notification_new("run.results", o) : NULL;
+}
+
+int wb_rpc_run_results_decode(const json_t *params, int64_t *ret_run, const json_t **ret_results,
+                              wb_error *ret_err)
+{
+	struct reader rd;
+	const json_t *res;
+	int64_t run;
+	int r;
+
+	if ((r = result_reader(params, "run.results", &rd, ret_err)) < 0 ||
+	    (r = get_id(&rd, "run", REQUIRED, NULL, &run)) < 0 ||
+	    (r = member(&rd, "results", REQUIRED, "an object", &res)) < 0)
+		return r;
+	if (!json_is_object(res))
+		return wrong(&rd, "results", "an object", res);
+	*ret_run = run;
+	*ret_results = res;
+	return 0;
+}
+
+json_t *wb_rpc_notify_run_message(int64_t run, const char *message)
+{
+	json_t *o = json_object();
+	int bad = !o || !message;
+
+	bad |= json_object_set_new(o, "run", json_integer(run));
+	bad |= json_object_set_new(o, "message", wb_json_text(message));
+	o = finish(o, bad);
+	return o ? wb_rpc_notification_new("run.message", o) : NULL;
+}
+
+int wb_rpc_run_message_decode(const json_t *params, int64_t *ret_run, const char **ret_message,
+                              wb_error *ret_err)
+{
+	struct reader rd;
+	const char *m;
+	int64_t run;
+	int r;
+
+	if ((r = result_reader(params, "run.message", &rd, ret_err)) < 0 ||
+	    (r = get_id(&rd, "run", REQUIRED, NULL, &run)) < 0 ||
+	    (r = get_string(&rd, "message", REQUIRED, false, "words for the technician", &m)) < 0)
+		return r;
+	*ret_run = run;
+	*ret_message = m;
 	return 0;
 }

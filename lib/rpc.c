@@ -564,6 +564,9 @@ static const char *const notify_names[WB_RPC_NOTIFY_MAX] = {
 	[WB_RPC_NOTIFY_REP_PROGRESS] = "rep.progress",
 	[WB_RPC_NOTIFY_LIVE] = "live",
 	[WB_RPC_NOTIFY_DROPPED] = "dropped",
+	[WB_RPC_NOTIFY_REP_DONE] = "rep.done",
+	[WB_RPC_NOTIFY_RUN_RESULTS] = "run.results",
+	[WB_RPC_NOTIFY_RUN_MESSAGE] = "run.message",
 };
 
 const char *wb_rpc_notify_name(enum wb_rpc_notify n)

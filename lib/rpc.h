@@ -362,10 +362,14 @@ enum wb_rpc_notify {
 	WB_RPC_NOTIFY_REP_PROGRESS,
 	WB_RPC_NOTIFY_LIVE,
 	WB_RPC_NOTIFY_DROPPED,
+	WB_RPC_NOTIFY_REP_DONE,
+	WB_RPC_NOTIFY_RUN_RESULTS,
+	WB_RPC_NOTIFY_RUN_MESSAGE,
 	WB_RPC_NOTIFY_MAX,
 };
 
-/* "run.state", "rep.progress", "live", "dropped"; NULL for OTHER. */
+/* "run.state", "rep.progress", "live", "dropped", "rep.done",
+ * "run.results", "run.message"; NULL for OTHER. */
 const char *wb_rpc_notify_name(enum wb_rpc_notify n);
 
 /* run.state {"run", "state", "reason"}: a run changed state; reason is
@@ -391,6 +395,10 @@ int wb_rpc_rep_progress_decode(const json_t *params, struct wb_rpc_progress *ret
 struct wb_rpc_live {
 	int64_t run;
 	unsigned rep;
+	/* When the newest point's frame left the source, CLOCK_MONOTONIC ns
+	 * ("source_ns"; 0: not sent): a client on the same machine sees how
+	 * late it is. */
+	int64_t source_ns;
 	size_t n;
 	double t_s[WB_RPC_LIVE_MAX];
 	double lift_n[WB_RPC_LIVE_MAX];
@@ -402,6 +410,32 @@ int wb_rpc_live_decode(const json_t *params, struct wb_rpc_live *ret, wb_error *
  * since the last, because it read too slowly. */
 json_t *wb_rpc_notify_dropped(uint64_t count);
 int wb_rpc_dropped_decode(const json_t *params, uint64_t *ret_count, wb_error *ret_err);
+
+/* rep.done {"run", "rep", "reps", "measured_freq_hz", "saturated"}: a
+ * repetition recorded (its trace closed, its row written); the frequency
+ * its last cycle's (NaN: null), saturated its samples at a rail. */
+struct wb_rpc_rep_done {
+	int64_t run;
+	unsigned rep, reps;
+	double measured_freq_hz;
+	uint64_t saturated;
+};
+json_t *wb_rpc_notify_rep_done(const struct wb_rpc_rep_done *d);
+int wb_rpc_rep_done_decode(const json_t *params, struct wb_rpc_rep_done *ret, wb_error *ret_err);
+
+/* run.results {"run", "results"}: the run's results are in the database;
+ * results (taken, even on failure) the analysis's as wb_result_json()
+ * gives them, with more members the daemon adds. Decoded, *ret_results
+ * points into params. */
+json_t *wb_rpc_notify_run_results(int64_t run, json_t *results);
+int wb_rpc_run_results_decode(const json_t *params, int64_t *ret_run, const json_t **ret_results,
+                              wb_error *ret_err);
+
+/* run.message {"run", "message"}: words for the technician (start the
+ * motor now). Decoded, *ret_message points into params. */
+json_t *wb_rpc_notify_run_message(int64_t run, const char *message);
+int wb_rpc_run_message_decode(const json_t *params, int64_t *ret_run, const char **ret_message,
+                              wb_error *ret_err);
 
 /* ---- a client's side: what the daemon sends --------------------------- */
 

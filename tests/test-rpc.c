@@ -23,6 +23,7 @@
 #include <string.h>
 
 #include "json.h"
+#include "results-json.h"
 #include "rpc.h"
 #include "testutil.h"
 
@@ -1463,6 +1464,65 @@ static void test_notifications_round_trip(void **state)
 	assert_true(count == UINT64_C(123456789012));
 	wb_rpc_reply_clear(&r);
 
+	/* live's source_ns: sent when set, 0 when not */
+	l.n = 1;
+	l.source_ns = INT64_C(123456789012345);
+	notification_of(wb_rpc_notify_live(&l), WB_RPC_NOTIFY_LIVE, &r);
+	assert_int_equal(wb_rpc_live_decode(r.params, &lb, &e), 0);
+	assert_true(lb.source_ns == l.source_ns);
+	wb_rpc_reply_clear(&r);
+	l.source_ns = 0;
+	notification_of(wb_rpc_notify_live(&l), WB_RPC_NOTIFY_LIVE, &r);
+	assert_null(json_object_get(r.params, "source_ns"));
+	assert_int_equal(wb_rpc_live_decode(r.params, &lb, &e), 0);
+	assert_true(lb.source_ns == 0);
+	wb_rpc_reply_clear(&r);
+
+	/* rep.done, its frequency known and not */
+	struct wb_rpc_rep_done d = { 7, 3, 10, 19.98765, 12 }, db;
+	for (int k = 0; k < 2; k++) {
+		notification_of(wb_rpc_notify_rep_done(&d), WB_RPC_NOTIFY_REP_DONE, &r);
+		assert_int_equal(wb_rpc_rep_done_decode(r.params, &db, &e), 0);
+		assert_true(db.run == 7 && db.rep == 3 && db.reps == 10 && db.saturated == 12);
+		assert_same_double(db.measured_freq_hz, d.measured_freq_hz);
+		wb_rpc_reply_clear(&r);
+		d.measured_freq_hz = (double)NAN;
+	}
+	bad = json_pack("{s:i,s:i,s:i,s:n,s:i}", "run", 1, "rep", 4, "reps", 3, "measured_freq_hz",
+	                "saturated", 0);
+	assert_int_equal(wb_rpc_rep_done_decode(bad, &db, &e), -EBADMSG);
+	assert_string_equal(e.field, "rep");
+	json_object_set_new(bad, "rep", json_integer(1));
+	json_object_set_new(bad, "saturated", json_integer(-1));
+	assert_int_equal(wb_rpc_rep_done_decode(bad, &db, &e), -EBADMSG);
+	assert_string_equal(e.field, "saturated");
+	json_decref(bad);
+
+	/* run.results: the results object as given; not an object refused */
+	int64_t run;
+	const json_t *res;
+	notification_of(wb_rpc_notify_run_results(9, json_pack("{s:f}", "mean_lift_n", 0.26)),
+	                WB_RPC_NOTIFY_RUN_RESULTS, &r);
+	assert_int_equal(wb_rpc_run_results_decode(r.params, &run, &res, &e), 0);
+	assert_int_equal(run, 9);
+	assert_true(json_real_value(json_object_get(res, "mean_lift_n")) == 0.26);
+	wb_rpc_reply_clear(&r);
+	assert_null(wb_rpc_notify_run_results(9, json_array()));
+	bad = json_pack("{s:i,s:[]}", "run", 9, "results");
+	assert_int_equal(wb_rpc_run_results_decode(bad, &run, &res, &e), -EBADMSG);
+	assert_string_equal(e.field, "results");
+	json_decref(bad);
+
+	/* run.message */
+	const char *text;
+	notification_of(wb_rpc_notify_run_message(4, "start the motor now"),
+	                WB_RPC_NOTIFY_RUN_MESSAGE, &r);
+	assert_int_equal(wb_rpc_run_message_decode(r.params, &run, &text, &e), 0);
+	assert_int_equal(run, 4);
+	assert_string_equal(text, "start the motor now");
+	wb_rpc_reply_clear(&r);
+	assert_null(wb_rpc_notify_run_message(4, NULL));
+
 	/* a method this build does not know: OTHER, to be ignored */
 	notification_of(wb_rpc_notification_new("calibration.changed", json_object()),
 	                WB_RPC_NOTIFY_OTHER, &r);
@@ -1932,6 +1992,7 @@ static void check_server_answer(const struct wb_rpc_request *q, const json_t *an
 static void check_doc_notification(const struct wb_rpc_reply *r, const char *doc_line)
 {
 	static struct wb_rpc_live live;
+	struct wb_rpc_rep_done done;
 	struct wb_rpc_run_state rs;
 	struct wb_rpc_progress p;
 	uint64_t count;
@@ -1951,6 +2012,24 @@ static void check_doc_notification(const struct wb_rpc_reply *r, const char *doc
 	case WB_RPC_NOTIFY_DROPPED:
 		k = wb_rpc_dropped_decode(r->params, &count, &e);
 		break;
+	case WB_RPC_NOTIFY_REP_DONE:
+		k = wb_rpc_rep_done_decode(r->params, &done, &e);
+		break;
+	case WB_RPC_NOTIFY_RUN_RESULTS: {
+		int64_t run;
+		const json_t *res;
+		struct wb_result_decoded d;
+		k = wb_rpc_run_results_decode(r->params, &run, &res, &e);
+		if (k == 0 && (k = wb_result_json_decode(res, &d, &e)) == 0)
+			wb_result_decoded_clear(&d);
+		break;
+	}
+	case WB_RPC_NOTIFY_RUN_MESSAGE: {
+		int64_t run;
+		const char *m;
+		k = wb_rpc_run_message_decode(r->params, &run, &m, &e);
+		break;
+	}
 	default:
 		fail_msg("protocol.md: %s: no such notification", doc_line);
 	}

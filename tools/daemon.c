@@ -484,31 +484,29 @@ static void on_notification(struct follow *f, const struct wb_rpc_reply *m)
 		uint64_t n;
 		if (wb_rpc_dropped_decode(m->params, &n, &e) == 0)
 			f->dropped += n;
-	} else if (m->method && strcmp(m->method, "run.results") == 0) {
-		const json_t *id = json_object_get(m->params, "run");
-		struct wb_followed *r = json_is_integer(id) ? find(f, json_integer_value(id))
-		                                            : NULL;
+	} else if (m->notify == WB_RPC_NOTIFY_RUN_RESULTS) {
+		int64_t run;
+		const json_t *res;
+		struct wb_followed *r = wb_rpc_run_results_decode(m->params, &run, &res, &e) == 0
+		                                ? find(f, run)
+		                                : NULL;
 		if (r) {
 			json_decref(r->results);
-			r->results = json_incref(json_object_get(m->params, "results"));
+			r->results = json_incref((json_t *)res);
 		}
-	} else if (m->method && strcmp(m->method, "run.message") == 0) {
-		const json_t *id = json_object_get(m->params, "run");
-		const char *text = json_string_value(json_object_get(m->params, "message"));
+	} else if (m->notify == WB_RPC_NOTIFY_RUN_MESSAGE) {
+		int64_t run;
+		const char *text;
 		char safe[512];
-		if (text &&
-		    (!json_is_integer(id) || f->until_idle || find(f, json_integer_value(id))))
-			say(f, "run %" JSON_INTEGER_FORMAT ": %s", json_integer_value(id),
+		if (wb_rpc_run_message_decode(m->params, &run, &text, &e) == 0 &&
+		    (f->until_idle || find(f, run)))
+			say(f, "run %" PRId64 ": %s", run,
 			    wb_report_safe(text, safe, sizeof(safe)));
-	} else if (m->method && strcmp(m->method, "rep.done") == 0 && !f->tty) {
-		const json_t *p = m->params;
-		if (find(f, json_integer_value(json_object_get(p, "run"))))
-			fprintf(stderr,
-			        "run %" JSON_INTEGER_FORMAT ": repetition %" JSON_INTEGER_FORMAT
-			        "/%" JSON_INTEGER_FORMAT " recorded\n",
-			        json_integer_value(json_object_get(p, "run")),
-			        json_integer_value(json_object_get(p, "rep")),
-			        json_integer_value(json_object_get(p, "reps")));
+	} else if (m->notify == WB_RPC_NOTIFY_REP_DONE && !f->tty) {
+		struct wb_rpc_rep_done d;
+		if (wb_rpc_rep_done_decode(m->params, &d, &e) == 0 && find(f, d.run))
+			fprintf(stderr, "run %" PRId64 ": repetition %u/%u recorded\n", d.run,
+			        d.rep, d.reps);
 	}
 }
 
