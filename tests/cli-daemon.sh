@@ -170,8 +170,64 @@ else
 	echo "# not root: the user outside the group is not tried"
 fi
 
+# SIGTERM in the middle of a repetition: it is closed as aborted, its
+# trace kept and readable, and the daemon ends cleanly.
+id=$(d "${START[@]}" --freq 20 --reps 2 2>/dev/null)
+for _ in $(seq 200); do
+	d status --json 2>/dev/null | $PY -c '
+import json, sys
+r = json.load(sys.stdin)["run"]
+sys.exit(0 if r and r["phase"] == "measure" else 1)' && break
+	sleep 0.05
+done
 kill "$daemon"
 wait "$daemon"
 st=$?
 check "the daemon ends cleanly on SIGTERM ($st)" test "$st" -eq 0
+wb --db state/wingbench.db runs --format json >runs.json 2>&1
+check "the run in flight at SIGTERM is aborted, its repetition kept" $PY -c '
+import json, sys
+r = [r for r in json.load(open(sys.argv[1])) if r["id"] == int(sys.argv[2])][0]
+assert r["state"] == "aborted" and r["reps_recorded"] == 1, r
+' runs.json "$id"
+# Its trace reads back (replay's checks pass): analysed as far as it
+# goes, or, stopped before a whole measured cycle, refused for that.
+wb --db state/wingbench.db replay "$id" --allow-truncated >replay.out 2>&1
+check "its trace reads back ($(tail -1 replay.out))" grep -Eq \
+	"^  1  repetition 1 +0\.2|rep-01.wbt: repetition 1: [0-9]+ crank trigger edges after tare and settle" \
+	replay.out
+
+# --- wingbenchd refuses to start, saying why ----------------------------------
+daemon_refused() {	# daemon_refused STATUS PATTERN ARGS...
+	local want=$1 pattern=$2 st
+	shift 2
+	checks=$((checks + 1))
+	timeout 10 "$WINGBENCHD" "$@" >out 2>err
+	st=$?
+	if [ "$st" -ne "$want" ]; then
+		fail "wingbenchd $*: exit $st, expected $want ($(cat err))"
+	elif ! grep -Eq -e "$pattern" err; then
+		fail "wingbenchd $*: stderr '$(cat err)' does not match '$pattern'"
+	fi
+}
+printf '[daq]\nrate_hz = 2000\n' >nosource.ini
+daemon_refused 2 "nosource.ini: daq.source: required" --rig nosource.ini --state-dir state \
+	--socket "$tmp/x.sock"
+printf '[daq]\nsource = comedi\ndevice = %s/comedi9\n' "$tmp" >nodevice.ini
+daemon_refused 2 "nodevice.ini:3: daq.device: cannot open $tmp/comedi9" --rig nodevice.ini \
+	--state-dir state --socket "$tmp/x.sock"
+touch afile
+daemon_refused 1 "afile: not a folder" --rig rig/rig.ini --state-dir afile --socket "$tmp/x.sock"
+daemon_refused 2 "missing.ini: No such file" --rig missing.ini --state-dir state \
+	--socket "$tmp/x.sock"
+if [ "$(id -u)" -eq 0 ] && command -v setpriv >/dev/null; then
+	mkdir -p rootonly && chmod 0755 rootonly
+	checks=$((checks + 1))
+	setpriv --reuid=65534 --regid=65534 --clear-groups "$WINGBENCHD" --rig rig/rig.ini \
+		--state-dir rootonly --socket "$tmp/x.sock" >out 2>err
+	st=$?
+	[ "$st" -eq 1 ] && grep -q "rootonly: Permission denied: the state folder must be" err ||
+		fail "a state folder it cannot write: exit $st, $(cat err)"
+fi
+check "no daemon is left running" bash -c "! pgrep -f '[w]ingbenchd --rig rig/rig.ini' >/dev/null"
 finish
