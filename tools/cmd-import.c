@@ -53,28 +53,11 @@ static void usage(FILE *f)
 
 int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 {
-	enum {
-		O_RIG = 256,
-		O_WING,
-		O_VEINS,
-		O_MASS,
-		O_FREQ,
-		O_AMP,
-		O_K,
-		O_OPER,
-		O_JSON,
-		O_TOL,
-		O_FROM
-	};
+	enum { O_RIG = 256, O_FREQ, O_JSON, O_TOL, O_FROM };
 	static const struct option options[] = {
 		{ "rig", required_argument, NULL, O_RIG },
-		{ "wing", required_argument, NULL, O_WING },
-		{ "veins", required_argument, NULL, O_VEINS },
-		{ "mass", required_argument, NULL, O_MASS },
 		{ "freq", required_argument, NULL, O_FREQ },
-		{ "amplitude", required_argument, NULL, O_AMP },
-		{ "k", required_argument, NULL, O_K },
-		{ "operator", required_argument, NULL, O_OPER },
+		WB_RUN_OPTIONS,
 		{ "json", no_argument, NULL, O_JSON },
 		{ "freq-tolerance", required_argument, NULL, O_TOL },
 		{ "from", required_argument, NULL, O_FROM },
@@ -105,37 +88,10 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 			run_given = true;
 			rig_path = optarg;
 			break;
-		case O_WING:
-			run_given = true;
-			rp.wing = optarg;
-			break;
-		case O_VEINS:
-			run_given = true;
-			if (wb_opt_veins("--veins", optarg, &rp.inner_mm, &rp.outer_mm) < 0)
-				return WB_EXIT_BAD_INPUT;
-			break;
-		case O_MASS:
-			run_given = true;
-			if (wb_opt_double("--mass", optarg, &rp.mass_g) < 0)
-				return WB_EXIT_BAD_INPUT;
-			break;
 		case O_FREQ:
 			run_given = true;
 			if (wb_opt_double("--freq", optarg, &rp.freq_hz) < 0)
 				return WB_EXIT_BAD_INPUT;
-			break;
-		case O_AMP:
-			run_given = true;
-			if (wb_opt_double("--amplitude", optarg, &rp.amplitude_deg) < 0)
-				return WB_EXIT_BAD_INPUT;
-			break;
-		case O_K:
-			run_given = true;
-			if (wb_opt_double("--k", optarg, &rp.k) < 0)
-				return WB_EXIT_BAD_INPUT;
-			break;
-		case O_OPER:
-			rp.operator_name = optarg;
 			break;
 		case O_JSON:
 			json = true;
@@ -151,8 +107,15 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		case 'h':
 			usage(stdout);
 			return WB_EXIT_OK;
-		default:
-			return wb_opt_failed("import", c, argv);
+		default: {
+			int r = wb_opt_run_param(&rp, c, optarg);
+			if (r < 0)
+				return WB_EXIT_BAD_INPUT;
+			if (r == 0)
+				return wb_opt_failed("import", c, argv);
+			/* The operator goes with --from too. */
+			run_given |= c != WB_OPT_OPERATOR;
+		}
 		}
 	}
 	if (from) {

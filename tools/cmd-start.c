@@ -100,32 +100,21 @@ static json_t *followed_json(const struct wb_followed *r)
 int wb_cmd_start(int argc, char **argv, const struct wb_globals *g)
 {
 	enum {
-		O_WING = 0x100,
-		O_VEINS,
-		O_MASS,
-		O_FREQ,
-		O_AMP,
-		O_K,
+		O_FREQ = 0x100,
 		O_REPS,
 		O_TARE,
 		O_SETTLE,
 		O_MEASURE,
-		O_OPER,
 		O_WAIT,
 		O_JSON,
 	};
 	static const struct option options[] = {
-		{ "wing", required_argument, NULL, O_WING },
-		{ "veins", required_argument, NULL, O_VEINS },
-		{ "mass", required_argument, NULL, O_MASS },
+		WB_RUN_OPTIONS,
 		{ "freq", required_argument, NULL, O_FREQ },
-		{ "amplitude", required_argument, NULL, O_AMP },
-		{ "k", required_argument, NULL, O_K },
 		{ "reps", required_argument, NULL, O_REPS },
 		{ "tare", required_argument, NULL, O_TARE },
 		{ "settle", required_argument, NULL, O_SETTLE },
 		{ "measure", required_argument, NULL, O_MEASURE },
-		{ "operator", required_argument, NULL, O_OPER },
 		{ "wait", no_argument, NULL, O_WAIT },
 		{ "json", no_argument, NULL, O_JSON },
 		{ "help", no_argument, NULL, 'h' },
@@ -149,23 +138,8 @@ int wb_cmd_start(int argc, char **argv, const struct wb_globals *g)
 	while ((ch = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
 		int r = 0;
 		switch (ch) {
-		case O_WING:
-			rp.wing = optarg;
-			break;
-		case O_VEINS:
-			r = wb_opt_veins("--veins", optarg, &rp.inner_mm, &rp.outer_mm);
-			break;
-		case O_MASS:
-			r = wb_opt_double("--mass", optarg, &rp.mass_g);
-			break;
 		case O_FREQ:
 			r = wb_opt_freqs(optarg, &freqs, &nfreq);
-			break;
-		case O_AMP:
-			r = wb_opt_double("--amplitude", optarg, &rp.amplitude_deg);
-			break;
-		case O_K:
-			r = wb_opt_double("--k", optarg, &rp.k);
 			break;
 		case O_REPS:
 			r = wb_opt_unsigned("--reps", optarg, &reps);
@@ -184,9 +158,6 @@ int wb_cmd_start(int argc, char **argv, const struct wb_globals *g)
 		case O_MEASURE:
 			r = wb_opt_double("--measure", optarg, &measure);
 			break;
-		case O_OPER:
-			rp.operator_name = optarg;
-			break;
 		case O_WAIT:
 			wait = true;
 			break;
@@ -198,8 +169,11 @@ int wb_cmd_start(int argc, char **argv, const struct wb_globals *g)
 			free(freqs);
 			return WB_EXIT_OK;
 		default:
-			free(freqs);
-			return wb_opt_failed("start", ch, argv);
+			r = wb_opt_run_param(&rp, ch, optarg);
+			if (r == 0) {
+				free(freqs);
+				return wb_opt_failed("start", ch, argv);
+			}
 		}
 		if (r < 0)
 			goto out;

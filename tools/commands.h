@@ -92,6 +92,34 @@ int wb_opt_freq_tolerance(const char *arg, double *ret_pct);
  * INT64_MAX. opt names it in the message ("RUN"). */
 int wb_opt_run_id(const char *opt, const char *arg, int64_t *ret_id);
 
+/*
+ * The options that name a run's wing and mechanism, as import and start
+ * take them: --wing, --veins, --mass, --amplitude, --k, --operator. A
+ * command puts WB_RUN_OPTIONS in its getopt_long table (its own option
+ * values below 0x200) and hands every option to wb_opt_run_param(): 1
+ * when it was one of these (its value parsed into *rp), 0 when not, or
+ * -EINVAL with the message printed.
+ */
+enum {
+	WB_OPT_WING = 0x200,
+	WB_OPT_VEINS,
+	WB_OPT_MASS,
+	WB_OPT_AMPLITUDE,
+	WB_OPT_K,
+	WB_OPT_OPERATOR,
+};
+#define WB_RUN_OPTIONS \
+	{ "wing", required_argument, NULL, WB_OPT_WING }, \
+		{ "veins", required_argument, NULL, WB_OPT_VEINS }, \
+		{ "mass", required_argument, NULL, WB_OPT_MASS }, \
+		{ "amplitude", required_argument, NULL, WB_OPT_AMPLITUDE }, \
+		{ "k", required_argument, NULL, WB_OPT_K }, \
+	{ \
+		"operator", required_argument, NULL, WB_OPT_OPERATOR \
+	}
+struct wb_run_params;
+int wb_opt_run_param(struct wb_run_params *rp, int c, const char *arg);
+
 /* "IN,OUT": two numbers above 0, mm. */
 int wb_opt_veins(const char *opt, const char *arg, double *ret_inner_mm, double *ret_outer_mm);
 

@@ -212,6 +212,35 @@ int wb_opt_no_args(const char *cmd, const char *help, int argc, char **argv)
 	return -EINVAL;
 }
 
+int wb_opt_run_param(struct wb_run_params *rp, int c, const char *arg)
+{
+	int r = 0;
+
+	switch (c) {
+	case WB_OPT_WING:
+		rp->wing = arg;
+		break;
+	case WB_OPT_VEINS:
+		r = wb_opt_veins("--veins", arg, &rp->inner_mm, &rp->outer_mm);
+		break;
+	case WB_OPT_MASS:
+		r = wb_opt_double("--mass", arg, &rp->mass_g);
+		break;
+	case WB_OPT_AMPLITUDE:
+		r = wb_opt_double("--amplitude", arg, &rp->amplitude_deg);
+		break;
+	case WB_OPT_K:
+		r = wb_opt_double("--k", arg, &rp->k);
+		break;
+	case WB_OPT_OPERATOR:
+		rp->operator_name = arg;
+		break;
+	default:
+		return 0;
+	}
+	return r < 0 ? r : 1;
+}
+
 int wb_opt_missing(const char *cmd, const char *hint, const char *const *names, const bool *missing,
                    size_t n)
 {
