@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* A client of the control socket: see client.h. */
 #include "client.h"
+#include "clock.h"
 
 #include <errno.h>
 #include <poll.h>
@@ -9,7 +10,6 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <sys/un.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "linebuf.h"
@@ -27,14 +27,6 @@ struct wb_client {
 	struct wb_rpc_reply *kept;
 	size_t kept_first, kept_n, kept_cap;
 };
-
-static int64_t now_ms(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
-}
 
 wb_client *wb_client_connect(const char *path, wb_error *ret_err)
 {
@@ -93,7 +85,7 @@ static int gone(const wb_client *c, wb_error *ret_err)
 }
 
 /* The next line from the daemon, parsed, waiting until the deadline (ms
- * on now_ms()'s clock; -1: none). */
+ * on wb_clock_ms()'s clock; -1: none). */
 static int read_reply(wb_client *c, int64_t deadline, struct wb_rpc_reply *ret, wb_error *ret_err)
 {
 	for (;;) {
@@ -103,7 +95,7 @@ static int read_reply(wb_client *c, int64_t deadline, struct wb_rpc_reply *ret, 
 			return wb_rpc_reply_parse(line, len, ret, ret_err);
 		int wait = -1;
 		if (deadline >= 0) {
-			int64_t left = deadline - now_ms();
+			int64_t left = deadline - wb_clock_ms();
 			if (left <= 0)
 				return wb_error_set(ret_err, ETIMEDOUT, c->path, 0, NULL,
 				                    "the daemon did not answer in time");
@@ -173,7 +165,7 @@ int wb_client_call(wb_client *c, enum wb_rpc_method method, json_t *params, int 
                    json_t **ret_result, wb_error *ret_err)
 {
 	int64_t id = ++c->next_id;
-	int64_t deadline = timeout_ms < 0 ? -1 : now_ms() + timeout_ms;
+	int64_t deadline = timeout_ms < 0 ? -1 : wb_clock_ms() + timeout_ms;
 	json_t *req = wb_rpc_request_new(id, method, params);
 	size_t len;
 	char *line = req ? wb_rpc_encode(req, &len) : NULL;
@@ -219,7 +211,7 @@ int wb_client_call(wb_client *c, enum wb_rpc_method method, json_t *params, int 
 
 int wb_client_next(wb_client *c, int timeout_ms, struct wb_rpc_reply *ret, wb_error *ret_err)
 {
-	int64_t deadline = timeout_ms < 0 ? -1 : now_ms() + timeout_ms;
+	int64_t deadline = timeout_ms < 0 ? -1 : wb_clock_ms() + timeout_ms;
 
 	if (c->kept_n > 0) {
 		*ret = c->kept[c->kept_first];

@@ -134,7 +134,7 @@ add_test_setup('valgrind',
 public_headers = [
   'filters/cheby2.h', 'filters/sosfilt.h', 'filters/live.h', 'filters/spectrum.h',
   'filters/resample.h', 'filters/edges.h', 'filters/cycles.h', 'filters/stats.h',
-  'lib/basic/atomicfile.h', 'lib/basic/crc32.h', 'lib/basic/error.h', 'lib/basic/number.h',
+  'lib/basic/atomicfile.h', 'lib/basic/clock.h', 'lib/basic/crc32.h', 'lib/basic/error.h', 'lib/basic/number.h',
   'lib/basic/number-scan.h', 'lib/basic/readfile.h', 'lib/basic/sha256.h',
   'lib/analysis.h', 'lib/atical.h', 'lib/client.h', 'lib/csv.h', 'lib/import.h', 'lib/json.h',
   'lib/linebuf.h', 'lib/linkage.h', 'lib/lock.h', 'lib/params.h', 'lib/paths.h',

@@ -25,6 +25,7 @@
 
 #include "atomicfile.h"
 #include "client.h"
+#include "clock.h"
 #include "commands.h"
 #include "number.h"
 #include "rpc.h"
@@ -73,14 +74,6 @@ static void on_signal(int sig)
 {
 	(void)sig;
 	interrupted = 1;
-}
-
-static int64_t now_ms(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
 }
 
 /* wingbenchd: $WINGBENCHD, else beside this program (installed), else in
@@ -145,10 +138,10 @@ static void show_log(const char *path)
  * (said). */
 static struct wb_client *await_daemon(pid_t pid, const char *sock, const char *log)
 {
-	int64_t end = now_ms() + START_TIMEOUT_MS;
+	int64_t end = wb_clock_ms() + START_TIMEOUT_MS;
 	int status;
 
-	while (now_ms() < end && !interrupted) {
+	while (wb_clock_ms() < end && !interrupted) {
 		struct wb_client *c = wb_client_connect(sock, NULL);
 		if (c)
 			return c;
@@ -171,11 +164,11 @@ static struct wb_client *await_daemon(pid_t pid, const char *sock, const char *l
  * well. */
 static int stop_daemon(pid_t pid, const char *log)
 {
-	int64_t end = now_ms() + STOP_TIMEOUT_MS;
+	int64_t end = wb_clock_ms() + STOP_TIMEOUT_MS;
 	int status;
 
 	kill(pid, SIGTERM);
-	while (now_ms() < end) {
+	while (wb_clock_ms() < end) {
 		pid_t w = waitpid(pid, &status, WNOHANG);
 		if (w == pid) {
 			if (WIFEXITED(status) && WEXITSTATUS(status) == 0)

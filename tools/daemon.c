@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "client.h"
+#include "clock.h"
 #include "commands.h"
 #include "json.h"
 #include "paths.h"
@@ -106,14 +107,6 @@ struct follow {
 	int64_t drawn_ms, plain_ms;
 	uint64_t dropped;
 };
-
-static int64_t now_ms(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
-}
 
 static struct wb_followed *find(struct follow *f, int64_t run)
 {
@@ -364,7 +357,7 @@ static void plain_watch(struct follow *f)
 
 static void show(struct follow *f, bool force)
 {
-	int64_t t = now_ms();
+	int64_t t = wb_clock_ms();
 
 	if (!f->have_progress)
 		return;
