@@ -21,6 +21,9 @@
 /* How long a client may leave its answers unread before it is closed: its
  * queue full of answers, not notifications (those are dropped instead). */
 #define ANSWER_QUEUE_MAX (4u << 20)
+/* Runs waiting behind the one in progress (schemas/protocol.md, -32003):
+ * status lists every one of them. */
+#define QUEUE_MAX 64
 
 struct client {
 	wbd_control *c;
@@ -175,7 +178,7 @@ static json_t *do_status(wbd_control *c)
 		.clients = c->nclients,
 		.notifications_dropped = c->dropped_total,
 	};
-	int64_t queue[WB_RPC_SWEEP_MAX * 4];
+	int64_t queue[QUEUE_MAX];
 
 	if (c->runs) {
 		st.has_run = wbd_runs_progress(c->runs, &st.run);
@@ -194,6 +197,19 @@ static json_t *do_run_start(wbd_control *c, const struct wb_rpc_run_start *rs, w
 	if (c->shutting_down || !c->runs) {
 		wb_error_set(e, ESHUTDOWN, NULL, 0, NULL,
 		             "wingbenchd is stopping: it starts no run");
+		return NULL;
+	}
+	/* The whole sweep fits, or nothing is queued. */
+	int64_t queued[QUEUE_MAX];
+	size_t waiting = wbd_runs_queue_ids(c->runs, queued, QUEUE_MAX);
+	if (waiting + rs->nfreq > QUEUE_MAX) {
+		if (waiting >= QUEUE_MAX)
+			wb_error_set(e, EBUSY, NULL, 0, NULL, "the queue holds %zu runs, its most",
+			             waiting);
+		else
+			wb_error_set(e, EBUSY, NULL, 0, NULL,
+			             "the queue holds %zu runs of its most %d: %zu more do not fit",
+			             waiting, QUEUE_MAX, rs->nfreq);
 		return NULL;
 	}
 	for (size_t i = 0; i < rs->nfreq; i++) {

@@ -103,6 +103,27 @@ cli_env.set('WINGBENCHD', wingbenchd_exe.full_path())
 test('cli-daemon', find_program('cli-daemon.sh'),
   suite : 'cli', env : cli_env, depends : [wingbench_exe, wingbenchd_exe], timeout : 300)
 
+# The daemon on the simulated rig, issue 10's "done when": each test starts
+# its own wingbenchd in a temporary state folder (tests/wbclient.py, the
+# standard library only) and speaks JSON-RPC to it; WB_SEED replays the
+# cases a failure printed. daemon-access makes a user of its own, as root
+# only (else skipped, 77).
+if python3_ref.found()
+  daemon_env = environment({
+    'WB_GOLDEN' : golden_dir,
+    'WB_BUILD' : meson.project_build_root(),
+    'WB_SOURCE' : meson.project_source_root(),
+    'WINGBENCH' : wingbench_exe.full_path(),
+    'WINGBENCHD' : wingbenchd_exe.full_path(),
+  })
+  foreach t : ['run', 'sweep', 'stop', 'protocol', 'access', 'crash']
+    test('daemon-' + t, python3_ref,
+      args : [files('daemon-' + t + '.py')],
+      suite : 'daemon', env : daemon_env, depends : [wingbenchd_exe, wingbench_exe],
+      timeout : 150)
+  endforeach
+endif
+
 # Cross-checks against SciPy on cases generated across the working range.
 cheby2_dump = executable('cheby2-dump', 'cheby2-dump.c',
   link_language : 'c',
