@@ -54,15 +54,17 @@ endforeach
 configure_file(output : 'store-migrations.h',
   configuration : {'WB_STORE_MIGRATIONS' : '{ ' + ', '.join(store_migration_entries) + ' }'})
 
+# The Comedi acquisition source (lib/source-comedi.c) links it.
+comedi_dep = dependency('comedilib')
+
 libwingbench = static_library('wingbench', lib_src,
   include_directories : config_inc,
-  dependencies : [basic_dep, filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep],
+  dependencies : [basic_dep, filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep,
+                  comedi_dep],
   gnu_symbol_visibility : 'hidden')
 
 lib_dep = declare_dependency(
   link_with : libwingbench,
   include_directories : include_directories('.'),
-  dependencies : [basic_dep, filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep])
-
-# The Comedi acquisition source (lib/, the daemon issue) links it.
-comedi_dep = dependency('comedilib')
+  dependencies : [basic_dep, filters_dep, expat_dep, inih_dep, jansson_dep, threads_dep, sqlite_dep,
+                  comedi_dep])

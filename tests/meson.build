@@ -34,6 +34,7 @@ unit_tests = [
   'rpc',
   'ring',
   'source',
+  'source-comedi',
 ]
 
 foreach t : unit_tests

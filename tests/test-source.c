@@ -21,7 +21,7 @@
  *    order, found by name; a trace cut short too): its frames exactly,
  *    then -ENODATA; again from frame 0 at the next start; paced;
  *  - refused: a rate mismatch and a missing trace (naming the file), a rig
- *    without [daq] source, a bad speed; comedi is not built yet.
+ *    without [daq] source, a bad speed; a Comedi device that is not there.
  *
  * Random draws come from testutil.h's generator: WB_SEED=<n> repeats a run.
  */
@@ -849,16 +849,17 @@ static void test_choice(void **state)
 	assert_string_equal(err.message, want.message);
 	wb_rig_free(rig);
 
-	/* Comedi: not built yet. */
-	rig = rig_from("rig.ini", "[daq]\nsource = comedi\n");
+	/* Comedi: a device that is not there is refused at its line
+	 * (tests/test-source-comedi.c and the comedi-vm test do the rest). */
+	rig = rig_from("rig.ini", "[daq]\nsource = comedi\ndevice = /nonexistent/comedi9\n");
 	memset(&err, 0, sizeof(err));
 	errno = 0;
 	assert_null(wb_source_new(rig, 1, &err));
-	assert_int_equal(errno, ENOTSUP);
-	assert_int_equal(err.code, ENOTSUP);
-	assert_string_equal(err.field, "daq.source");
-	assert_int_equal(err.line, 2);
-	assert_non_null(strstr(err.message, "not built yet"));
+	assert_int_equal(errno, ENOENT);
+	assert_int_equal(err.code, ENOENT);
+	assert_string_equal(err.field, "daq.device");
+	assert_int_equal(err.line, 3);
+	assert_non_null(strstr(err.message, "/nonexistent/comedi9"));
 	wb_rig_free(rig);
 
 	/* Speeds. */
