@@ -191,12 +191,15 @@ if find_program('clang-format', required : false).found()
   test('clang-format', find_program('lint-format.sh'), suite : 'lint', env : test_env)
 endif
 
-# The Comedi code against the kernel's comedi_test driver, in a QEMU guest
-# (TCG; tests/vm/README.md). Needs qemu-system-x86, busybox-static and cpio;
-# skips (77) when the kernel package cannot be downloaded. Not in the
-# sanitizer builds: the probe is built by the test itself.
-test('comedi-vm', find_program('vm/test-comedi-probe.sh'),
-  args : [meson.current_build_dir()],
+# The Comedi source and wingbenchd against the kernel's comedi_test driver,
+# in a QEMU guest (TCG; tests/vm/README.md): a run through the daemon, an
+# overrun, the refusals, the drive, oversampling. Needs qemu-system-x86,
+# busybox-static and cpio; skips (77) when the kernel package cannot be
+# downloaded. wb-vm-check measures in the guest.
+wb_vm_check = executable('wb-vm-check', 'vm/wb-vm-check.c',
+  link_language : 'c', include_directories : config_inc, dependencies : [lib_dep])
+test('comedi-vm', find_program('vm/test-comedi-vm.sh'),
+  args : [meson.current_build_dir(), wingbenchd_exe, wingbench_exe, wb_vm_check],
   suite : 'comedi', timeout : 120)
 
 # The daemon's systemd files (systemd/): the units pass systemd-analyze
