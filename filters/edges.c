@@ -5,6 +5,63 @@
 
 #include "edges.h"
 
+void wb_edge_detector_init(struct wb_edge_detector *d, double thr_v, double hyst_v,
+                           double min_high_smp)
+{
+	*d = (struct wb_edge_detector){
+		.thr_v = thr_v, .hyst_v = hyst_v, .min_high_smp = min_high_smp, .pending = -1
+	};
+}
+
+double wb_edge_detector_step(struct wb_edge_detector *d, double x)
+{
+	double out = -1;
+	uint64_t i = d->i++;
+
+	/* The start is high with no edge when it is at the threshold. */
+	if (!d->started) {
+		d->started = true;
+		d->high = x >= d->thr_v;
+		d->prev = x;
+		return -1;
+	}
+	if (d->high) {
+		/* An edge counts once its pulse has lasted min_high_smp: at a
+		 * sample that far on, or at the fall (below the low threshold)
+		 * when that is far enough; a spike that falls sooner was no
+		 * revolution. */
+		bool fall = x < d->thr_v - d->hyst_v;
+		if (d->pending >= 0 && (double)i - d->pending >= d->min_high_smp) {
+			out = d->pending;
+			d->pending = -1;
+		}
+		if (fall) {
+			d->high = false;
+			d->pending = -1;
+		}
+	} else if (x >= d->thr_v) {
+		/* In the low state every sample since the fall is below thr_v,
+		 * so prev < thr_v <= x: no division by 0. */
+		d->high = true;
+		double edge = (double)(i - 1) + (d->thr_v - d->prev) / (x - d->prev);
+		if (d->min_high_smp == 0)
+			out = edge;
+		else
+			d->pending = edge;
+	}
+	d->prev = x;
+	return out;
+}
+
+double wb_edge_detector_end(struct wb_edge_detector *d)
+{
+	/* Still high at the end: no sign of a spike. */
+	double p = d->pending;
+
+	d->pending = -1;
+	return p;
+}
+
 /* Keeps edge p when it is to be counted: from start_smp on, within cap. */
 static void keep(double p, double start_smp, double *pos, size_t cap, size_t *count)
 {
@@ -19,8 +76,6 @@ int wb_edges_find(const double *x, size_t n, double thr_v, double hyst_v, double
                   double start_smp, double *pos, size_t cap, size_t *ret_n)
 {
 	size_t count = 0;
-	double edge = 0;
-	bool high;
 
 	if (!ret_n || (n > 0 && !x) || (cap > 0 && !pos))
 		return -EINVAL;
@@ -32,41 +87,16 @@ int wb_edges_find(const double *x, size_t n, double thr_v, double hyst_v, double
 		if (!isfinite(x[i]))
 			return -EINVAL;
 
-	if (n == 0) {
-		*ret_n = 0;
-		return 0;
+	struct wb_edge_detector d;
+	wb_edge_detector_init(&d, thr_v, hyst_v, min_high_smp);
+	for (size_t i = 0; i < n; i++) {
+		double p = wb_edge_detector_step(&d, x[i]);
+		if (p >= 0)
+			keep(p, start_smp, pos, cap, &count);
 	}
-
-	/* An edge is kept when its pulse ends (the fall below the low
-	 * threshold) at least min_high_smp after it, or never: a spike that
-	 * falls sooner was no revolution. The start is high with no edge. */
-	high = x[0] >= thr_v;
-	edge = -1;
-	for (size_t i = 1; i < n; i++) {
-		if (high) {
-			if (x[i] < thr_v - hyst_v) {
-				high = false;
-				if (edge >= 0 && (double)i - edge >= min_high_smp)
-					keep(edge, start_smp, pos, cap, &count);
-				edge = -1;
-			}
-			continue;
-		}
-		if (x[i] < thr_v)
-			continue;
-		/* In the low state every sample since the fall is below
-		 * thr_v, so x[i-1] < thr_v <= x[i]: no division by 0. */
-		high = true;
-		edge = (double)(i - 1) + (thr_v - x[i - 1]) / (x[i] - x[i - 1]);
-		if (min_high_smp == 0) {
-			keep(edge, start_smp, pos, cap, &count);
-			edge = -1;
-		}
-	}
-	/* Still high at the end: no sign of a spike. */
-	if (edge >= 0)
-		keep(edge, start_smp, pos, cap, &count);
-
+	double p = wb_edge_detector_end(&d);
+	if (p >= 0)
+		keep(p, start_smp, pos, cap, &count);
 	*ret_n = count;
 	return 0;
 }

@@ -23,10 +23,42 @@
  * it: a narrow spike of noise on a low trigger is no revolution. A pulse
  * still high when the trace ends counts.
  *
- * Stateless: works on the caller's buffers, allocates nothing.
+ * wb_edges_find() works on a whole trace; a wb_edge_detector finds the
+ * same edges sample by sample, as they come (the daemon's controller and
+ * live count): wb_edges_find() is made of it. Neither allocates.
  */
 
+#include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
+
+/* The detector's state; set up by wb_edge_detector_init(), then private. */
+struct wb_edge_detector {
+	double thr_v, hyst_v, min_high_smp;
+	bool started, high;
+	double prev;    /* the sample before */
+	double pending; /* an edge waiting for its pulse to be wide enough; < 0 none */
+	uint64_t i;     /* the index of the next sample */
+};
+
+/* A detector with these settings (checked by the caller: finite, hyst_v
+ * and min_high_smp >= 0), before the first sample. */
+void wb_edge_detector_init(struct wb_edge_detector *d, double thr_v, double hyst_v,
+                           double min_high_smp);
+
+/*
+ * The next sample (finite). Returns the position of an edge once it counts
+ * (a fractional sample index from the first sample given, as
+ * wb_edges_find() gives it), or -1. With a minimum pulse width an edge
+ * counts that many samples after it, or at the fall that shows its pulse
+ * wide enough, so a position comes out up to min_high_smp samples late;
+ * at most one a sample, and in order.
+ */
+double wb_edge_detector_step(struct wb_edge_detector *d, double x);
+
+/* The end of the signal: the edge of a pulse still high then counts (its
+ * position), or -1. */
+double wb_edge_detector_end(struct wb_edge_detector *d);
 
 /*
  * Finds the rising edges of x[0..n) (volts) through thr_v and writes their

@@ -331,6 +331,24 @@ static void test_min_pulse(void **state)
 		for (size_t k = 0; k < ne && k < got; k++)
 			check(fabs(pos[k] - e[k]) <= 1e-9,
 			      "case %d edge %zu: %.15g, expected %.15g", c, k, pos[k], e[k]);
+		/* Sample by sample: the same edges, each at most the minimum
+		 * late (a sample of the fall's included). */
+		struct wb_edge_detector det;
+		size_t k = 0;
+		wb_edge_detector_init(&det, thr_v, 0.0, min_smp);
+		for (size_t i = 0; i < n; i++) {
+			double p = wb_edge_detector_step(&det, x[i]);
+			if (p < 0)
+				continue;
+			check(k < got && p == pos[k], "case %d: edge %zu streamed at %.15g", c, k,
+			      p);
+			check((double)i - p <= min_smp + 1, "case %d: edge %.15g came at %zu", c, p,
+			      i);
+			k++;
+		}
+		if (wb_edge_detector_end(&det) >= 0)
+			k++;
+		check(k == got, "case %d: %zu edges streamed, %zu found", c, k, got);
 	}
 
 	/* Exactly at the minimum counts; a sample less does not. */
