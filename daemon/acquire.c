@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "acquire.h"
+#include "clock.h"
 
 #include <errno.h>
 #include <pthread.h>
@@ -24,14 +25,6 @@ struct wbd_acquire {
 	double frames[CHUNK_FRAMES * WB_SOURCE_CHANNELS];
 };
 
-static int64_t now_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
 static void *run(void *p)
 {
 	wbd_acquire *a = p;
@@ -48,7 +41,7 @@ static void *run(void *p)
 		if (n == 0)
 			continue;
 		size_t put = wb_ring_write(a->ring, a->frames, (size_t)n);
-		int64_t t = now_ns();
+		int64_t t = wb_clock_ns();
 		atomic_store_explicit(&a->last_index, first + (uint64_t)n - 1,
 		                      memory_order_relaxed);
 		atomic_store_explicit(&a->last_ns, t, memory_order_release);

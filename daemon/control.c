@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* The control socket: see control.h. */
 #include "control.h"
+#include "clock.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -41,7 +42,11 @@ struct client {
 	/* Subscription. */
 	bool subscribed, live;
 	double rate_hz;
-	int64_t last_progress_ns, last_live_ns;
+	int64_t last_progress_ns;
+	/* The repetition and phase of the last rep.progress sent: a change
+	 * goes out whatever the rate. */
+	json_int_t last_rep;
+	char last_phase[16];
 	uint64_t dropped, dropped_told;
 	struct client *next;
 };
@@ -60,14 +65,6 @@ struct wbd_control {
 	unsigned nclients;
 	uint64_t dropped_total;
 };
-
-static int64_t now_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
 
 static void client_close(struct client *cl)
 {
@@ -212,20 +209,28 @@ static json_t *do_run_start(wbd_control *c, const struct wb_rpc_run_start *rs, w
 			             waiting, QUEUE_MAX, rs->nfreq);
 		return NULL;
 	}
+	/* Every run of a sweep checked before any is queued. */
+	struct wbd_run_request reqs[WB_RPC_SWEEP_MAX];
 	for (size_t i = 0; i < rs->nfreq; i++) {
-		struct wbd_run_request req = {
+		reqs[i] = (struct wbd_run_request){
 			.params = rs->run,
 			.reps = rs->has_reps ? rs->reps : 0,
 			.tare_s = rs->has_tare_s ? rs->tare_s : (double)NAN,
 			.settle_s = rs->has_settle_s ? rs->settle_s : (double)NAN,
 			.measure_s = rs->has_measure_s ? rs->measure_s : (double)NAN,
 		};
-		req.params.freq_hz = rs->freq_hz[i];
-		if (wbd_runs_queue(c->runs, &req, &ids[n], e) < 0) {
-			/* What was queued of a sweep stays queued, said in the
-			 * message; the field names which frequency. */
+		reqs[i].params.freq_hz = rs->freq_hz[i];
+		if (wbd_runs_check(c->runs, &reqs[i], e) < 0) {
+			/* The field names which frequency. */
 			if (strcmp(e->field, "freq_hz") == 0 && rs->nfreq > 1)
 				snprintf(e->field, sizeof(e->field), "freq_hz[%zu]", i);
+			return NULL;
+		}
+	}
+	for (size_t i = 0; i < rs->nfreq; i++) {
+		if (wbd_runs_queue(c->runs, &reqs[i], &ids[n], e) < 0) {
+			/* The database failed half-way: what was queued stays
+			 * queued, said in the message. */
 			if (n > 0)
 				wb_error_prefix(e,
 				                "%zu run%s of the sweep queued (the first %" PRId64
@@ -522,7 +527,7 @@ void wbd_control_set_runs(wbd_control *c, wbd_runs *runs)
 void wbd_control_notify(const char *method, json_t *msg, void *userdata)
 {
 	wbd_control *c = userdata;
-	int64_t t = now_ns();
+	int64_t t = wb_clock_ns();
 	bool progress = strcmp(method, "rep.progress") == 0, live = strcmp(method, "live") == 0;
 	char *line = NULL;
 	size_t len = 0;
@@ -531,11 +536,22 @@ void wbd_control_notify(const char *method, json_t *msg, void *userdata)
 		next = cl->next;
 		if (!cl->subscribed || (live && !cl->live))
 			continue;
-		/* The subscriber's rate: progress and live blocks at most
-		 * rate_hz a second. */
-		int64_t *last = progress ? &cl->last_progress_ns : live ? &cl->last_live_ns : NULL;
-		if (last && t - *last < (int64_t)(1e9 / cl->rate_hz) && !live)
-			continue;
+		/* The subscriber's rate: rep.progress at most rate_hz a
+		 * second but at each change of repetition or phase; live
+		 * blocks as they come (10 a second), whole. */
+		int64_t *last = progress ? &cl->last_progress_ns : NULL;
+		if (progress) {
+			const json_t *params = json_object_get(msg, "params");
+			json_int_t rep = json_integer_value(json_object_get(params, "rep"));
+			const char *phase = json_string_value(json_object_get(params, "phase"));
+			bool changed = rep != cl->last_rep ||
+			               (phase &&
+			                strncmp(phase, cl->last_phase, sizeof(cl->last_phase)));
+			if (!changed && t - *last < (int64_t)(1e9 / cl->rate_hz))
+				continue;
+			cl->last_rep = rep;
+			snprintf(cl->last_phase, sizeof(cl->last_phase), "%s", phase ? phase : "");
+		}
 		if (last)
 			*last = t;
 		if (!line) {

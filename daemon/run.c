@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* The daemon's test runs: see run.h. */
 #include "run.h"
+#include "clock.h"
 
 #include <errno.h>
 #include <inttypes.h>
@@ -17,6 +18,7 @@
 #include "atical.h"
 #include "cheby2.h"
 #include "json.h"
+#include "edges.h"
 #include "live.h"
 #include "lock.h"
 #include "pipeline.h"
@@ -50,8 +52,7 @@ struct rep {
 	double bias_sum[WB_SOURCE_CHANNELS];
 	double bias[6];
 	/* Crank trigger edges, as filters/edges.c finds them. */
-	bool trig_high, have_prev;
-	double prev_trig;
+	struct wb_edge_detector edges_det;
 	double last_edge; /* fractional frame index; < 0: none yet */
 	uint64_t edges;
 	double freq_hz; /* the last cycle's */
@@ -120,14 +121,6 @@ struct wbd_runs {
 	uint64_t live_index;
 	int64_t live_source_ns;
 };
-
-static int64_t now_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
 
 /* A notification to the clients: msg is a whole one (lib/rpc.h's
  * wb_rpc_notify_*()), taken. */
@@ -239,13 +232,16 @@ static int resolve_times(const wbd_runs *r, const struct wbd_run_request *req, s
 	return 0;
 }
 
-int wbd_runs_queue(wbd_runs *r, const struct wbd_run_request *req, int64_t *ret_run_id,
-                   wb_error *ret_err)
+/* The run req asks for, checked against the rig and set up (its rig,
+ * its pipeline) but not recorded: 0 with *ret_run and its rig file's
+ * text, or a negative errno. */
+static int run_new(wbd_runs *r, const struct wbd_run_request *req, struct run **ret_run,
+                   char **ret_rig_text, wb_error *ret_err)
 {
 	struct run *run = calloc(1, sizeof(*run));
-	char *rig_text = NULL;
 	int ret;
 
+	*ret_rig_text = NULL;
 	if (!run)
 		return wb_error_errno(ret_err, ENOMEM, NULL);
 	ret = wb_run_params_check(&req->params, ret_err);
@@ -262,9 +258,40 @@ int wbd_runs_queue(wbd_runs *r, const struct wbd_run_request *req, int64_t *ret_
 	}
 	run->req.params.wing = run->wing;
 	run->req.params.operator_name = run->operator_name;
-	ret = make_run_rig(r, run, &rig_text, ret_err);
+	ret = make_run_rig(r, run, ret_rig_text, ret_err);
 	if (ret < 0)
 		goto fail;
+	*ret_run = run;
+	return 0;
+fail:
+	free(*ret_rig_text);
+	*ret_rig_text = NULL;
+	run_free(run);
+	return ret;
+}
+
+int wbd_runs_check(wbd_runs *r, const struct wbd_run_request *req, wb_error *ret_err)
+{
+	struct run *run;
+	char *rig_text;
+	int ret = run_new(r, req, &run, &rig_text, ret_err);
+
+	if (ret == 0) {
+		free(rig_text);
+		run_free(run);
+	}
+	return ret;
+}
+
+int wbd_runs_queue(wbd_runs *r, const struct wbd_run_request *req, int64_t *ret_run_id,
+                   wb_error *ret_err)
+{
+	struct run *run;
+	char *rig_text;
+	int ret = run_new(r, req, &run, &rig_text, ret_err);
+
+	if (ret < 0)
+		return ret;
 	{
 		const wb_atical *cal = wb_pipeline_calibration(run->p);
 		const wb_atical_info *ci = wb_atical_get_info(cal);
@@ -513,7 +540,7 @@ static void notify_progress(wbd_runs *r, bool force)
 {
 	struct rep *rep = &r->rep;
 	struct wb_rpc_progress p;
-	int64_t t = now_ns();
+	int64_t t = wb_clock_ns();
 
 	if (!force && t - rep->progress_ns < PROGRESS_NS)
 		return;
@@ -553,7 +580,7 @@ static void live_flush(wbd_runs *r)
 	free(l);
 	notify_msg(r, "live", msg);
 	rep->live_n = 0;
-	rep->live_sent_ns = now_ns();
+	rep->live_sent_ns = wb_clock_ns();
 }
 
 /* Sets the drive, within 0 and the rig's limit. */
@@ -606,24 +633,11 @@ static void frame(wbd_runs *r, const double *fr, uint64_t idx)
 		for (int g = 0; g < 6; g++)
 			rep->bias_sum[g] += fr[g];
 	}
-	/* Rising edges through the threshold, with hysteresis (edges.h). */
-	if (rep->have_prev) {
-		if (rep->trig_high) {
-			if (trig < rig->trigger.threshold_v - rig->trigger.hysteresis_v)
-				rep->trig_high = false;
-		} else if (trig >= rig->trigger.threshold_v) {
-			rep->trig_high = true;
-			double pos = (double)(idx - 1) +
-			             (rig->trigger.threshold_v - rep->prev_trig) /
-			                     (trig - rep->prev_trig);
-			if (idx > rep->tare_n)
-				on_edge(r, pos);
-		}
-	} else {
-		rep->trig_high = trig >= rig->trigger.threshold_v;
-		rep->have_prev = true;
-	}
-	rep->prev_trig = trig;
+	/* Rising edges, as the analysis finds them (filters/edges.h): after
+	 * the tare, to the controller. */
+	double pos = wb_edge_detector_step(&rep->edges_det, trig);
+	if (pos >= 0 && idx > rep->tare_n)
+		on_edge(r, pos);
 
 	/* The live lift, after the tare, calibrated, filtered, decimated. */
 	if (idx >= rep->tare_n && rep->live) {
@@ -764,7 +778,7 @@ static void drain(wbd_runs *r)
 			rep_fail(r, "the source: %s", strerror(-err));
 		return;
 	}
-	if (rep->live && now_ns() - rep->live_sent_ns >= LIVE_BLOCK_NS)
+	if (rep->live && wb_clock_ns() - rep->live_sent_ns >= LIVE_BLOCK_NS)
 		live_flush(r);
 	notify_progress(r, false);
 }
@@ -786,6 +800,9 @@ static int rep_start(wbd_runs *r, wb_error *ret_err)
 		return wb_error_invalid(ret_err, "measure_s", "the repetition has no measurement");
 	rep->last_edge = -1;
 	rep->phase = PH_TARE;
+	wb_edge_detector_init(&rep->edges_det, run->rig->trigger.threshold_v,
+	                      run->rig->trigger.hysteresis_v,
+	                      run->rig->trigger.min_pulse_s * si->rate_hz);
 	struct wb_lock_config lc = {
 		.rate_hz = si->rate_hz,
 		.freq_hz = run->req.params.freq_hz,
@@ -839,7 +856,7 @@ static int rep_start(wbd_runs *r, wb_error *ret_err)
 		wb_source_stop(r->src);
 		return wb_error_errno(ret_err, -ret, NULL);
 	}
-	rep->live_sent_ns = rep->progress_ns = now_ns();
+	rep->live_sent_ns = rep->progress_ns = wb_clock_ns();
 	notify_progress(r, true);
 	return 0;
 }
@@ -991,7 +1008,7 @@ static int on_tick(sd_event_source *es, uint64_t usec, void *userdata)
 	wbd_runs *r = userdata;
 
 	drain(r);
-	if (r->rep.w && wb_trace_writer_sync_deadline_ns(r->rep.w) <= now_ns())
+	if (r->rep.w && wb_trace_writer_sync_deadline_ns(r->rep.w) <= wb_clock_ns())
 		wb_trace_flush(r->rep.w);
 	sd_event_source_set_time(es, usec + 20000);
 	sd_event_source_set_enabled(es, SD_EVENT_ON);

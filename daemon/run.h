@@ -69,6 +69,10 @@ wbd_runs *wbd_runs_free(wbd_runs *r, const char *why);
 int wbd_runs_queue(wbd_runs *r, const struct wbd_run_request *req, int64_t *ret_run_id,
                    wb_error *ret_err);
 
+/* The same checks, with nothing recorded or queued: a sweep is checked
+ * whole before any of its runs is queued. */
+int wbd_runs_check(wbd_runs *r, const struct wbd_run_request *req, wb_error *ret_err);
+
 /*
  * Stops run run_id (0: the one in progress): a queued run is aborted, the
  * one running has its repetition in flight closed and kept, and is

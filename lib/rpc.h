@@ -146,7 +146,10 @@ struct wb_rpc_run_ref {
 /* subscribe's params. */
 struct wb_rpc_subscribe {
 	bool live;      /* live lift blocks too (default true) */
-	double rate_hz; /* at most this many rep.progress and live a second, 1..100 (25) */
+	/* At most this many rep.progress a second (one at each change of
+	 * repetition or phase all the same), 1..100 (25); live blocks go
+	 * as they come, 10 a second. */
+	double rate_hz;
 };
 
 /*
@@ -391,7 +394,8 @@ int wb_rpc_rep_progress_decode(const json_t *params, struct wb_rpc_progress *ret
 
 /* live {"run", "rep", "t_s": [..], "lift_n": [..]}: a block of n (1..
  * WB_RPC_LIVE_MAX) points of the live view's lift, decimated to the
- * subscriber's rate, t_s from the start of the repetition. */
+ * display rate (100 points a second), t_s from the start of the
+ * repetition. */
 struct wb_rpc_live {
 	int64_t run;
 	unsigned rep;

@@ -26,10 +26,8 @@ def body(t):
     c.subscribe(live=False)
 
     # A frequency the rig cannot resolve (above its Nyquist frequency) or
-    # not above 0, anywhere in the sweep: -32602 naming it. Where it is not
-    # the first, the runs before it are queued (daemon/control.c: "what
-    # was queued of a sweep stays queued, said in the message"): the
-    # message must say so, status must agree, and they are stopped here.
+    # not above 0, anywhere in the sweep: -32602 naming it, and nothing of
+    # the sweep queued (each run is checked before any is queued).
     for i in range(3):
         bad = list(freqs)
         bad[i] = rng.choice([-1, 0, 1e6, 1500])
@@ -40,12 +38,7 @@ def body(t):
                 f"a sweep with freq_hz[{i}] = {bad[i]} is -32602 naming freq_hz[{i}]", a)
         st = c.result("status")
         queued = ([st["run"]["id"]] if st["run"] else []) + st["queue"]
-        if i == 0 or bad[i] <= 0:
-            t.check(queued == [], "and nothing was queued", queued)
-        else:
-            said = f"{i} run{'s' if i > 1 else ''} of the sweep queued"
-            t.check(len(queued) == i and said in data.get("reason", ""),
-                    f"the {i} before it queued, and the reason says so", (queued, data))
+        t.check(queued == [], "and nothing was queued", queued)
         for r in queued:
             c.result("run.stop", {"run": r})
             c.wait_run_end(r)

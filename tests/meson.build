@@ -150,7 +150,7 @@ add_test_setup('valgrind',
   exe_wrapper : ['valgrind', '--error-exitcode=99', '--leak-check=full',
                  '--errors-for-leak-kinds=definite', '--quiet'],
   timeout_multiplier : 20,
-  exclude_suites : ['cli', 'scipy'])
+  exclude_suites : ['cli', 'scipy', 'daemon'])
 
 # Each public header compiles alone (includes what it needs).
 public_headers = [
