@@ -145,7 +145,7 @@ struct wb_rpc_run_ref {
 
 /* subscribe's params. */
 struct wb_rpc_subscribe {
-	bool live;      /* live lift blocks too (default true) */
+	bool live; /* live lift blocks too (default true) */
 	/* At most this many rep.progress a second (one at each change of
 	 * repetition or phase all the same), 1..100 (25); live blocks go
 	 * as they come, 10 a second. */

@@ -10,7 +10,9 @@
 #
 #   run-libfuzzer.sh TARGET-libfuzzer CORPUS SECONDS
 set -u
-target=$1 corpus=$2 seconds=${3:-30}
+# Absolute: meson passes the target relative to the build folder, and
+# the fuzzer runs in its scratch folder.
+target=$(readlink -f -- "$1") corpus=$(readlink -f -- "$2") seconds=${3:-30}
 work=$(mktemp -d "${TMPDIR:-/tmp}/libfuzzer.XXXXXX") || exit 1
 trap 'rm -rf "$work"' EXIT
 mkdir "$work/new"
