@@ -10,8 +10,12 @@
 #include <time.h>
 #include <unistd.h>
 
-/* Frames a read asks for at most: 50 ms at 2 kHz, a few ms at 200 kHz. */
+/* Frames a read asks for at most: 0.5 s at 2 kHz, a few ms at 200 kHz.
+ * A read brings a source's period of frames (100 ms, lib/source.h): the
+ * main loop is woken at each, and drains the ring in blocks. */
 #define CHUNK_FRAMES 1024
+/* How long a read may wait for frames: wbd_acquire_stop() wakes it. */
+#define READ_TIMEOUT_MS 1000
 
 struct wbd_acquire {
 	pthread_t thread;
@@ -28,12 +32,13 @@ struct wbd_acquire {
 static void *run(void *p)
 {
 	wbd_acquire *a = p;
-	int64_t last_wake = 0;
 
 	while (!atomic_load_explicit(&a->stop, memory_order_acquire)) {
 		uint64_t first = 0;
-		/* A short timeout: the stop flag is looked at often. */
-		ssize_t n = wb_source_read(a->src, a->frames, CHUNK_FRAMES, 20, &first);
+		/* The stop flag is looked at every READ_TIMEOUT_MS at least, and
+		 * at once when wbd_acquire_stop() wakes the read. */
+		ssize_t n = wb_source_read(a->src, a->frames, CHUNK_FRAMES, READ_TIMEOUT_MS,
+		                           &first);
 		if (n < 0) {
 			wb_ring_set_error(a->ring, (int)n);
 			break;
@@ -51,10 +56,9 @@ static void *run(void *p)
 			wb_ring_set_error(a->ring, -ENOBUFS);
 			break;
 		}
-		if (a->notify_fd >= 0 && t - last_wake >= 10000000) {
+		if (a->notify_fd >= 0) {
 			uint64_t one = 1;
 			(void)!write(a->notify_fd, &one, sizeof(one));
-			last_wake = t;
 		}
 	}
 	if (a->notify_fd >= 0) {
@@ -89,6 +93,7 @@ wbd_acquire *wbd_acquire_stop(wbd_acquire *a)
 	if (!a)
 		return NULL;
 	atomic_store_explicit(&a->stop, true, memory_order_release);
+	wb_source_wake(a->src);
 	pthread_join(a->thread, NULL);
 	free(a);
 	return NULL;

@@ -39,6 +39,8 @@
 #define LIVE_BLOCK_NS 100000000
 /* Progress notifications at most this often. */
 #define PROGRESS_NS 250000000
+#define TICK_RUN_US 100000
+#define TICK_IDLE_US 1000000
 
 enum phase { PH_IDLE, PH_TARE, PH_SETTLE, PH_MEASURE, PH_ANALYSE };
 
@@ -580,7 +582,12 @@ static void live_flush(wbd_runs *r)
 	free(l);
 	notify_msg(r, "live", msg);
 	rep->live_n = 0;
-	rep->live_sent_ns = wb_clock_ns();
+	/* A block every LIVE_BLOCK_NS on average, whatever the loop's
+	 * wake-ups: the next is due a block after this one was. */
+	int64_t t = wb_clock_ns();
+	rep->live_sent_ns += LIVE_BLOCK_NS;
+	if (rep->live_sent_ns < t - LIVE_BLOCK_NS)
+		rep->live_sent_ns = t;
 }
 
 /* Sets the drive, within 0 and the rig's limit. */
@@ -749,6 +756,9 @@ static void drain(wbd_runs *r)
 			unsigned next = rep->index + 1;
 			rep_clear(rep);
 			if (next > run->reps) {
+				/* The analysis is reported as the last repetition's
+				 * phase. */
+				rep->index = run->reps;
 				analysis_begin(r);
 				return;
 			}
@@ -998,11 +1008,15 @@ static int on_frames(sd_event_source *es, int fd, uint32_t revents, void *userda
 	(void)revents;
 	(void)!read(fd, &v, sizeof(v));
 	drain(r);
+	/* Frames came: the tick waits a while longer. */
+	if (sd_event_now(r->e, CLOCK_MONOTONIC, &v) >= 0)
+		sd_event_source_set_time(r->timer, v + TICK_RUN_US);
 	return 0;
 }
 
-/* Every 20 ms besides the wake-ups: the live view and the trace's sync
- * deadline keep their times when frames come slowly. */
+/* When the acquisition has not woken the loop for TICK_RUN_US while a
+ * run goes on (TICK_IDLE_US when none does): the live view and the
+ * trace's sync deadline keep their times when frames come slowly. */
 static int on_tick(sd_event_source *es, uint64_t usec, void *userdata)
 {
 	wbd_runs *r = userdata;
@@ -1010,7 +1024,7 @@ static int on_tick(sd_event_source *es, uint64_t usec, void *userdata)
 	drain(r);
 	if (r->rep.w && wb_trace_writer_sync_deadline_ns(r->rep.w) <= wb_clock_ns())
 		wb_trace_flush(r->rep.w);
-	sd_event_source_set_time(es, usec + 20000);
+	sd_event_source_set_time(es, usec + (r->cur ? TICK_RUN_US : TICK_IDLE_US));
 	sd_event_source_set_enabled(es, SD_EVENT_ON);
 	return 0;
 }

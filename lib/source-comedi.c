@@ -36,7 +36,6 @@
 #include <fcntl.h>
 #include <limits.h>
 #include <math.h>
-#include <poll.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -45,15 +44,18 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "resample.h"
 #include "rig.h"
 #include "source-private.h"
 
 /* Scans one read() takes at most (the bytes of a partial scan besides). */
 #define READ_SCANS 4096
-/* While it waits, read() moves what sits in the card's FIFO this often
- * (where the driver can: comedi_poll). */
-#define POLL_MS 5
+/* When the buffer is empty, read() sleeps a period of frames (or what is
+ * left of its timeout), then moves what sits in the card's FIFO
+ * (comedi_poll, where the driver can) and takes the block: one wake-up a
+ * period, not one at each of the card's interrupts. */
+#define PERIOD_MS ((int)(WB_SOURCE_PERIOD_S * 1000))
 
 /* The decimator: output samples one block makes, blocks of zeros it is
  * warmed up with, blocks of output its queue holds. */
@@ -924,14 +926,6 @@ static int comedi_src_start(wb_source *s, wb_error *ret_err)
 	return 0;
 }
 
-static int64_t now_ms(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
-}
-
 /* What read() can take now: into frames, or through the decimator. 0:
  * nothing there; a negative errno. */
 static ssize_t take(struct comedi_src *c, double *frames, size_t max)
@@ -957,7 +951,7 @@ static ssize_t comedi_src_read(wb_source *s, double *frames, size_t max, int tim
                                uint64_t *ret_first_index)
 {
 	struct comedi_src *c = (struct comedi_src *)s;
-	const int64_t deadline = timeout_ms > 0 ? now_ms() + timeout_ms : 0;
+	const int64_t deadline = timeout_ms > 0 ? wb_clock_ms() + timeout_ms : 0;
 
 	if (!atomic_load_explicit(&c->started, memory_order_acquire))
 		return -EINVAL;
@@ -994,17 +988,16 @@ static ssize_t comedi_src_read(wb_source *s, double *frames, size_t max, int tim
 			c->handed += (uint64_t)n;
 			return n;
 		}
-		int wait = -1;
+		int wait = PERIOD_MS;
 		if (timeout_ms >= 0) {
-			int64_t left = timeout_ms > 0 ? deadline - now_ms() : 0;
+			int64_t left = timeout_ms > 0 ? deadline - wb_clock_ms() : 0;
 			if (left <= 0)
 				return 0;
-			wait = left < INT_MAX ? (int)left : INT_MAX;
+			if (left < wait)
+				wait = (int)left;
 		}
-		if (c->can_poll && (wait < 0 || wait > POLL_MS))
-			wait = POLL_MS;
-		struct pollfd pfd = { .fd = c->fd, .events = POLLIN };
-		(void)poll(&pfd, 1, wait);
+		if (wb_source_wait_until(s, wb_clock_ns() + (int64_t)wait * 1000000))
+			return 0;
 	}
 }
 

@@ -8,6 +8,7 @@
  * pacing of the simulated rig and the replay against the clock.
  */
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <sys/types.h>
@@ -25,10 +26,16 @@ struct wb_rig;
  * Comedi card's buffer holds. A reader further behind is an overrun. */
 #define WB_SOURCE_BUFFER_S 4.0
 
-/* When no frame is due, a paced read sleeps until this long of frames are
- * (or its timeout): frames come in periods, as a card's interrupts bring
- * them, rather than one wake-up a frame. */
-#define WB_SOURCE_PERIOD_S 1e-3
+/* When no frame is there, a read waits until this long of frames are (of
+ * the signal's time, whatever the speed; or its timeout): frames come in
+ * blocks, one wake-up of the reader and of the daemon's loop a block,
+ * rather than one a frame or one at each of a card's interrupts
+ * (comedi_test's come every 4 ms). Each wake-up costs 30-100 us of CPU on
+ * a virtual machine; 100 ms: ten a second, one a block of the live view,
+ * and a motor controller that hears of its edges 100 ms late at most
+ * (tests/bench/bench-daemon measures the CPU and the latency: 0.4 % of a
+ * core at 2 kHz x 9, against 2.7 % with 1 ms). */
+#define WB_SOURCE_PERIOD_S 100e-3
 
 wb_source *wb_source_comedi_new(const struct wb_rig *rig, double speed, wb_error *ret_err);
 wb_source *wb_source_sim_new(const struct wb_rig *rig, double speed, wb_error *ret_err);
@@ -62,11 +69,17 @@ void wb_source_pace_start(struct wb_source_pace *p);
 
 /*
  * How many of the next frames the reader may hand on now, at most max:
- * waits (clock_nanosleep, never longer than timeout_ms; negative: until
- * a frame is due) when none is due yet. Returns the count, 0 when the
- * time ran out or when all end_frames were handed on, with the index of
- * the first in *ret_first_index and the count added to p->handed; or -EPIPE (sticky until the next start) when
- * more than buffer_frames were due and not yet handed on.
+ * waits (wb_source_wait_until() on s, never longer than timeout_ms;
+ * negative: until a period's frames are due) when none is due yet.
+ * Returns the count, 0 when the time ran out, s was woken or all
+ * end_frames were handed on, with the index of the first in
+ * *ret_first_index and the count added to p->handed; or -EPIPE (sticky
+ * until the next start) when more than buffer_frames were due and not yet
+ * handed on.
  */
-ssize_t wb_source_pace_take(struct wb_source_pace *p, size_t max, int timeout_ms,
-                            uint64_t *ret_first_index);
+ssize_t wb_source_pace_take(struct wb_source_pace *p, const wb_source *s, size_t max,
+                            int timeout_ms, uint64_t *ret_first_index);
+
+/* Sleeps until t_ns (wb_clock_ns()) or until wb_source_wake(s): true
+ * when woken (the wake-up is taken), false at t_ns or a signal. */
+bool wb_source_wait_until(const wb_source *s, int64_t t_ns);

@@ -110,7 +110,7 @@ static ssize_t replay_read(wb_source *s, double *frames, size_t max, int timeout
 		return -EINVAL;
 	if (rp->pace.error == 0 && rp->pace.handed >= rp->rep.n)
 		return -ENODATA;
-	n = wb_source_pace_take(&rp->pace, max, timeout_ms, &first);
+	n = wb_source_pace_take(&rp->pace, s, max, timeout_ms, &first);
 	*ret_first_index = first;
 	for (ssize_t i = 0; i < n; i++)
 		for (int c = 0; c < WB_SOURCE_CHANNELS; c++)

@@ -330,7 +330,7 @@ static ssize_t sim_read(wb_source *s, double *frames, size_t max, int timeout_ms
 
 	if (!atomic_load_explicit(&sim->started, memory_order_acquire))
 		return -EINVAL;
-	n = wb_source_pace_take(&sim->pace, max, timeout_ms, &first);
+	n = wb_source_pace_take(&sim->pace, s, max, timeout_ms, &first);
 	if (n <= 0) {
 		*ret_first_index = first;
 		return n;

@@ -8,8 +8,12 @@
 
 #include <errno.h>
 #include <math.h>
+#include <poll.h>
+#include <sys/eventfd.h>
 #include <time.h>
+#include <unistd.h>
 
+#include "clock.h"
 #include "rig.h"
 #include "source-private.h"
 
@@ -30,26 +34,66 @@ wb_source *wb_source_new(const struct wb_rig *rig, double speed, wb_error *ret_e
 		                 WB_SOURCE_SPEED_MAX, speed);
 		return NULL;
 	}
+	wb_source *s = NULL;
 	switch (rig->daq.source) {
 	case WB_RIG_SOURCE_COMEDI:
-		return wb_source_comedi_new(rig, speed, ret_err);
+		s = wb_source_comedi_new(rig, speed, ret_err);
+		break;
 	case WB_RIG_SOURCE_SIM:
-		return wb_source_sim_new(rig, speed, ret_err);
+		s = wb_source_sim_new(rig, speed, ret_err);
+		break;
 	case WB_RIG_SOURCE_REPLAY:
-		return wb_source_replay_new(rig, speed, ret_err);
+		s = wb_source_replay_new(rig, speed, ret_err);
+		break;
 	case WB_RIG_SOURCE_NONE:
+		wb_error_set(ret_err, EINVAL, rig->path, 0, "daq.source", "unknown source %d",
+		             (int)rig->daq.source);
 		break;
 	}
-	wb_error_set(ret_err, EINVAL, rig->path, 0, "daq.source", "unknown source %d",
-	             (int)rig->daq.source);
-	return NULL;
+	if (!s)
+		return NULL;
+	s->wake_fd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+	if (s->wake_fd < 0) {
+		int e = errno;
+		s->ops->free(s);
+		wb_error_errno(ret_err, e, NULL);
+		return NULL;
+	}
+	return s;
 }
 
 wb_source *wb_source_free(wb_source *s)
 {
-	if (s)
+	if (s) {
+		close(s->wake_fd);
 		s->ops->free(s);
+	}
 	return NULL;
+}
+
+void wb_source_wake(wb_source *s)
+{
+	uint64_t one = 1;
+
+	if (s)
+		(void)!write(s->wake_fd, &one, sizeof(one));
+}
+
+bool wb_source_wait_until(const wb_source *s, int64_t t_ns)
+{
+	struct pollfd pfd = { .fd = s->wake_fd, .events = POLLIN };
+	int64_t left = t_ns - wb_clock_ns();
+	uint64_t v;
+
+	if (left < 0)
+		left = 0;
+	struct timespec ts = { .tv_sec = left / 1000000000, .tv_nsec = left % 1000000000 };
+	/* A signal only ends the wait early: the caller looks at the clock
+	 * again. */
+	if (ppoll(&pfd, 1, &ts, NULL) <= 0 || !(pfd.revents & POLLIN))
+		return false;
+	(void)!read(s->wake_fd, &v, sizeof(v));
+	return true;
 }
 
 int wb_source_prepare(wb_source *s, const struct wb_source_run *run, wb_error *ret_err)
@@ -61,8 +105,12 @@ int wb_source_prepare(wb_source *s, const struct wb_source_run *run, wb_error *r
 
 int wb_source_start(wb_source *s, wb_error *ret_err)
 {
+	uint64_t v;
+
 	if (!s)
 		return wb_error_errno(ret_err, EINVAL, NULL);
+	/* A wake-up meant for the last acquisition's reader. */
+	(void)!read(s->wake_fd, &v, sizeof(v));
 	return s->ops->start(s, ret_err);
 }
 
@@ -98,28 +146,11 @@ const struct wb_source_info *wb_source_get_info(const wb_source *s)
 
 /* ---- pacing ----------------------------------------------------------- */
 
-static int64_t now_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
-static void sleep_until(int64_t t_ns)
-{
-	struct timespec ts = { .tv_sec = t_ns / 1000000000, .tv_nsec = t_ns % 1000000000 };
-
-	/* A signal only ends the sleep early: the caller looks at the clock
-	 * again. */
-	(void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
-}
-
 void wb_source_pace_init(struct wb_source_pace *p, double rate_hz, double speed)
 {
 	p->frames_per_ns = rate_hz * speed * 1e-9;
 	p->buffer_frames = (uint64_t)ceil(WB_SOURCE_BUFFER_S * rate_hz);
-	p->period_frames = (uint64_t)fmax(1, floor(WB_SOURCE_PERIOD_S * rate_hz * speed));
+	p->period_frames = (uint64_t)fmax(1, floor(WB_SOURCE_PERIOD_S * rate_hz));
 	p->end_frames = UINT64_MAX;
 	p->t0_ns = 0;
 	p->handed = 0;
@@ -128,7 +159,7 @@ void wb_source_pace_init(struct wb_source_pace *p, double rate_hz, double speed)
 
 void wb_source_pace_start(struct wb_source_pace *p)
 {
-	p->t0_ns = p->frames_per_ns > 0 ? now_ns() : 0;
+	p->t0_ns = p->frames_per_ns > 0 ? wb_clock_ns() : 0;
 	p->handed = 0;
 	p->error = 0;
 }
@@ -153,8 +184,8 @@ static int64_t due_time(const struct wb_source_pace *p, uint64_t index)
 	return dt < 1e18 ? p->t0_ns + (int64_t)dt : INT64_MAX / 2;
 }
 
-ssize_t wb_source_pace_take(struct wb_source_pace *p, size_t max, int timeout_ms,
-                            uint64_t *ret_first_index)
+ssize_t wb_source_pace_take(struct wb_source_pace *p, const wb_source *s, size_t max,
+                            int timeout_ms, uint64_t *ret_first_index)
 {
 	uint64_t n;
 
@@ -165,7 +196,7 @@ ssize_t wb_source_pace_take(struct wb_source_pace *p, size_t max, int timeout_ms
 	if (max == 0 || p->frames_per_ns == 0) {
 		n = max;
 	} else {
-		const int64_t start = now_ns();
+		const int64_t start = wb_clock_ns();
 		const int64_t deadline = start +
 		                         (int64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000000;
 		int64_t t = start;
@@ -188,8 +219,11 @@ ssize_t wb_source_pace_take(struct wb_source_pace *p, size_t max, int timeout_ms
 			int64_t wake = due_time(p, p->handed + want);
 			if (timeout_ms >= 0 && wake > deadline)
 				wake = deadline;
-			sleep_until(wake);
-			t = now_ns();
+			if (wb_source_wait_until(s, wake)) {
+				*ret_first_index = p->handed;
+				return 0;
+			}
+			t = wb_clock_ns();
 		}
 		n = due - p->handed;
 		if (n > max)

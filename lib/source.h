@@ -71,8 +71,11 @@ struct wb_source_ops {
 	 * would round is refused, naming both rates). */
 	int (*start)(wb_source *s, wb_error *ret_err);
 	/*
-	 * Up to max frames into frames, waiting at most timeout_ms for the
-	 * first. Returns how many (0 when the time ran out), with
+	 * Up to max frames into frames: those there are, or when there are
+	 * none, those that come in a period (WB_SOURCE_PERIOD_S of frames,
+	 * 100 ms: frames come in blocks, a reader wakes ten times a second,
+	 * not at each of a card's interrupts), waiting at
+	 * most timeout_ms. Returns how many (0 when the time ran out), with
 	 * *ret_first_index the index of the first since start; or -EPIPE for
 	 * an overrun (frames were lost: the repetition is failed, never
 	 * patched), -ENODATA when a replay has ended, another negative errno
@@ -93,6 +96,7 @@ struct wb_source_ops {
 struct wb_source {
 	const struct wb_source_ops *ops;
 	struct wb_source_info info;
+	int wake_fd; /* wb_source_wake()'s eventfd, made by wb_source_new() */
 };
 
 /*
@@ -116,6 +120,11 @@ int wb_source_start(wb_source *s, wb_error *ret_err);
 ssize_t wb_source_read(wb_source *s, double *frames, size_t max, int timeout_ms,
                        uint64_t *ret_first_index);
 int wb_source_stop(wb_source *s);
+/* From another thread: a read waiting for frames returns now, with those
+ * it has (0 when none); so does the next one, if none waits. For a
+ * reader's stop flag to be seen at once (a stop never waits for a
+ * period). */
+void wb_source_wake(wb_source *s);
 int wb_source_set_drive(wb_source *s, double volts, wb_error *ret_err);
 const struct wb_source_info *wb_source_get_info(const wb_source *s);
 

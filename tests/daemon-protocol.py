@@ -323,6 +323,12 @@ def body(t):
     prog = c.seen_of("rep.progress", run)
     t.check(prog and all(p["overruns"] == 0 for p in prog),
             f"no overrun in any of {len(prog)} rep.progress", [p["overruns"] for p in prog][-5:])
+    t.check(all(1 <= p["rep"] <= p["reps"] == reps for p in prog),
+            "every rep.progress names a repetition of the run, 1 to reps",
+            sorted({(p["rep"], p["phase"]) for p in prog}))
+    t.check(any(p["rep"] == reps and p["phase"] == "analyse" for p in prog),
+            "the analysis is reported as the last repetition's phase",
+            sorted({(p["rep"], p["phase"]) for p in prog}))
     live = c.seen_of("live", run)
     t.check(len(live) >= 10 and {p["rep"] for p in live} == set(range(1, reps + 1)),
             f"{len(live)} live blocks came, of every repetition")

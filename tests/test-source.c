@@ -32,6 +32,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -362,6 +363,72 @@ static void test_sim_paced(void **state)
 	wb_source_free(s);
 
 	free(buf);
+	wb_rig_free(rig);
+}
+
+struct waiting_read {
+	wb_source *s;
+	double *buf;
+	ssize_t n;
+	double took_s;
+};
+
+static void *read_long(void *p)
+{
+	struct waiting_read *w = p;
+	uint64_t first;
+	const double t0 = now_s();
+
+	w->n = wb_source_read(w->s, w->buf, 10, 20000, &first);
+	w->took_s = now_s() - t0;
+	return NULL;
+}
+
+/* wb_source_wake() ends a read's wait from another thread at once, or the
+ * next read's when none waits; a new start forgets a wake-up meant for the
+ * last acquisition. At a thousandth of real time no frame is due for
+ * 100 s: every return before is the wake-up's (or a time-out's). */
+static void test_source_wake(void **state)
+{
+	(void)state;
+	wb_rig *rig = rig_from("rig.ini", "[daq]\nsource = sim\nrate_hz = 2000\n");
+	wb_source *s = source_or_fail(rig, 1e-3);
+	struct waiting_read w = { .s = s, .buf = xmalloc(10 * C9) };
+	pthread_t th;
+	uint64_t first;
+
+	start_or_fail(s);
+	assert_int_equal(pthread_create(&th, NULL, read_long, &w), 0);
+	struct timespec pause = { .tv_nsec = 100000000 };
+	nanosleep(&pause, NULL);
+	wb_source_wake(s);
+	assert_int_equal(pthread_join(th, NULL), 0);
+	if (!(w.n == 0 && w.took_s >= 0.05 && w.took_s < 5)) {
+		print_error("a woken read: %zd frames after %.3f s\n", w.n, w.took_s);
+		fail();
+	}
+
+	/* No reader waits: the next read returns at once; the one after
+	 * waits its time-out again. */
+	wb_source_wake(s);
+	double t0 = now_s();
+	assert_int_equal(wb_source_read(s, w.buf, 10, 20000, &first), 0);
+	assert_true(now_s() - t0 < 5);
+	t0 = now_s();
+	assert_int_equal(wb_source_read(s, w.buf, 10, 200, &first), 0);
+	assert_true(now_s() - t0 >= 0.15);
+
+	/* A wake-up before a stop is not the next start's. */
+	wb_source_wake(s);
+	wb_source_stop(s);
+	start_or_fail(s);
+	t0 = now_s();
+	assert_int_equal(wb_source_read(s, w.buf, 10, 200, &first), 0);
+	assert_true(now_s() - t0 >= 0.15);
+
+	wb_source_stop(s);
+	wb_source_free(s);
+	free(w.buf);
 	wb_rig_free(rig);
 }
 
@@ -905,6 +972,7 @@ int main(void)
 		cmocka_unit_test_setup(test_sim_exact, tu_reseed_setup),
 		cmocka_unit_test_setup(test_sim_rig_calibration, tu_reseed_setup),
 		cmocka_unit_test_setup(test_sim_paced, tu_reseed_setup),
+		cmocka_unit_test_setup(test_source_wake, tu_reseed_setup),
 		cmocka_unit_test_setup(test_sim_overrun, tu_reseed_setup),
 		cmocka_unit_test_setup(test_sim_drive, tu_reseed_setup),
 		cmocka_unit_test_setup(test_sim_truth, tu_reseed_setup),
