@@ -8,13 +8,13 @@
 # coverage), one line of figures a target. Findings (crash-*, leak-*,
 # timeout-*, oom-*) are left in build-clang/fuzz-findings/.
 #
-#   tools/fuzz.sh [SECONDS] [TARGET...]     targets: csv atical rig trace repfile import
+#   tools/fuzz.sh [SECONDS] [TARGET...]     targets: csv atical rig trace repfile import rpc
 set -uo pipefail
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 seconds=${1:-3600}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(csv atical rig trace repfile import)
+[ ${#targets[@]} -gt 0 ] || targets=(csv atical rig trace repfile import rpc)
 findings=$top/build-clang/fuzz-findings
 mkdir -p "$findings"
 export ASAN_OPTIONS=abort_on_error=1:detect_leaks=1
