@@ -21,3 +21,12 @@ executable('bench-source', 'bench-source.c',
   link_language : 'c',
   include_directories : config_inc,
   dependencies : [lib_dep])
+
+# The whole daemon through its socket: it starts the build tree's
+# wingbenchd on the golden run's rig (simulated) and calibration.
+executable('bench-daemon', 'bench-daemon.c',
+  c_args : ['-DWB_WINGBENCHD="@0@"'.format(wingbenchd_exe.full_path()),
+            '-DWB_GOLDEN_RUN="@0@"'.format(golden_dir / 'run-wing8235-20hz')],
+  link_language : 'c',
+  include_directories : config_inc,
+  dependencies : [lib_dep])
