@@ -178,24 +178,35 @@ int wb_resample_reset(wb_resample *r)
 	return 0;
 }
 
-int wb_resample_trace(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
-                      const double *x, size_t n, double *y, size_t y_cap, size_t *ret_n)
+/* The checks of a whole-trace resampling: its length, *ret_len. */
+static int trace_len(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
+                     const double *x, size_t n, const double *y, size_t y_cap, const size_t *ret_n,
+                     size_t *ret_len)
 {
-	wb_resample *r = NULL;
-	size_t len, done = 0, got;
 	unsigned long recipe;
 	int e;
 
 	if ((!x && n) || !y || !ret_n)
 		return -EINVAL;
-	e = wb_resample_len(in_rate_hz, out_rate_hz, n, &len);
+	e = wb_resample_len(in_rate_hz, out_rate_hz, n, ret_len);
 	if (e < 0)
 		return e;
 	e = soxr_recipe(quality, &recipe);
 	if (e < 0)
 		return e;
-	if (len > y_cap)
-		return -ENOBUFS;
+	return *ret_len > y_cap ? -ENOBUFS : 0;
+}
+
+int wb_resample_trace(double in_rate_hz, double out_rate_hz, enum wb_resample_quality quality,
+                      const double *x, size_t n, double *y, size_t y_cap, size_t *ret_n)
+{
+	wb_resample *r = NULL;
+	size_t len, done = 0, got;
+	int e;
+
+	e = trace_len(in_rate_hz, out_rate_hz, quality, x, n, y, y_cap, ret_n, &len);
+	if (e < 0)
+		return e;
 	if (n == 0) {
 		*ret_n = 0;
 		return 0;
@@ -241,13 +252,9 @@ int wb_resample_trace_held(double in_rate_hz, double out_rate_hz, enum wb_resamp
 	double *px = NULL, *py = NULL;
 	int e;
 
-	if ((!x && n) || !y || !ret_n)
-		return -EINVAL;
-	e = wb_resample_len(in_rate_hz, out_rate_hz, n, &len);
+	e = trace_len(in_rate_hz, out_rate_hz, quality, x, n, y, y_cap, ret_n, &len);
 	if (e < 0)
 		return e;
-	if (len > y_cap)
-		return -ENOBUFS;
 	if (n == 0 || ratio == 1)
 		return wb_resample_trace(in_rate_hz, out_rate_hz, quality, x, n, y, y_cap, ret_n);
 	/* An extension of pad_in input samples that is pad_out output

@@ -979,15 +979,26 @@ int wb_rpc_rep_done_decode(const json_t *params, struct wb_rpc_rep_done *ret, wb
 	return 0;
 }
 
-json_t *wb_rpc_notify_run_results(int64_t run, json_t *results)
+/* A notification of a run and one member, key (value taken; NULL: none
+ * made). */
+static json_t *notify_run(const char *method, int64_t run, const char *key, json_t *value)
 {
 	json_t *o = json_object();
-	int bad = !o || !json_is_object(results);
+	int bad = !o || !value;
 
 	bad |= json_object_set_new(o, "run", json_integer(run));
-	bad |= json_object_set_new(o, "results", results);
+	bad |= json_object_set_new(o, key, value);
 	o = finish(o, bad);
-	return o ? wb_rpc_notification_new("run.results", o) : NULL;
+	return o ? wb_rpc_notification_new(method, o) : NULL;
+}
+
+json_t *wb_rpc_notify_run_results(int64_t run, json_t *results)
+{
+	if (results && !json_is_object(results)) {
+		json_decref(results);
+		results = NULL;
+	}
+	return notify_run("run.results", run, "results", results);
 }
 
 int wb_rpc_run_results_decode(const json_t *params, int64_t *ret_run, const json_t **ret_results,
@@ -1011,13 +1022,7 @@ int wb_rpc_run_results_decode(const json_t *params, int64_t *ret_run, const json
 
 json_t *wb_rpc_notify_run_message(int64_t run, const char *message)
 {
-	json_t *o = json_object();
-	int bad = !o || !message;
-
-	bad |= json_object_set_new(o, "run", json_integer(run));
-	bad |= json_object_set_new(o, "message", wb_json_text(message));
-	o = finish(o, bad);
-	return o ? wb_rpc_notification_new("run.message", o) : NULL;
+	return notify_run("run.message", run, "message", message ? wb_json_text(message) : NULL);
 }
 
 int wb_rpc_run_message_decode(const json_t *params, int64_t *ret_run, const char **ret_message,

@@ -13,6 +13,7 @@
  * what wb_store_recover() takes away, under the write lock, so that no
  * writer's folder can be mistaken for a leftover.
  */
+#include "atomicfile.h"
 #include "store-private.h"
 
 #include <dirent.h>
@@ -41,20 +42,6 @@ struct wb_store_staging {
 	int lock_fd;
 	bool done; /* committed: nothing to undo */
 };
-
-/* fsync of a folder, so that a rename or a new file in it is durable. */
-static int sync_dir(const char *path)
-{
-	int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-	int r = 0;
-
-	if (fd < 0)
-		return -errno;
-	if (fsync(fd) < 0 && errno != EINVAL)
-		r = -errno;
-	close(fd);
-	return r;
-}
 
 /* Removes path and everything under it (trace files are read-only: that
  * does not stop unlink). 0 or the first -errno. */
@@ -286,8 +273,11 @@ static int recover(wb_store *s, struct wb_store_recovery *ret)
 		}
 	}
 	closedir(d);
-	if (r == 0 && (ret->removed || ret->quarantined))
-		r = sync_dir(s->trace_dir) < 0 ? store_fail_errno(s, -errno, s->trace_dir) : 0;
+	if (r == 0 && (ret->removed || ret->quarantined)) {
+		r = wb_sync_dir(s->trace_dir);
+		if (r < 0)
+			r = store_fail_errno(s, r, s->trace_dir);
+	}
 	return r;
 }
 
@@ -327,7 +317,7 @@ int wb_store_staging_commit(wb_store_staging *st, int64_t run_id, wb_error *ret_
 		return store_done(s, store_fail(s, -EINVAL, "staging: no transaction"), ret_err);
 	if (asprintf(&final, "%s/run-%06" PRId64, s->trace_dir, run_id) < 0)
 		return store_done(s, store_fail(s, -ENOMEM, "out of memory"), ret_err);
-	r = sync_dir(st->dir);
+	r = wb_sync_dir(st->dir);
 	if (r < 0) {
 		r = store_fail_errno(s, r, st->dir);
 		goto out;
@@ -359,7 +349,7 @@ int wb_store_staging_commit(wb_store_staging *st, int64_t run_id, wb_error *ret_
 	}
 	st->final = final;
 	final = NULL;
-	r = sync_dir(s->trace_dir);
+	r = wb_sync_dir(s->trace_dir);
 	if (r < 0)
 		r = store_fail_errno(s, r, s->trace_dir);
 	wb_crash_point("staging: renamed, before the commit");

@@ -3,6 +3,7 @@
  * Trace files: writer and reader of schemas/trace-format.md. The document
  * is the reference; the comments here say why the code does what it does.
  */
+#include "atomicfile.h"
 #include "crc32.h"
 #include "readfile.h"
 #include "trace.h"
@@ -340,32 +341,6 @@ static int maybe_sync(wb_trace_writer *w)
 	return sync_now(w, now);
 }
 
-/* The new file's name must be on disk too, not only its data. */
-static int sync_parent(const char *path)
-{
-	const char *slash = strrchr(path, '/');
-	char *dir;
-	int fd, r = 0;
-
-	if (!slash)
-		dir = strdup(".");
-	else if (slash == path)
-		dir = strdup("/");
-	else
-		dir = strndup(path, (size_t)(slash - path));
-	if (!dir)
-		return -ENOMEM;
-	fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-	free(dir);
-	if (fd < 0)
-		return -errno;
-	/* some filesystems cannot sync a folder; nothing more to do there */
-	if (fsync(fd) < 0 && errno != EINVAL)
-		r = -errno;
-	close(fd);
-	return r;
-}
-
 wb_trace_writer *wb_trace_create(const char *path, const struct wb_trace_info *info,
                                  const struct wb_trace_writer_options *options)
 {
@@ -425,7 +400,8 @@ wb_trace_writer *wb_trace_create(const char *path, const struct wb_trace_info *i
 	r = sync_now(w, now);
 	if (r < 0)
 		goto fail;
-	r = sync_parent(path);
+	/* The new file's name must be on disk too, not only its data. */
+	r = wb_sync_parent(path);
 	if (r < 0)
 		goto fail;
 	free(header);

@@ -91,8 +91,8 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 	struct wb_run_folder folder = { 0 };
 	const char *const *files;
 	bool freq_given = false;
-	double freq = 0, tol = 0;
-	bool has_tol = false;
+	/* --freq-tolerance, NAN when not given (the rig's then). */
+	double freq = 0, tol = (double)NAN;
 	struct wb_filter_override fo = { 0 };
 	bool json = false, allow_truncated = false;
 	wb_rig *rig = NULL;
@@ -137,7 +137,6 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 		case OPT_TOL:
 			if (wb_opt_freq_tolerance(optarg, &tol) < 0)
 				return WB_EXIT_BAD_INPUT;
-			has_tol = true;
 			break;
 		case 'h':
 			usage(stdout);
@@ -185,7 +184,7 @@ int wb_cmd_analyse(int argc, char **argv, const struct wb_globals *g)
 	rig = wb_rig_read_file(rig_path, &e);
 	if (!rig)
 		goto fail;
-	if (has_tol)
+	if (!isnan(tol))
 		rig->run.freq_tolerance_pct = tol;
 	p = wb_pipeline_new_from_rig(rig, freq, &e);
 	if (!p)

@@ -225,13 +225,9 @@ int wb_cmd_compare(int argc, char **argv, const struct wb_globals *g)
 			rc = WB_EXIT_OK;
 			goto out;
 		default:
-			r = wb_compare_option(&q, c, optarg);
-			if (r == -ENOMEM)
-				rc = WB_EXIT_FAILURE;
-			if (r < 0)
-				goto out;
-			if (r > 0) {
-				rc = wb_opt_failed("compare", c, argv);
+			r = wb_compare_option(&q, c, optarg, "compare", argv);
+			if (r != WB_EXIT_OK) {
+				rc = r;
 				goto out;
 			}
 		}

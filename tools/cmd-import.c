@@ -74,8 +74,8 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 	bool run_given = false;
 	const char *const *reps;
 	size_t nreps;
-	double tol = 0;
-	bool json = false, has_tol = false;
+	double tol = (double)NAN; /* --freq-tolerance; NAN: the rig's */
+	bool json = false;
 	wb_rig *rig = NULL;
 	wb_store *s = NULL;
 	int64_t run_id;
@@ -84,6 +84,9 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 
 	while ((c = getopt_long(argc, argv, ":h", options, NULL)) != -1) {
 		switch (c) {
+		case 'h':
+			usage(stdout);
+			return WB_EXIT_OK;
 		case O_RIG:
 			run_given = true;
 			rig_path = optarg;
@@ -102,11 +105,7 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		case O_TOL:
 			if (wb_opt_freq_tolerance(optarg, &tol) < 0)
 				return WB_EXIT_BAD_INPUT;
-			has_tol = true;
 			break;
-		case 'h':
-			usage(stdout);
-			return WB_EXIT_OK;
 		default: {
 			int r = wb_opt_run_param(&rp, c, optarg);
 			if (r < 0)
@@ -164,7 +163,7 @@ int wb_cmd_import(int argc, char **argv, const struct wb_globals *g)
 		rc = wb_fail(&e);
 		goto out;
 	}
-	if (has_tol)
+	if (!isnan(tol))
 		rig->run.freq_tolerance_pct = tol;
 	s = wb_cmd_open_store(g, WB_STORE_CREATE, &rc);
 	if (!s)

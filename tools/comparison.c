@@ -9,7 +9,7 @@
 
 #include "commands.h"
 
-int wb_compare_option(struct wb_compare_query *q, int c, const char *arg)
+static int take_option(struct wb_compare_query *q, int c, const char *arg)
 {
 	static const char *const filter_opts[] = { "--order", "--atten", "--cutoff-mult",
 		                                   "--cutoff-hz" };
@@ -68,6 +68,16 @@ int wb_compare_option(struct wb_compare_query *q, int c, const char *arg)
 	default:
 		return 1;
 	}
+}
+
+int wb_compare_option(struct wb_compare_query *q, int c, const char *arg, const char *cmd,
+                      char **argv)
+{
+	int r = take_option(q, c, arg);
+
+	if (r > 0)
+		return wb_opt_failed(cmd, c, argv);
+	return r == -ENOMEM ? WB_EXIT_FAILURE : r < 0 ? WB_EXIT_BAD_INPUT : WB_EXIT_OK;
 }
 
 int wb_compare_query_check(const struct wb_compare_query *q, const char *cmd)

@@ -76,9 +76,11 @@ struct wb_compare_query {
 	bool include_sim; /* --include-sim */
 };
 
-/* Takes getopt's answer c with its argument: 0, -EINVAL (said), -ENOMEM,
- * or 1 for an option that is not one of these. */
-int wb_compare_option(struct wb_compare_query *q, int c, const char *arg);
+/* Takes getopt's answer c with its argument for cmd ("plot compare"):
+ * WB_EXIT_OK, or the exit status after saying what is wrong (an option
+ * that is not one of these, from argv, included). */
+int wb_compare_option(struct wb_compare_query *q, int c, const char *arg, const char *cmd,
+                      char **argv);
 
 /* After the options, for cmd ("compare"): --by given, --wing and --veins
  * where they fix the factor not compared. 0 or -EINVAL (said). */

@@ -236,17 +236,30 @@ static int rename_noreplace(const char *tmp, const char *dest)
 	return unlink(tmp) < 0 ? -errno : 0;
 }
 
-/* Syncs the folder of path, so that the rename itself is on disk. */
-static void sync_folder(const char *path)
+int wb_sync_dir(const char *dir)
+{
+	int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+	int r = 0;
+
+	if (fd < 0)
+		return -errno;
+	/* Some filesystems cannot sync a folder: nothing more to do there. */
+	if (fsync(fd) < 0 && errno != EINVAL)
+		r = -errno;
+	close(fd);
+	return r;
+}
+
+int wb_sync_parent(const char *path)
 {
 	char *dir = folder_of(path);
-	int fd = dir ? open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC) : -1;
+	int r;
 
-	if (fd >= 0) {
-		(void)fsync(fd);
-		close(fd);
-	}
+	if (!dir)
+		return -ENOMEM;
+	r = wb_sync_dir(dir);
 	free(dir);
+	return r;
 }
 
 int wb_atomic_file_commit(wb_atomic_file *f, wb_error *ret_err)
@@ -276,7 +289,7 @@ int wb_atomic_file_commit(wb_atomic_file *f, wb_error *ret_err)
 		if (r == 0) {
 			free(f->tmp);
 			f->tmp = NULL;
-			sync_folder(f->dest);
+			(void)wb_sync_parent(f->dest);
 		}
 	}
 	if (r < 0) {

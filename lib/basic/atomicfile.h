@@ -71,3 +71,10 @@ int wb_atomic_file_commit(wb_atomic_file *f, wb_error *ret_err);
 /* Gives up: removes the temporary file and frees f. NULL is fine;
  * returns NULL. */
 wb_atomic_file *wb_atomic_file_abort(wb_atomic_file *f);
+
+/* fsync of a folder, so that a new name or a rename in it is on disk: 0
+ * or -errno (0 on a filesystem that cannot sync a folder, EINVAL). */
+int wb_sync_dir(const char *dir);
+
+/* The same for the folder that holds path. */
+int wb_sync_parent(const char *path);
