@@ -15,12 +15,10 @@ client with it as a supplementary group may start a run (SO_PEERGROUPS).
 
 import json
 import os
-import pwd
 import grp
 import shutil
 import subprocess
 import sys
-import time
 
 import wbclient as wb
 
@@ -51,31 +49,6 @@ def client(sock, run):
     return 0
 
 
-def useradd(t, name):
-    for attempt in range(10):
-        p = subprocess.run(["useradd", "--system", "--no-create-home", "--user-group",
-                            "--shell", "/usr/sbin/nologin", name],
-                           capture_output=True, text=True, timeout=30)
-        if p.returncode == 0:
-            return pwd.getpwnam(name)
-        # 1 and 10: /etc/passwd or /etc/group locked by another program.
-        if p.returncode not in (1, 10):
-            break
-        time.sleep(0.3)
-    raise wb.Fatal(f"useradd {name}: exit {p.returncode}: {p.stderr.strip()}")
-
-
-def userdel(name):
-    for attempt in range(10):
-        try:
-            pwd.getpwnam(name)
-        except KeyError:
-            return True
-        subprocess.run(["userdel", name], capture_output=True, timeout=30)
-        time.sleep(0.1 * attempt)
-    return False
-
-
 def as_user(t, user, groups, sock, run, folder):
     """Runs this script's client as user (groups: the supplementary ones)."""
     g = ["--clear-groups"] if not groups else ["--groups", ",".join(str(x) for x in groups)]
@@ -100,12 +73,12 @@ def body(t):
         if not shutil.which(tool):
             t.skip(f"no {tool}")
     name = f"wbt{os.getpid() % 100000}x{t.rng.randrange(10**6):06d}"
-    user = useradd(t, name)
+    user = wb.useradd(name)
     t.note(f"user {name}: uid {user.pw_uid}, gid {user.pw_gid}")
     try:
         check_user(t, user)
     finally:
-        t.check(userdel(name), f"user {name} removed")
+        t.check(wb.userdel(name), f"user {name} removed")
 
 
 def check_user(t, user):

@@ -499,3 +499,42 @@ class Test:
         print(f"# SKIP: {why}")
         self.cleanup()
         sys.exit(77)
+
+
+# ---- users of the tests' own (root only) --------------------------------
+
+def useradd(name):
+    """A system user name of its own group, no home, no login shell
+    (useradd, retried while /etc/passwd is locked): its pwd entry."""
+    import pwd
+    for attempt in range(10):
+        p = subprocess.run(["useradd", "--system", "--no-create-home", "--user-group",
+                            "--shell", "/usr/sbin/nologin", name],
+                           capture_output=True, text=True, timeout=30)
+        if p.returncode == 0:
+            return pwd.getpwnam(name)
+        # 1 and 10: /etc/passwd or /etc/group locked by another program.
+        if p.returncode not in (1, 10):
+            break
+        time.sleep(0.3)
+    raise Fatal(f"useradd {name}: exit {p.returncode}: {p.stderr.strip()}")
+
+
+def userdel(name):
+    """Removes the user name (and its group); whether it is gone."""
+    import pwd
+    for attempt in range(10):
+        try:
+            pwd.getpwnam(name)
+        except KeyError:
+            return True
+        subprocess.run(["userdel", name], capture_output=True, timeout=30)
+        time.sleep(0.1 * attempt)
+    return False
+
+
+def proc_status(pid):
+    """/proc/PID/status as a dict of its lines' text ("Uid": "0 0 0 0")."""
+    with open(f"/proc/{pid}/status") as f:
+        return dict(x.split(":\t", 1) if ":\t" in x else (x.rstrip(":"), "")
+                    for x in f.read().splitlines())
