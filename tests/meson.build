@@ -107,8 +107,9 @@ test('cli-daemon', find_program('cli-daemon.sh'),
 # The daemon on the simulated rig, issue 10's "done when": each test starts
 # its own wingbenchd in a temporary state folder (tests/wbclient.py, the
 # standard library only) and speaks JSON-RPC to it; WB_SEED replays the
-# cases a failure printed. daemon-access makes a user of its own, as root
-# only (else skipped, 77).
+# cases a failure printed. daemon-access and daemon-user make a user of
+# their own, as root only (else skipped, 77); daemon-paths watches the
+# daemon with strace when there is one (issue 12).
 if python3_ref.found()
   daemon_env = environment({
     'WB_GOLDEN' : golden_dir,
@@ -117,7 +118,7 @@ if python3_ref.found()
     'WINGBENCH' : wingbench_exe.full_path(),
     'WINGBENCHD' : wingbenchd_exe.full_path(),
   })
-  foreach t : ['run', 'sweep', 'stop', 'protocol', 'access', 'crash']
+  foreach t : ['run', 'sweep', 'stop', 'protocol', 'access', 'crash', 'paths', 'user']
     test('daemon-' + t, python3_ref,
       args : [files('daemon-' + t + '.py')],
       suite : 'daemon', env : daemon_env, depends : [wingbenchd_exe, wingbench_exe],
@@ -204,7 +205,8 @@ test('comedi-vm', find_program('vm/test-comedi-vm.sh'),
 
 # The daemon's systemd files (systemd/): the units pass systemd-analyze
 # verify and agree with lib/paths.c, the sysusers.d entry makes the user,
-# systemd-analyze security's figures are printed; the udev rule through
+# systemd-analyze security scores the service 0.5 at most, each exposure
+# it still counts explained in the unit; the udev rule through
 # udevadm test in a mount namespace. Skipped (77) without the tools.
 paths_dump = executable('paths-dump', 'paths-dump.c',
   link_language : 'c', include_directories : config_inc, dependencies : [lib_dep])
