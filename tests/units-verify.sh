@@ -15,8 +15,9 @@
 # - The sysusers.d entry makes the user and its group, in an empty root;
 #   the tmpfiles.d entry then makes the state and socket folders there,
 #   owned by them, where the units and lib/paths.c put them.
-# - `systemd-analyze security`'s figures for the service, printed: no
-#   threshold.
+# - `systemd-analyze security`'s figures for the service, printed: the
+#   overall exposure at most 0.5, and each exposure it still counts (a
+#   line marked ✗) named, with its reason, in the service's comments.
 #
 # No systemd needs to run: verify and security work on the files offline.
 # Skips (77) only without systemd-analyze.
@@ -139,10 +140,22 @@ else
 	echo "note: no systemd-sysusers: $sysusers not applied"
 fi
 
-# 5. What systemd thinks of the hardening: the figures, no threshold.
+# 5. What systemd thinks of the hardening: no worse than 0.5, and nothing
+# open that the unit does not explain.
 echo "systemd-analyze security --offline=yes wingbenchd.service:"
-(cd "$tmp/units" && systemd-analyze security --offline=yes --no-pager ./wingbenchd.service 2>&1) ||
-	true
+(cd "$tmp/units" && systemd-analyze security --offline=yes --no-pager ./wingbenchd.service 2>&1) \
+	>"$tmp/security" || true
+cat "$tmp/security"
+score=$(sed -n 's/.*Overall exposure level for wingbenchd.service: \([0-9.]*\).*/\1/p' "$tmp/security")
+if [ -z "$score" ]; then
+	bad "systemd-analyze security gave no overall exposure"
+elif ! awk -v s="$score" 'BEGIN { exit !(s <= 0.5) }'; then
+	bad "the unit's exposure is $score, more than 0.5"
+fi
+while read -r name; do
+	grep -qF -- "#   $name:" "$service" ||
+		bad "systemd-analyze security counts $name, which the unit does not explain"
+done < <(sed -n 's/^✗ \([^ ]*\) .*/\1/p' "$tmp/security")
 
 [ $fail -eq 0 ] && echo "units verified"
 exit $fail
