@@ -23,8 +23,6 @@ operator exactly as sent.
 import os
 import re
 import shutil
-import signal
-import subprocess
 
 import wbclient as wb
 
@@ -40,36 +38,18 @@ STATE_NAME = re.compile(r"^(sock|wingbench\.db(-wal|-shm|-journal)?|wingbench\.t
                         r"(/\.staging|/run-\d{6}(/rep-\d{2}\.wbt)?)?)$")
 
 
-class TracedDaemon(wb.Daemon):
+def traced(folder):
     """wingbenchd under strace -f (file names and socket addresses), in a
     working folder of its own, so that a relative open would land there."""
-
-    def __init__(self, *a):
-        super().__init__(*a)
-        self.cwd = os.path.join(self.folder, "cwd")
-        os.makedirs(self.cwd)
-        self.strace_log = os.path.join(self.folder, "strace.log")
-        self.pid = None  # the daemon's own (self.proc is strace's)
-
-    def argv(self):
-        pre = ["env", "-C", self.cwd]
-        if STRACE:
-            pre += [STRACE, "-f", "--seccomp-bpf", "-qq", "-s", "70000", "-o", self.strace_log,
-                    "-e", "trace=%file,bind,connect",
-                    # Killed with strace: the tracer's death must not free it.
-                    "setpriv", "--pdeathsig", "KILL"]
-        return pre + super().argv()
-
-    def stop(self, timeout_s=15):
-        """SIGTERM to the daemon, and strace ends with it, with its status
-        (a signal to strace would go to the daemon as a kill)."""
-        if self.pid and self.proc.poll() is None:
-            os.kill(self.pid, signal.SIGTERM)
-            try:
-                self.proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                pass
-        return super().stop(timeout_s)
+    cwd = os.path.join(folder, "cwd")
+    os.makedirs(cwd)
+    pre = ["env", "-C", cwd]
+    if STRACE:
+        pre += [STRACE, "-f", "--seccomp-bpf", "-qq", "-s", "70000", "-o",
+                os.path.join(folder, "strace.log"), "-e", "trace=%file,bind,connect",
+                # Killed with strace: the tracer's death must not free it.
+                "setpriv", "--pdeathsig", "KILL"]
+    return pre
 
 
 def hostile(d, nonce):
@@ -82,7 +62,8 @@ def hostile(d, nonce):
         f"wbpaths-{nonce}-rel", "run-000001/rep-01.wbt", "wingbench.traces/../../escape",
         "/proc/self/environ", "/dev/comedi0", "/dev/mem", f"file:///tmp/wbpaths-{nonce}-uri",
         "~root/.bashrc", "%s%s%n%x", "$(touch /tmp/wbpaths-sh)",
-        "Wing8235/../../etc/passwd", "Wing8235\n", "Wing8235 ", "wing8235", "Wing8235\u0000",
+        "Wing8235/../../etc/passwd", "Wing8235/", "Wing00/../..", "Wing82355", "Wing9035",
+        "Wing8235\n", "Wing8235 ", "wing8235", "Wing8235\u0000",
         "\u0000/etc/passwd", "/etc/passwd\u0000.wbt", "../\u0000../etc/shadow",
         "/" + "a" * 4096, "../" * 20000,
     ] + own, own
@@ -124,6 +105,8 @@ def requests(s):
                       ("subscribe", {}), ("unsubscribe", {}), ("status", {})):
         exp = ((wb.INVALID_REQUEST, None) if "\0" in s else (wb.INVALID_PARAMS, field_of(s)))
         out.append((f"{method} a parameter named so", method, {**p, s: 1}, exp))
+    for method in ("run.start", "status"):
+        out.append((f"{method} params by position", method, [s], (wb.INVALID_PARAMS, "params")))
     out.append(("the method", s, None, (wb.METHOD_NOT_FOUND, "method")))
     out.append(("jsonrpc", {"jsonrpc": s}, None, (wb.INVALID_REQUEST, "jsonrpc")))
     out.append(("the id", {"id": s}, None, ("ok",)))
@@ -176,7 +159,7 @@ def check_strace(t, d, strings, own, nonce):
     if not STRACE:
         t.note("no strace: the daemon's system calls are not watched")
         return
-    with open(d.strace_log, encoding="utf-8", errors="replace") as f:
+    with open(os.path.join(d.folder, "strace.log"), encoding="utf-8", errors="replace") as f:
         lines = f.read().splitlines()
     # From the daemon's own execve on (not env's or setpriv's calls).
     start = [i for i, x in enumerate(lines) if re.match(rf'^\d+\s+execve\("{re.escape(wb.WINGBENCHD)}"', x)]
@@ -223,15 +206,8 @@ def check_strace(t, d, strings, own, nonce):
 
 
 def body(t):
-    folder = os.path.join(t.tmp, "traced")
-    os.makedirs(folder)
-    rig = wb.write_rig(folder)
-    d = TracedDaemon(t, folder, rig, wb.SIM_SPEED, t.rng.randrange(1, 1 << 31), "traced")
-    t.note(f"{d.name}: {' '.join(d.argv())}")
-    t.daemons.append(d)
-    d.start()
+    d = wb.wrapped_daemon(t, "traced", traced).start()
     c = d.client(timeout_s=20)
-    d.pid = c.result("status")["daemon"]["pid"]
     nonce = f"{os.getpid()}x{t.rng.randrange(10**6):06d}"
     strings, own = hostile(d, nonce)
     preexisting = {p for p in ("/tmp/x", "/tmp/wbpaths-sh") if os.path.lexists(p)}
@@ -275,8 +251,8 @@ def body(t):
 
     after = files_outside(t.tmp, d.state)
     t.check(after == before, "no file appeared outside the state folder", after ^ before)
-    t.check(os.listdir(d.cwd) == [], "nothing in the daemon's working folder",
-            os.listdir(d.cwd))
+    cwd = os.path.join(d.folder, "cwd")
+    t.check(os.listdir(cwd) == [], "nothing in the daemon's working folder", os.listdir(cwd))
     made = [p for p in ("/tmp/x", "/tmp/wbpaths-sh", f"/tmp/wbpaths-{nonce}",
                         f"/tmp/wbpaths-{nonce}-up") if os.path.lexists(p)
             and p not in preexisting]

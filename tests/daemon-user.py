@@ -17,15 +17,20 @@ hidepid=invisible (ProcSubset=pid, ProtectProc=invisible). Then:
 - no file of the user's anywhere but in its state folder (the test's
   folder, /tmp, /var/tmp, /dev/shm);
 - a state folder it does not own (root's, 0755; another user's, 0700) is
-  refused at start, the message naming the folder and why.
+  refused at start, the message naming the folder and why;
+- under strace (when installed), each system call it made from its
+  execve on is one the unit's SystemCallFilter= lines allow, by
+  systemd-analyze syscall-filter's groups.
 """
 
 import os
+import re
 import shutil
 import subprocess
 
 import wbclient as wb
 
+STRACE = shutil.which("strace")
 # ProcSubset=pid and ProtectProc=invisible, as systemd mounts /proc for
 # the unit: in a mount namespace of the daemon's own.
 UNIT_PROC = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
@@ -39,13 +44,51 @@ def as_unit(user, proc_ns):
         "--inh-caps=-all", "--bounding-set=-all", "--no-new-privs", "--pdeathsig", "KILL"]
 
 
-class UserDaemon(wb.Daemon):
-    def __init__(self, *a, prefix):
-        super().__init__(*a)
-        self.prefix = prefix
+def unit_syscalls():
+    """The system calls the unit's SystemCallFilter= lines allow, by
+    systemd-analyze's own groups; None without systemd-analyze or the
+    built unit."""
+    unit = os.path.join(wb.BUILD, "systemd", "wingbenchd.service")
+    if not shutil.which("systemd-analyze") or not os.path.exists(unit):
+        return None
+    p = subprocess.run(["systemd-analyze", "syscall-filter", "--no-pager"], capture_output=True,
+                       text=True, timeout=30)
+    groups, g = {}, None
+    for x in p.stdout.splitlines():
+        if x.startswith("@"):
+            g = groups.setdefault(x.strip(), [])
+        elif g is not None and x.strip() and not x.strip().startswith("#"):
+            g.append(x.strip())
 
-    def argv(self):
-        return self.prefix + super().argv()
+    def expand(names):
+        out = set()
+        for n in names:
+            out |= expand(groups.get(n, [])) if n.startswith("@") else {n}
+        return out
+
+    allowed = None
+    with open(unit) as f:
+        for x in f:
+            if x.startswith("SystemCallFilter="):
+                v = x.split("=", 1)[1].split()
+                if v[0].startswith("~"):
+                    allowed -= expand([v[0][1:]] + v[1:])
+                else:
+                    allowed = (allowed or set()) | expand(v)
+    return allowed
+
+
+def used_syscalls(log):
+    """The system calls in strace -f's log from wingbenchd's execve on."""
+    with open(log, errors="replace") as f:
+        lines = f.read().splitlines()
+    start = [i for i, x in enumerate(lines) if re.match(r'^\d+\s+execve\(".*/wingbenchd"', x)]
+    out = set()
+    for x in lines[start[-1] + 1:] if start else []:
+        m = re.match(r"^\d+\s+(?:<\.\.\. )?(\w+)", x)
+        if m and m.group(1) not in ("exited", "killed"):
+            out.add(m.group(1))
+    return out
 
 
 def body(t):
@@ -97,22 +140,22 @@ def check_user(t, user):
     if not proc_ns:
         t.note("no mount namespace here: /proc is not the unit's subset=pid one")
     prefix = as_unit(user, proc_ns)
+    allowed = unit_syscalls() if STRACE else None
     # The folders above are root's: the user may pass, not write.
     os.chmod(t.tmp, 0o755)
-    folder = os.path.join(t.tmp, "user")
-    os.makedirs(folder, mode=0o755)
-    rig = wb.write_rig(folder)
-    d = UserDaemon(t, folder, rig, wb.SIM_SPEED, t.rng.randrange(1, 1 << 31), "as-user",
-                   prefix=prefix)
+    strace_log = os.path.join(t.tmp, "strace.log")
+    d = wb.wrapped_daemon(t, "user", ([STRACE, "-f", "-qq", "-o", strace_log]
+                                      if allowed else []) + prefix)
+    folder, rig = d.folder, d.rig
+    os.chmod(folder, 0o755)
     os.chown(d.state, user.pw_uid, user.pw_gid)
     os.chmod(d.state, 0o700)
-    t.note(f"{d.name}: {' '.join(d.argv())}")
     before = users_files(t, user, d.state)
-    t.daemons.append(d)
     d.start()
     c = d.client(timeout_s=20)
-    pid = c.result("status")["daemon"]["pid"]
-    t.check(pid == d.proc.pid, "the daemon is the process started", (pid, d.proc.pid))
+    pid = d.pid
+    t.check(os.readlink(f"/proc/{pid}/exe") == os.path.realpath(wb.WINGBENCHD),
+            "the daemon is wingbenchd", os.readlink(f"/proc/{pid}/exe"))
 
     st = wb.proc_status(pid)
     ids = {k: st.get(k, "").split() for k in ("Uid", "Gid", "Groups")}
@@ -169,6 +212,13 @@ def check_user(t, user):
         t.check(wb.userdel(other.pw_name), f"user {other.pw_name} removed")
     t.check(os.listdir(roots) == [], "and nothing was written in it", os.listdir(roots))
     t.check(d.stop() == 0, f"{d.name} ends with status 0 on SIGTERM")
+    if allowed:
+        used = used_syscalls(strace_log)
+        t.note(f"its system calls ({len(used)}): {' '.join(sorted(used))}")
+        t.check(len(used) > 20 and used <= allowed, "the unit's SystemCallFilter= allows each "
+                "system call it made", sorted(used - allowed))
+    else:
+        t.note("no strace or no systemd-analyze: the system calls are not checked")
 
 
 if __name__ == "__main__":

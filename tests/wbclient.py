@@ -538,3 +538,61 @@ def proc_status(pid):
     with open(f"/proc/{pid}/status") as f:
         return dict(x.split(":\t", 1) if ":\t" in x else (x.rstrip(":"), "")
                     for x in f.read().splitlines())
+
+
+# ---- a daemon under a wrapper --------------------------------------------
+
+class WrappedDaemon(Daemon):
+    """A wingbenchd whose command runs under prefix (strace, unshare,
+    setpriv ...; each execs the next, or traces it): self.pid is the
+    daemon's own, from status, and stop() signals the daemon, not the
+    wrapper, then waits for the wrapper to end with it (strace would pass
+    a signal on as a kill)."""
+
+    def __init__(self, test, folder, rig, prefix, name, speed=SIM_SPEED, seed=1):
+        super().__init__(test, folder, rig, speed, seed, name)
+        self.prefix = prefix
+        self.pid = None
+
+    def argv(self):
+        return self.prefix + super().argv()
+
+    def start(self, timeout_s=15):
+        super().start(timeout_s)
+        c = Client(self.sock, 10)
+        try:
+            self.pid = c.result("status")["daemon"]["pid"]
+        finally:
+            c.close()
+        return self
+
+    def stop(self, timeout_s=15):
+        if self.pid and self.proc.poll() is None:
+            os.kill(self.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                pass
+        return super().stop(timeout_s)
+
+    def kill9(self):
+        if self.pid and self.proc and self.proc.poll() is None:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        super().kill9()
+
+
+def wrapped_daemon(t, name, prefix):
+    """A WrappedDaemon of test t's in a folder of its own, its rig
+    written, not yet started (its folders are the caller's to prepare);
+    prefix may be a function of that folder."""
+    folder = os.path.join(t.tmp, name)
+    os.makedirs(folder, exist_ok=True)
+    rig = write_rig(folder)
+    d = WrappedDaemon(t, folder, rig, prefix(folder) if callable(prefix) else prefix, name,
+                      seed=t.rng.randrange(1, 1 << 31))
+    t.note(f"{name}: {' '.join(d.argv())}")
+    t.daemons.append(d)
+    return d
