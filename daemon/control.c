@@ -8,6 +8,7 @@
 #include <grp.h>
 #include <inttypes.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,15 +30,20 @@
 struct client {
 	wbd_control *c;
 	int fd;
+	unsigned serial; /* in the log: the pid may be shared */
 	sd_event_source *io;
 	uid_t uid;
 	pid_t pid;
 	bool privileged;
-	/* What came in, up to a line. */
+	/* What came in, up to a line; since when the line not yet whole
+	 * has waited for its end (0: none). */
 	struct wb_linebuf in;
-	/* What waits to go out. */
+	int64_t line_since_ns;
+	/* What waits to go out; since when none of it was taken (0: none
+	 * waits). */
 	char *out;
 	size_t out_len, out_cap;
+	int64_t out_since_ns;
 	bool closing; /* close once out is written */
 	/* Subscription. */
 	bool subscribed, live;
@@ -55,6 +61,8 @@ struct wbd_control {
 	sd_event *e;
 	int listen_fd;
 	sd_event_source *listen_io;
+	/* The time-outs' (WBD_CLIENT_TIMEOUT_S): armed at the earliest. */
+	sd_event_source *timer;
 	wb_store *store;
 	wbd_runs *runs;
 	struct wbd_info info;
@@ -62,9 +70,29 @@ struct wbd_control {
 	bool have_group;
 	bool shutting_down;
 	struct client *clients;
-	unsigned nclients;
+	unsigned nclients, serial;
+	/* Connections refused at the limit since it was reached. */
+	uint64_t refused;
 	uint64_t dropped_total;
 };
+
+#define TIMEOUT_NS ((int64_t)WBD_CLIENT_TIMEOUT_S * 1000000000)
+
+/* The time-outs' timer at deadline_ns (wb_clock_ns()) at the latest. */
+static void timer_arm(wbd_control *c, int64_t deadline_ns)
+{
+	int on = SD_EVENT_OFF;
+	uint64_t at = 0, want = (uint64_t)(deadline_ns / 1000);
+
+	if (!c->timer)
+		return;
+	sd_event_source_get_enabled(c->timer, &on);
+	sd_event_source_get_time(c->timer, &at);
+	if (on == SD_EVENT_OFF || want < at) {
+		sd_event_source_set_time(c->timer, want);
+		sd_event_source_set_enabled(c->timer, SD_EVENT_ONESHOT);
+	}
+}
 
 static void client_close(struct client *cl)
 {
@@ -81,12 +109,59 @@ static void client_close(struct client *cl)
 	wb_linebuf_clear(&cl->in);
 	free(cl->out);
 	free(cl);
+	if (c->refused) {
+		fprintf(stderr,
+		        "wingbenchd: refused %" PRIu64 " connection%s at the limit of %d "
+		        "clients\n",
+		        c->refused, c->refused == 1 ? "" : "s", WBD_CLIENTS_MAX);
+		c->refused = 0;
+	}
+}
+
+/* Closes a client, saying why in the log (a printf format), and what it
+ * lost. */
+static void client_close_why(struct client *cl, const char *fmt, ...)
+	__attribute__((format(printf, 2, 3)));
+static void client_close_why(struct client *cl, const char *fmt, ...)
+{
+	char why[160];
+	va_list ap;
+
+	va_start(ap, fmt);
+	vsnprintf(why, sizeof(why), fmt, ap);
+	va_end(ap);
+	if (cl->dropped)
+		fprintf(stderr,
+		        "wingbenchd: client %u (pid %d): %s; it lost %" PRIu64 " notifications\n",
+		        cl->serial, (int)cl->pid, why, cl->dropped);
+	else
+		fprintf(stderr, "wingbenchd: client %u (pid %d): %s\n", cl->serial, (int)cl->pid,
+		        why);
+	client_close(cl);
+}
+
+/* The peer has gone: closed, said in the log when it left something
+ * behind. */
+static void client_gone(struct client *cl)
+{
+	size_t half = wb_linebuf_pending(&cl->in);
+
+	if (cl->out_len)
+		client_close_why(cl, "gone before taking %zu bytes", cl->out_len);
+	else if (half && !cl->closing)
+		client_close_why(cl, "gone with half a line (%zu bytes)", half);
+	else if (cl->dropped)
+		client_close_why(cl, "gone");
+	else
+		client_close(cl);
 }
 
 /* Writes what waits, as much as the socket takes now. 0, or -1 when the
  * client is gone (and closed). */
 static int client_flush(struct client *cl)
 {
+	bool took = false;
+
 	while (cl->out_len > 0) {
 		ssize_t n = send(cl->fd, cl->out, cl->out_len, MSG_NOSIGNAL | MSG_DONTWAIT);
 		if (n < 0 && errno == EINTR)
@@ -94,15 +169,23 @@ static int client_flush(struct client *cl)
 		if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
 			break;
 		if (n <= 0) {
-			client_close(cl);
+			client_gone(cl);
 			return -1;
 		}
 		memmove(cl->out, cl->out + n, cl->out_len - (size_t)n);
 		cl->out_len -= (size_t)n;
+		took = true;
 	}
 	if (cl->out_len == 0 && cl->closing) {
 		client_close(cl);
 		return -1;
+	}
+	/* A client that takes nothing of what waits is closed in time. */
+	if (cl->out_len == 0) {
+		cl->out_since_ns = 0;
+	} else if (took || !cl->out_since_ns) {
+		cl->out_since_ns = wb_clock_ns();
+		timer_arm(cl->c, cl->out_since_ns + TIMEOUT_NS);
 	}
 	/* Closing, nothing more is read: what it sends is not looked at. */
 	sd_event_source_set_io_events(cl->io,
@@ -119,14 +202,14 @@ static int client_queue(struct client *cl, const char *line, size_t len, bool an
 
 	if (cl->out_len + len > limit) {
 		if (answer) {
-			fprintf(stderr,
-			        "wingbenchd: client (pid %d): closed: %zu bytes of answers "
-			        "unread\n",
-			        (int)cl->pid, cl->out_len);
-			client_close(cl);
+			client_close_why(cl, "closed: %zu bytes of answers unread", cl->out_len);
 			return -1;
 		}
-		cl->dropped++;
+		if (cl->dropped++ == 0)
+			fprintf(stderr,
+			        "wingbenchd: client %u (pid %d): too slow: its notifications "
+			        "are dropped while %zu bytes wait\n",
+			        cl->serial, (int)cl->pid, cl->out_len);
 		cl->c->dropped_total++;
 		return 0;
 	}
@@ -413,14 +496,57 @@ static int on_client(sd_event_source *es, int fd, uint32_t revents, void *userda
 		return 0;
 	}
 	if (n <= 0) {
-		client_close(cl);
+		client_gone(cl);
 		return 0;
 	}
 	const char *line;
 	size_t len;
-	while (wb_linebuf_next(&cl->in, &line, &len))
+	bool whole = false;
+	while (wb_linebuf_next(&cl->in, &line, &len)) {
 		if (client_line(cl, line, len) < 0)
 			return 0;
+		whole = true;
+	}
+	/* A line not yet whole must end in time (from its first byte: a
+	 * byte now and then does not keep it open). */
+	if (wb_linebuf_pending(&cl->in) == 0) {
+		cl->line_since_ns = 0;
+	} else if (whole || !cl->line_since_ns) {
+		cl->line_since_ns = wb_clock_ns();
+		timer_arm(cl->c, cl->line_since_ns + TIMEOUT_NS);
+	}
+	return 0;
+}
+
+/* The time-outs: a client that has taken nothing of what waits for it,
+ * or left a line unfinished, for WBD_CLIENT_TIMEOUT_S is closed. */
+static int on_timer(sd_event_source *es, uint64_t usec, void *userdata)
+{
+	wbd_control *c = userdata;
+	int64_t now = wb_clock_ns(), next = INT64_MAX;
+
+	(void)es;
+	(void)usec;
+	for (struct client *cl = c->clients, *nx; cl; cl = nx) {
+		nx = cl->next;
+		if (cl->out_len && now - cl->out_since_ns >= TIMEOUT_NS) {
+			client_close_why(cl, "closed: %zu bytes waiting, none taken for %d s",
+			                 cl->out_len, WBD_CLIENT_TIMEOUT_S);
+			continue;
+		}
+		if (!cl->closing && cl->line_since_ns && now - cl->line_since_ns >= TIMEOUT_NS) {
+			client_close_why(cl, "closed: half a line (%zu bytes) for %d s",
+			                 wb_linebuf_pending(&cl->in), WBD_CLIENT_TIMEOUT_S);
+			continue;
+		}
+		if (cl->out_len && cl->out_since_ns + TIMEOUT_NS < next)
+			next = cl->out_since_ns + TIMEOUT_NS;
+		if (!cl->closing && cl->line_since_ns && cl->line_since_ns + TIMEOUT_NS < next)
+			next = cl->line_since_ns + TIMEOUT_NS;
+	}
+	sd_event_source_set_enabled(c->timer, SD_EVENT_OFF);
+	if (next != INT64_MAX)
+		timer_arm(c, next);
 	return 0;
 }
 
@@ -461,6 +587,11 @@ static int on_accept(sd_event_source *es, int fd, uint32_t revents, void *userda
 			continue;
 		}
 		if (c->nclients >= WBD_CLIENTS_MAX) {
+			if (c->refused++ == 0)
+				fprintf(stderr,
+				        "wingbenchd: %u clients: refusing connections until one "
+				        "leaves\n",
+				        c->nclients);
 			wb_error e;
 			wb_error_set(&e, EUSERS, NULL, 0, NULL,
 			             "%u clients already: try again later", c->nclients);
@@ -482,6 +613,7 @@ static int on_accept(sd_event_source *es, int fd, uint32_t revents, void *userda
 		}
 		cl->c = c;
 		cl->fd = cfd;
+		cl->serial = ++c->serial;
 		wb_linebuf_init(&cl->in, WB_RPC_LINE_MAX);
 		cl->uid = cred.uid;
 		cl->pid = cred.pid;
@@ -511,7 +643,13 @@ wbd_control *wbd_control_new(sd_event *e, int listen_fd, wb_store *store,
 		c->have_group = true;
 	}
 	r = sd_event_add_io(e, &c->listen_io, listen_fd, EPOLLIN, on_accept, c);
+	/* Off until a client has a deadline; a second late is fine. */
+	if (r >= 0)
+		r = sd_event_add_time(e, &c->timer, CLOCK_MONOTONIC, 0, 1000000, on_timer, c);
+	if (r >= 0)
+		r = sd_event_source_set_enabled(c->timer, SD_EVENT_OFF);
 	if (r < 0) {
+		sd_event_source_disable_unref(c->listen_io);
 		free(c);
 		errno = -r;
 		return NULL;
@@ -591,6 +729,7 @@ wbd_control *wbd_control_free(wbd_control *c)
 			client_close(c->clients);
 	}
 	sd_event_source_disable_unref(c->listen_io);
+	sd_event_source_disable_unref(c->timer);
 	if (c->listen_fd >= 0)
 		close(c->listen_fd);
 	free(c);

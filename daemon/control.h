@@ -11,8 +11,11 @@
  * connection closed), WBD_CLIENTS_MAX clients (more: told so and closed),
  * WBD_CLIENT_QUEUE_MAX bytes waiting for a client (a slow subscriber loses
  * notifications, counted and told; a client that does not read its
- * answers is closed): nothing a client does stalls the loop or the
- * acquisition. No path or file name a client sends is ever opened.
+ * answers is closed), and WBD_CLIENT_TIMEOUT_S for a client that takes
+ * nothing of what waits for it (a closing one too) or leaves a line
+ * unfinished (closed, said in the log): nothing a client does stalls the
+ * loop or the acquisition, or keeps its slot by stalling. No path or file
+ * name a client sends is ever opened.
  */
 
 #include <stdint.h>
@@ -23,6 +26,10 @@
 
 #define WBD_CLIENTS_MAX 64
 #define WBD_CLIENT_QUEUE_MAX (1u << 20)
+/* A client with output waiting, none of it taken for this long, or with a
+ * line begun this long ago and not ended, is closed. An idle one (nothing
+ * waits, no line begun) is kept however long. */
+#define WBD_CLIENT_TIMEOUT_S 30
 
 typedef struct wbd_control wbd_control;
 
