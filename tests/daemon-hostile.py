@@ -9,7 +9,7 @@ threads, the daemon faces at once:
   - a subscriber (live, rate 100) that never reads and fills its
     connection with answers it never takes: its notifications are dropped
     and counted (status), and it is closed once it has taken nothing for
-    the time-out (schemas/protocol.md, Limits);
+    the time-out (schemas/protocol.md, Limits and time-outs);
   - a client that is being closed (a line too long) and never reads its
     -32004 behind a full queue: closed at the same time-out;
   - a client that lets 4 MiB of answers pile up: closed at once;
