@@ -518,6 +518,20 @@ static int on_client(sd_event_source *es, int fd, uint32_t revents, void *userda
 	return 0;
 }
 
+/* The error as a line, id null, as much of it as the socket takes now: the
+ * last word to a connection about to be closed. */
+static void send_last(int fd, wb_error *e)
+{
+	json_t *m = wb_rpc_error_new(NULL, e);
+	size_t n;
+	char *line = m ? wb_rpc_encode(m, &n) : NULL;
+
+	if (line)
+		(void)!send(fd, line, n, MSG_NOSIGNAL | MSG_DONTWAIT);
+	free(line);
+	json_decref(m);
+}
+
 /* The time-outs: a client that has taken nothing of what waits for it,
  * or left a line unfinished, for WBD_CLIENT_TIMEOUT_S is closed. */
 static int on_timer(sd_event_source *es, uint64_t usec, void *userdata)
@@ -535,8 +549,18 @@ static int on_timer(sd_event_source *es, uint64_t usec, void *userdata)
 			continue;
 		}
 		if (!cl->closing && cl->line_since_ns && now - cl->line_since_ns >= TIMEOUT_NS) {
-			client_close_why(cl, "closed: half a line (%zu bytes) for %d s",
-			                 wb_linebuf_pending(&cl->in), WBD_CLIENT_TIMEOUT_S);
+			size_t half = wb_linebuf_pending(&cl->in);
+			/* Told, unless it would land inside a line of ours. */
+			if (!cl->out_len) {
+				wb_error e;
+				wb_error_set(&e, EBADMSG, NULL, 0, NULL,
+				             "a line not ended %d s after its first byte (%zu bytes "
+				             "without a \"\\n\"): the connection is closed",
+				             WBD_CLIENT_TIMEOUT_S, half);
+				send_last(cl->fd, &e);
+			}
+			client_close_why(cl, "closed: half a line (%zu bytes) for %d s", half,
+			                 WBD_CLIENT_TIMEOUT_S);
 			continue;
 		}
 		if (cl->out_len && cl->out_since_ns + TIMEOUT_NS < next)
@@ -595,13 +619,7 @@ static int on_accept(sd_event_source *es, int fd, uint32_t revents, void *userda
 			wb_error e;
 			wb_error_set(&e, EUSERS, NULL, 0, NULL,
 			             "%u clients already: try again later", c->nclients);
-			json_t *m = wb_rpc_error_new(NULL, &e);
-			size_t n;
-			char *line = m ? wb_rpc_encode(m, &n) : NULL;
-			if (line)
-				(void)!send(cfd, line, n, MSG_NOSIGNAL | MSG_DONTWAIT);
-			free(line);
-			json_decref(m);
+			send_last(cfd, &e);
 			close(cfd);
 			continue;
 		}

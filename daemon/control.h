@@ -13,9 +13,9 @@
  * notifications, counted and told; a client that does not read its
  * answers is closed), and WBD_CLIENT_TIMEOUT_S for a client that takes
  * nothing of what waits for it (a closing one too) or leaves a line
- * unfinished (closed, said in the log): nothing a client does stalls the
- * loop or the acquisition, or keeps its slot by stalling. No path or file
- * name a client sends is ever opened.
+ * unfinished (told -32700): closed, said in the log. Nothing a client
+ * does stalls the loop or the acquisition, or keeps its slot by
+ * stalling. No path or file name a client sends is ever opened.
  */
 
 #include <stdint.h>

@@ -13,8 +13,8 @@ threads, the daemon faces at once:
   - a client that is being closed (a line too long) and never reads its
     -32004 behind a full queue: closed at the same time-out;
   - a client that lets 4 MiB of answers pile up: closed at once;
-  - a client that sends half a line and stalls: closed at the time-out,
-    and one that sends half a line and goes;
+  - a client that sends half a line and stalls: told -32700 and closed
+    at the time-out, and one that sends half a line and goes;
   - clients that go mid-request, before their answers;
   - fifty clients at once, all served; the connections up to the limit
     served, the one beyond it told -32005 and closed; a slot freed is
@@ -285,6 +285,16 @@ def body(t):
             "after they came)", st["clients"])
     t.check(st["notifications_dropped"] >= dropped_early > 0,
             f"{st['notifications_dropped']} notifications dropped, counted", dropped_early)
+    try:
+        a = half.read_msg(5)
+    except (wb.Timeout, wb.Fatal) as e:
+        a = str(e)
+    err = (a or {}).get("error") or {} if isinstance(a, dict) else {}
+    reason = (err.get("data") or {}).get("reason") or ""
+    t.check(err.get("code") == wb.PARSE_ERROR and a.get("id", 0) is None and
+            f"{CLIENT_TIMEOUT_S} s" in reason and "20 bytes" in reason,
+            "the half line is told why it is closed: -32700, id null, the time-out and its "
+            "bytes named", a)
     for name, conn in (("sent half a line", half), ("never reads", never),
                        ("is closing", closing)):
         # What the socket held, then the end: a line may be cut there
