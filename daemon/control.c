@@ -495,6 +495,13 @@ static int on_client(sd_event_source *es, int fd, uint32_t revents, void *userda
 		client_send(cl, wb_rpc_error_new(NULL, &e), true);
 		return 0;
 	}
+	if (n == 0 && cl->out_len) {
+		/* The end of its requests (shutdown(SHUT_WR), as socat -t
+		 * does): their answers still go, then the close. */
+		cl->closing = true;
+		client_flush(cl);
+		return 0;
+	}
 	if (n <= 0) {
 		client_gone(cl);
 		return 0;

@@ -15,7 +15,8 @@ threads, the daemon faces at once:
   - a client that lets 4 MiB of answers pile up: closed at once;
   - a client that sends half a line and stalls: told -32700 and closed
     at the time-out, and one that sends half a line and goes;
-  - clients that go mid-request, before their answers;
+  - clients that go mid-request, before their answers; one that shuts
+    its side after its requests still gets all their answers;
   - fifty clients at once, all served; the connections up to the limit
     served, the one beyond it told -32005 and closed; a slot freed is
     taken again.
@@ -168,6 +169,26 @@ def body(t):
     fill(m, 400 << 10)       # its answers wait in the daemon: the socket is full
     m.send_raw(line({"jsonrpc": "2.0", "method": "run.get", "params": {"run": run}, "id": 9}))
     m.close()
+
+    # One that sends its requests and shuts its side (as `socat -t` does),
+    # still reading: it gets every answer, more than its socket holds.
+    hc = d.client()
+    hc.send_raw(batch() * 10)
+    hc.sock.shutdown(socket.SHUT_WR)
+    time.sleep(1)  # the daemon sees the end of its requests before it reads
+    got = []
+    try:
+        while True:
+            a = hc.read_msg(10)
+            if a is None:
+                break
+            got.append(a)
+    except (wb.Timeout, wb.Fatal) as e:
+        got.append(str(e))
+    t.check(len(got) == 10 and all(isinstance(a, list) and len(a) == 100 for a in got),
+            "a client that shuts its side after ten batches of requests gets all their "
+            "answers, then the end", [str(a)[:80] for a in got if not isinstance(a, list)])
+    hc.close()
 
     # The flood and the ones that went leave; the daemon still answers.
     want = base + 3  # never, closing, half
