@@ -21,7 +21,8 @@
 #   run       a real run through wingbenchd: two repetitions of 0.5 s tare,
 #             1 s settle, 1 s measurement (wingbench start --wait --json),
 #             undriven. Each trace has 5000 frames exactly at exactly
-#             2000 Hz, taking 2.5 s of the guest's clock within 5 %; the
+#             2000 Hz, taking 2.5 s of the guest's clock within 5 % (and
+#             a block of 0.1 s, as frames come in blocks); the
 #             crank at 10 Hz within 0.1 %; the sawtooth +-1 V within 1 %,
 #             every step of it one step (no sample lost or doubled); the
 #             silent channels within an LSB of 0 V, the gauge not wired at
@@ -273,8 +274,8 @@ source_checks() {
 	num "$c: rails of the +-10 V range" "$(field "$s" rail_hi_v)" "v == 10"
 }
 source_checks source-plain 2000
-num "source-plain: 1 s of frames in 1 s of the guest's clock within 5 %" \
-	"$(field "$(line source-plain SOURCE)" wall_s)" "v >= 0.95 && v <= 1.1"
+num "source-plain: 1 s of frames in 1 s of the guest's clock within 5 % (and a block)" \
+	"$(field "$(line source-plain SOURCE)" wall_s)" "v >= 0.95 && v <= 1.1 * 1.05"
 source_checks source-over 3000
 num "source-plain: the sawtooth unbroken" "$(field "$(line source-plain SOURCE)" saw_gaps)" "v == 0"
 num "source-over: oversampled 4 times" "$(field "$(line source-over SOURCE)" oversample)" "v == 4"
@@ -299,7 +300,10 @@ for i in $(seq 1 "$ntr"); do
 	num "$c: 5000 frames exactly (0.5 + 1 + 1 s at 2000 Hz)" "$(field "$t" frames)" "v == 5000"
 	num "$c: rate exactly 2000 Hz" "$(field "$t" rate_hz)" "v == 2000"
 	num "$c: trace closed whole" "$(field "$t" truncated)" "v == 0"
-	num "$c: 2.5 s of the guest's clock within 5 %" "$(field "$t" elapsed_s)" "v >= 2.375 && v <= 2.625"
+	# Frames come in blocks of 100 ms (lib/source.h): the last is seen up
+	# to a block late.
+	num "$c: 2.5 s of the guest's clock within 5 % (and a block of 0.1 s)" \
+		"$(field "$t" elapsed_s)" "v >= 2.375 && v <= 2.6 * 1.05"
 	num "$c: crank 10 Hz within 0.1 %" "$(field "$t" freq_hz)" "v >= 9.99 && v <= 10.01"
 	num "$c: sawtooth minimum -1 V within 1 % (+ one step)" "$(field "$t" sg0_min)" \
 		"v >= -$amp * 1.01 && v <= -$amp + $step + $amp * 0.01"
