@@ -242,6 +242,10 @@ struct wb_trace_writer {
 	uint64_t seq;     /* of the next block */
 	bool unsynced;    /* written since the last sync */
 	wb_sha256 *sha;   /* of every byte written */
+	/* Bytes of the file the filesystem has given room for (see
+	 * reserve()); 0 when it cannot (no fallocate there). */
+	uint64_t reserved_to;
+	bool can_reserve;
 
 	struct wb_trace_writer_stats st;
 	int error; /* sticky, negative errno */
@@ -283,6 +287,48 @@ static int write_bytes(wb_trace_writer *w, const uint8_t *p, size_t n)
 	return 0;
 }
 
+/*
+ * Room on the filesystem for the next n bytes and a whole block after
+ * them, taken before they are written (fallocate, the file's size left
+ * as it is). A full disk shows here, as ENOSPC, rather than in the middle
+ * of a block: the file then ends after its last whole block, and the room
+ * kept beyond it, given back by release_reserve(), lets the caller record
+ * the failure (the database is on the same disk). Filesystems without
+ * fallocate write without a reserve.
+ */
+static int reserve(wb_trace_writer *w, size_t n)
+{
+	uint64_t from = w->st.bytes_written > w->reserved_to ? w->st.bytes_written : w->reserved_to;
+	uint64_t to = w->st.bytes_written + n + BLOCK_HEADER + (uint64_t)w->fpb * w->frame_bytes;
+
+	if (!w->can_reserve || to <= from)
+		return 0;
+	if (fallocate(w->fd, FALLOC_FL_KEEP_SIZE, (off_t)from, (off_t)(to - from)) < 0) {
+		if (errno == EOPNOTSUPP || errno == ENOSYS) {
+			w->can_reserve = false;
+			return 0;
+		}
+		return -errno;
+	}
+	w->reserved_to = to;
+	return 0;
+}
+
+/* Gives back the room reserved beyond the file's end: once it is closed,
+ * or can be written no more. Best effort: tmpfs frees it by the hole,
+ * ext4 by the truncation to the file's own size. */
+static void release_reserve(wb_trace_writer *w)
+{
+	uint64_t end = w->st.bytes_written;
+
+	if (w->reserved_to <= end)
+		return;
+	(void)fallocate(w->fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, (off_t)end,
+	                (off_t)(w->reserved_to - end));
+	(void)!ftruncate(w->fd, (off_t)end);
+	w->reserved_to = end;
+}
+
 /* Writes the waiting frames as one block (one write(2)). */
 static int emit_block(wb_trace_writer *w)
 {
@@ -292,6 +338,9 @@ static int emit_block(wb_trace_writer *w)
 
 	if (w->pending == 0)
 		return 0;
+	r = reserve(w, BLOCK_HEADER + payload);
+	if (r < 0)
+		return r;
 	memcpy(h, data_magic, 4);
 	put_u32(h + 4, w->pending);
 	put_u64(h + 8, w->seq);
@@ -417,7 +466,10 @@ wb_trace_writer *wb_trace_create(const char *path, const struct wb_trace_info *i
 		goto fail;
 	}
 	created = true;
-	r = write_bytes(w, header, header_size);
+	w->can_reserve = true;
+	r = reserve(w, header_size);
+	if (r == 0)
+		r = write_bytes(w, header, header_size);
 	if (r < 0)
 		goto fail;
 	int64_t now = now_ns(w, WB_TRACE_CLOCK_MONOTONIC);
@@ -545,6 +597,7 @@ int wb_trace_close(wb_trace_writer *w, uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE]
 	if (r < 0)
 		goto fail;
 	wb_crash_point("trace: end block written, not synced");
+	release_reserve(w);
 	/* the mode first, so that the one fsync covers it too */
 	if (fchmod(w->fd, 0444) < 0 || fsync(w->fd) < 0) {
 		r = -errno;
@@ -570,6 +623,7 @@ fail:
 	w->error = r;
 	if (w->fd >= 0) {
 		/* never to be written again, whatever state it is in */
+		release_reserve(w);
 		(void)fchmod(w->fd, 0444);
 		close(w->fd);
 		w->fd = -1;
@@ -585,6 +639,7 @@ wb_trace_writer *wb_trace_writer_free(wb_trace_writer *w)
 		/* not closed: keep what was measured, as a truncated trace */
 		if (!w->error && emit_block(w) == 0)
 			(void)fdatasync(w->fd);
+		release_reserve(w);
 		(void)fchmod(w->fd, 0444);
 		close(w->fd);
 	}

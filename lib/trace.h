@@ -19,7 +19,10 @@
  * never overwritten) and syncs at least every sync interval (at most a
  * second) while appending, so a crash or a power loss leaves a trace that
  * reads back up to its last whole block, and the reader says it was cut
- * short. A checksum that fails on a whole block, or a damaged header, is
+ * short. It takes room on the filesystem (fallocate) for each block and a
+ * whole block beyond before writing it, so a full disk fails a write
+ * (ENOSPC) between blocks, never within one, and the room beyond, given
+ * back then, is left for whoever records the failure. A checksum that fails on a whole block, or a damaged header, is
  * corruption and an error (EBADMSG) naming the block and its byte offset.
  * Closing writes the end block, makes the file read-only (0444), fsyncs it
  * and returns the SHA-256 of the file's bytes, which the database records.
@@ -154,9 +157,10 @@ wb_trace_writer *wb_trace_create(const char *path, const struct wb_trace_info *i
  * nframes may be 0: the call then only looks at the clock. Never
  * allocates. Returns 0, -EBADF after wb_trace_close(), -EINVAL for NULL
  * frames with nframes > 0, or the error of a write or sync (-ENOSPC,
- * -EIO, -EFBIG, ...). Such an error sticks: every later call returns it,
- * nothing more is written, and the file reads back as cut short after
- * its last whole block.
+ * also when the filesystem has no room for a whole block beyond the one
+ * to write; -EIO, -EFBIG, ...). Such an error sticks: every later call
+ * returns it, nothing more is written, and the file reads back as cut
+ * short after its last whole block.
  */
 int wb_trace_append(wb_trace_writer *w, const double *frames, size_t nframes);
 
