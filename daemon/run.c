@@ -417,27 +417,47 @@ static double rep_freq_hz(const wbd_runs *r)
 	return rep->freq_hz > 0 ? rep->freq_hz : (double)NAN;
 }
 
+/* What a reader finds in the trace at path: the frames of its whole
+ * blocks, and the SHA-256 of all its bytes. */
+static int trace_on_disk(const char *path, uint64_t *ret_frames,
+                         uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE])
+{
+	wb_trace *t = wb_trace_open(path, WB_TRACE_SALVAGE, NULL);
+	struct wb_trace_status st;
+
+	if (!t)
+		return -errno;
+	wb_trace_get_status(t, &st);
+	*ret_frames = wb_trace_frames(t);
+	memcpy(ret_sha256, st.sha256, WB_SHA256_DIGEST_SIZE);
+	wb_trace_free(t);
+	return 0;
+}
+
 /* Closes the repetition's trace and records its row (also for a failed or
- * stopped repetition: every trace is kept). */
+ * stopped repetition: every trace is kept, also one whose writer failed,
+ * a full disk: the row then says what the file holds, and the writer's
+ * error is returned after it is recorded). */
 static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 {
 	struct rep *rep = &r->rep;
 	uint8_t sha[WB_SHA256_DIGEST_SIZE];
 	struct wb_trace_writer_stats st;
-	int ret;
+	int ret, closed;
 
 	if (!rep->w)
 		return 0;
-	ret = wb_trace_close(rep->w, sha);
+	closed = wb_trace_close(rep->w, sha);
 	/* After the close: it writes the frames of the last, shorter block. */
 	wb_trace_writer_get_stats(rep->w, &st);
 	rep->w = wb_trace_writer_free(rep->w);
-	if (ret < 0)
-		return wb_error_errno(ret_err, -ret, rep->abs);
+	uint64_t frames = st.frames_written;
+	if (closed < 0 && trace_on_disk(rep->abs, &frames, sha) < 0)
+		return wb_error_errno(ret_err, -closed, rep->abs);
 	struct wb_store_rep sr = {
 		.rep = rep->index,
 		.trace_path = rep->rel,
-		.samples = st.frames_written,
+		.samples = frames,
 		.measured_freq_hz = rep_freq_hz(r),
 		.saturated_samples = rep->saturated,
 		/* The ring is reset at the next start only: this repetition's. */
@@ -460,7 +480,7 @@ static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 	if (!v[run->ndone].trace_path)
 		return wb_error_errno(ret_err, ENOMEM, NULL);
 	run->ndone++;
-	return 0;
+	return closed < 0 ? wb_error_errno(ret_err, -closed, rep->abs) : 0;
 }
 
 /* Ends the run in progress as st (failed or aborted) with why, its
@@ -474,8 +494,11 @@ static void run_end(wbd_runs *r, enum wb_store_run_state st, const char *why)
 		return;
 	if (r->acq || r->rep.w)
 		acquisition_end(r);
-	if (rep_record(r, run, &e) < 0)
-		fprintf(stderr, "wingbenchd: run %" PRId64 ": %s\n", run->id, e.message);
+	if (rep_record(r, run, &e) < 0) {
+		char msg[WB_ERROR_MESSAGE_MAX + WB_ERROR_FILE_MAX + 32];
+		wb_error_format(&e, msg, sizeof(msg));
+		fprintf(stderr, "wingbenchd: run %" PRId64 ": %s\n", run->id, msg);
+	}
 	rep_clear(&r->rep);
 	if (wb_store_run_set_state(r->store, run->id, st, why, &e) < 0)
 		fprintf(stderr, "wingbenchd: run %" PRId64 ": %s\n", run->id, e.message);
@@ -497,6 +520,15 @@ static void rep_fail(wbd_runs *r, const char *fmt, ...)
 	va_end(ap);
 	snprintf(msg, sizeof(msg), "repetition %u: %s", r->rep.index, why);
 	run_end(r, WB_STORE_RUN_FAILED, msg);
+}
+
+/* rep_fail() with what e says, its file included. */
+static void rep_fail_error(wbd_runs *r, const wb_error *e)
+{
+	char why[WB_ERROR_MESSAGE_MAX + WB_ERROR_FILE_MAX + 32];
+
+	wb_error_format(e, why, sizeof(why));
+	rep_fail(r, "%s", why);
 }
 
 /* The protocol's phase of the repetition in flight. */
@@ -742,7 +774,7 @@ static void drain(wbd_runs *r)
 			live_flush(r);
 			acquisition_end(r);
 			if (rep_record(r, run, &e) < 0) {
-				run_end(r, WB_STORE_RUN_FAILED, e.message);
+				rep_fail_error(r, &e);
 				return;
 			}
 			struct wb_rpc_rep_done done = {
@@ -764,7 +796,7 @@ static void drain(wbd_runs *r)
 			}
 			rep->index = next;
 			if (rep_start(r, &e) < 0)
-				run_end(r, WB_STORE_RUN_FAILED, e.message);
+				rep_fail_error(r, &e);
 			return;
 		}
 	}

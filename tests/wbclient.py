@@ -499,3 +499,29 @@ class Test:
         print(f"# SKIP: {why}")
         self.cleanup()
         sys.exit(77)
+
+
+def store_problems(d):
+    """What is wrong between d's database and its trace folder: PRAGMA
+    integrity_check not ok, a repetition row without its trace file or
+    with another file's SHA-256 or frames, a trace file (outside
+    .quarantine) without its row. An empty list when all agree."""
+    bad = [f"integrity_check: {r}" for r in d.sql("PRAGMA integrity_check")
+           if list(r.values())[0] != "ok"]
+    rows = {x["trace_path"]: x
+            for x in d.sql("SELECT trace_path, sha256, samples FROM repetition")}
+    files = set()
+    for root, dirs, names in os.walk(d.traces):
+        dirs[:] = [x for x in dirs if x != ".quarantine"]
+        files |= {os.path.relpath(os.path.join(root, n), d.traces)
+                  for n in names if n.endswith(".wbt")}
+    bad += [f"a file without its row: {p}" for p in sorted(files - set(rows))]
+    for p in sorted(rows):
+        if p not in files:
+            bad.append(f"a row without its file: {p}")
+            continue
+        tr = read_trace(d.trace_path(p))
+        if tr["sha256"] != rows[p]["sha256"] or tr["frames"] != rows[p]["samples"]:
+            bad.append(f"{p}: the file has {tr['frames']} frames, SHA-256 {tr['sha256'][:12]}; "
+                       f"its row {rows[p]['samples']}, {(rows[p]['sha256'] or '')[:12]}")
+    return bad
