@@ -417,6 +417,17 @@ static double rep_freq_hz(const wbd_runs *r)
 	return rep->freq_hz > 0 ? rep->freq_hz : (double)NAN;
 }
 
+/* The repetition's overruns: the frames the ring dropped, or one for an
+ * overrun of the source, which cannot say how many frames it lost. The
+ * ring is reset at the next start only: this repetition's. */
+static uint64_t rep_overruns(const wbd_runs *r)
+{
+	uint64_t dropped = wb_ring_dropped(r->ring);
+	int err = wb_ring_error(r->ring);
+
+	return dropped ? dropped : (uint64_t)(err == -EPIPE || err == -ENOBUFS);
+}
+
 /* What a reader finds in the trace at path: the frames of its whole
  * blocks, and the SHA-256 of all its bytes. */
 static int trace_on_disk(const char *path, uint64_t *ret_frames,
@@ -460,8 +471,7 @@ static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 		.samples = frames,
 		.measured_freq_hz = rep_freq_hz(r),
 		.saturated_samples = rep->saturated,
-		/* The ring is reset at the next start only: this repetition's. */
-		.overruns = wb_ring_dropped(r->ring),
+		.overruns = rep_overruns(r),
 	};
 	wb_sha256_to_hex(sha, sr.sha256_hex);
 	for (int g = 0; g < 6; g++)
@@ -565,7 +575,7 @@ bool wbd_runs_progress(const wbd_runs *r, struct wb_rpc_progress *ret)
 		                                     : done,
 		.measured_freq_hz = rep->freq_hz > 0 ? rep->freq_hz : (double)NAN,
 		.saturated_samples = rep->saturated,
-		.overruns = wb_ring_dropped(r->ring),
+		.overruns = rep_overruns(r),
 	};
 	return true;
 }
