@@ -303,7 +303,10 @@ static int reserve(wb_trace_writer *w, size_t n)
 
 	if (!w->can_reserve || to <= from)
 		return 0;
-	if (fallocate(w->fd, FALLOC_FL_KEEP_SIZE, (off_t)from, (off_t)(to - from)) < 0) {
+	/* tmpfs gives up on a signal (a SIGSTOP too), what it took undone */
+	while (fallocate(w->fd, FALLOC_FL_KEEP_SIZE, (off_t)from, (off_t)(to - from)) < 0) {
+		if (errno == EINTR)
+			continue;
 		if (errno == EOPNOTSUPP || errno == ENOSYS) {
 			w->can_reserve = false;
 			return 0;
@@ -323,8 +326,10 @@ static void release_reserve(wb_trace_writer *w)
 
 	if (w->reserved_to <= end)
 		return;
-	(void)fallocate(w->fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, (off_t)end,
-	                (off_t)(w->reserved_to - end));
+	while (fallocate(w->fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, (off_t)end,
+	                 (off_t)(w->reserved_to - end)) < 0 &&
+	       errno == EINTR)
+		;
 	(void)!ftruncate(w->fd, (off_t)end);
 	w->reserved_to = end;
 }
