@@ -332,8 +332,10 @@ json runs2 '[(r["id"], r["state"], r["source"], "overrun" in (r["state_reason"] 
 lost=$(lines overrun | sed -n 's/.*frames were lost after frame \([0-9]*\).*/\1/p' | head -n 1)
 t=$(line trace2 TRACE)
 num "overrun: the trace holds every frame before it ($lost)" "$(field "$t" frames)" "v == ${lost:-0} && v > 0"
-num "overrun: the half second before the stall and the page of scans after it" \
-	"$(field "$t" frames)" "v > 1000 + 256 && v < 5000"
+# How much came before the stall depends on how soon the guest started
+# the run (a loaded host slows it): more than the page, less than whole.
+num "overrun: the frames before the stall and the page of scans after it" \
+	"$(field "$t" frames)" "v > 256 && v < 5000"
 num "overrun: the sawtooth unbroken up to it" "$(field "$t" saw_gaps)" "v == 0"
 num "overrun: the trace closed whole" "$(field "$t" truncated)" "v == 0"
 has maxbuf 'MAXBUF .* max=4096' "the buffer limit lowered to a page"
