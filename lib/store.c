@@ -1049,6 +1049,11 @@ wb_store *wb_store_close(wb_store *s)
 	return NULL;
 }
 
+void wb_store_set_busy_timeout(wb_store *s, unsigned timeout_ms)
+{
+	sqlite3_busy_timeout(s->db, timeout_ms > INT_MAX ? INT_MAX : (int)timeout_ms);
+}
+
 const char *wb_store_path(const wb_store *s)
 {
 	return s->path;

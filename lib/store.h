@@ -87,6 +87,11 @@ wb_store *wb_store_open(const char *path, unsigned flags, wb_error *ret_err);
  * is rolled back. */
 wb_store *wb_store_close(wb_store *s);
 
+/* How long a call waits for another writer's lock before -EBUSY (ms; 0:
+ * not at all); WB_STORE_BUSY_TIMEOUT_MS from wb_store_open(). A caller on
+ * an event loop keeps it short and tries again later (wingbenchd). */
+void wb_store_set_busy_timeout(wb_store *s, unsigned timeout_ms);
+
 /* The database file's absolute path, and its trace folder's (no trailing
  * slash). Owned by s. */
 const char *wb_store_path(const wb_store *s);
