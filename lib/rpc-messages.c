@@ -524,6 +524,7 @@ json_t *wb_rpc_status_json(const struct wb_rpc_status *s)
 		bad |= json_array_append_new(queue, json_integer(s->queue[i]));
 	bad |= json_object_set_new(o, "queue", queue);
 	bad |= json_object_set_new(o, "results_pending", json_boolean(s->results_pending));
+	bad |= json_object_set_new(o, "results_pending_runs", json_count(s->results_pending_runs));
 	bad |= json_object_set_new(o, "clients", json_integer(s->clients));
 	bad |= json_object_set_new(o, "notifications_dropped",
 	                           json_count(s->notifications_dropped));
@@ -793,6 +794,7 @@ int wb_rpc_status_decode(const json_t *result, struct wb_rpc_status *ret, int64_
 	s.queue = queue;
 	s.queue_len = json_array_size(q);
 	if ((r = get_bool(&rd, "results_pending", REQUIRED, &s.results_pending)) < 0 ||
+	    (r = get_count(&rd, "results_pending_runs", OPTIONAL, &s.results_pending_runs)) < 0 ||
 	    (r = get_unsigned(&rd, "clients", REQUIRED, "a count, an integer from 0", 0, UINT_MAX,
 	                      NULL, &s.clients)) < 0 ||
 	    (r = get_count(&rd, "notifications_dropped", REQUIRED, &s.notifications_dropped)) < 0)

@@ -312,8 +312,11 @@ struct wb_rpc_status {
 	const int64_t *queue;
 	size_t queue_len;
 	/* Results waiting to be written: the database is locked by another
-	 * writer (an import) and the daemon keeps trying. */
+	 * writer (an import) and the daemon keeps trying; of how many runs
+	 * (their start, repetitions, results or end). Decoded: 0 from a daemon
+	 * that does not say. */
 	bool results_pending;
+	uint64_t results_pending_runs;
 	unsigned clients;
 	/* Notifications dropped since the daemon started, for all clients
 	 * too slow to read them. */
@@ -324,8 +327,8 @@ struct wb_rpc_status {
  * status's result: {"daemon": {"version", "pid", "started_at", "source":
  * {"kind", "rate_hz"}, "rig_path"}, "run": null or {"id", "state", "rep",
  * "reps", "phase", "progress", "measured_freq_hz", "saturated_samples",
- * "overruns"}, "queue": [ids], "results_pending", "clients",
- * "notifications_dropped"}. NULL on ENOMEM.
+ * "overruns"}, "queue": [ids], "results_pending", "results_pending_runs",
+ * "clients", "notifications_dropped"}. NULL on ENOMEM.
  */
 json_t *wb_rpc_status_json(const struct wb_rpc_status *s);
 /* The reverse, for a client; unknown members are left alone (a newer

@@ -1148,6 +1148,7 @@ static void test_status_round_trip(void **state)
 		.queue = queue,
 		.queue_len = 3,
 		.results_pending = true,
+		.results_pending_runs = 2,
 		.clients = 2,
 		.notifications_dropped = 17,
 	};
@@ -1166,7 +1167,8 @@ static void test_status_round_trip(void **state)
 	                    "\"source\":{\"kind\":\"sim\",\"rate_hz\":2000},\"rig_path\":\"/etc/wingbench/rig.ini\"},"
 	                    "\"run\":{\"id\":7,\"state\":\"running\",\"rep\":3,\"reps\":10,\"phase\":\"measure\","
 	                    "\"progress\":0.625,\"measured_freq_hz\":20.01,\"saturated_samples\":2,\"overruns\":0},"
-	                    "\"queue\":[8,9,10],\"results_pending\":true,\"clients\":2,\"notifications_dropped\":17}"
+	                    "\"queue\":[8,9,10],\"results_pending\":true,\"results_pending_runs\":2,\"clients\":2,"
+	                    "\"notifications_dropped\":17}"
 	                    "\n");
 	free(line);
 	json_t *id = json_integer(1);
@@ -1187,6 +1189,7 @@ static void test_status_round_trip(void **state)
 	assert_int_equal(qbuf[0], 8);
 	assert_int_equal(qbuf[1], 9);
 	assert_true(back.results_pending);
+	assert_int_equal(back.results_pending_runs, 2);
 	assert_int_equal(back.clients, 2);
 	assert_true(back.notifications_dropped == 17);
 	wb_rpc_reply_clear(&r);
@@ -1236,7 +1239,15 @@ static void test_status_round_trip(void **state)
 	json_object_set_new(j, "queue", json_pack("[i,f]", 3, 4.0));
 	assert_int_equal(wb_rpc_status_decode(j, &back, qbuf, 2, &e), -EBADMSG);
 	assert_string_equal(e.field, "queue[1]");
+	/* an older daemon's status has no count: 0; a wrong one is refused */
 	json_object_set_new(j, "queue", json_array());
+	json_object_del(j, "results_pending_runs");
+	assert_int_equal(wb_rpc_status_decode(j, &back, qbuf, 2, &e), 0);
+	assert_int_equal(back.results_pending_runs, 0);
+	json_object_set_new(j, "results_pending_runs", json_integer(-1));
+	assert_int_equal(wb_rpc_status_decode(j, &back, qbuf, 2, &e), -EBADMSG);
+	assert_string_equal(e.field, "results_pending_runs");
+	json_object_del(j, "results_pending_runs");
 	json_object_set_new(j, "run", json_pack("{s:i}", "id", 3));
 	assert_int_equal(wb_rpc_status_decode(j, &back, qbuf, 2, &e), -EBADMSG);
 	assert_string_equal(e.field, "run.state");
