@@ -181,7 +181,8 @@ static json_t *do_status(wbd_control *c)
 		st.has_run = wbd_runs_progress(c->runs, &st.run);
 		st.queue_len = wbd_runs_queue_ids(c->runs, queue, sizeof(queue) / sizeof(queue[0]));
 		st.queue = queue;
-		st.results_pending = wbd_runs_pending(c->runs);
+		st.results_pending_runs = wbd_runs_pending(c->runs);
+		st.results_pending = st.results_pending_runs > 0;
 	}
 	return wb_rpc_status_json(&st);
 }

@@ -41,6 +41,12 @@
 #define PROGRESS_NS 250000000
 #define TICK_RUN_US 100000
 #define TICK_IDLE_US 1000000
+/* The loop's longest wait for another writer's lock on the database (an
+ * import): past it, what was to be written waits in memory and is tried
+ * again, after RETRY_FIRST_MS, doubling to RETRY_MAX_MS. */
+#define STORE_BUSY_MS 20
+#define RETRY_FIRST_MS 100
+#define RETRY_MAX_MS 2000
 
 enum phase { PH_IDLE, PH_TARE, PH_SETTLE, PH_MEASURE, PH_ANALYSE };
 
@@ -86,6 +92,17 @@ struct run {
 	double lift_row[6]; /* calibration's lift row, signed */
 	struct wb_store_rep *done_reps;
 	size_t ndone;
+	/* What the database has of it: its rows are written in order, and
+	 * what a locked database refused waits here (save_pending()). */
+	bool started, started_saved;
+	size_t reps_saved; /* of done_reps */
+	bool ended;        /* its end state to record: no longer r->cur */
+	enum wb_store_run_state end;
+	char why[WB_ERROR_MESSAGE_MAX + 64]; /* "": none */
+	bool analysed;                       /* fs and res to record */
+	struct wb_filter_settings fs;
+	struct wb_result res; /* pointing into p */
+	json_t *results;      /* run.results's, "analysis" added once stored */
 	struct run *next;
 };
 
@@ -116,6 +133,14 @@ struct wbd_runs {
 	sd_event_source *io, *timer;
 	struct run *queue; /* first is the one in progress once started */
 	struct run *cur;
+	/* Ended runs whose rows wait to be written, oldest first. */
+	struct run *unsaved;
+	sd_event_source *retry;
+	unsigned retry_ms;  /* 0: nothing waits */
+	bool stopping;      /* wbd_runs_free(): one last try, at its end */
+	int64_t pending_ns; /* since when rows wait */
+	int save_err;
+	wb_error save_e; /* why the last try failed */
 	struct rep rep;
 	struct analysis_job job;
 	int aefd; /* the analysis worker's wake-up */
@@ -142,6 +167,7 @@ static void run_free(struct run *run)
 	wb_pipeline_free(run->p);
 	wb_rig_free(run->rig);
 	wb_store_reps_free(run->done_reps, run->ndone);
+	json_decref(run->results);
 	free(run);
 }
 
@@ -153,6 +179,160 @@ static void notify_state(wbd_runs *r, int64_t id, enum wb_store_run_state st, co
 }
 
 static void start_next(wbd_runs *r);
+
+/* ---- saving: what waits for the database ------------------------------------ */
+
+/* Whether run has what the database has not. */
+static bool run_unsaved(const struct run *run)
+{
+	return run->ended || (run->started && !run->started_saved) || run->reps_saved < run->ndone;
+}
+
+/* Writes what the database has not of run, as one transaction: its start,
+ * its repetitions' rows, its analysis and its end state. */
+static int run_save(wbd_runs *r, struct run *run, int64_t *ret_analysis_id, wb_error *e)
+{
+	int64_t aid = 0;
+	int ret = wb_store_begin(r->store, e);
+
+	if (ret < 0)
+		return ret;
+	if (run->started && !run->started_saved)
+		ret = wb_store_run_set_state(r->store, run->id, WB_STORE_RUN_RUNNING, NULL, e);
+	for (size_t i = run->reps_saved; ret == 0 && i < run->ndone; i++)
+		ret = wb_store_rep_add(r->store, run->id, &run->done_reps[i], e);
+	if (ret == 0 && run->ended && run->analysed)
+		ret = wb_pipeline_save(run->p, r->store, run->id, &run->fs, &run->res, &aid, e);
+	if (ret == 0 && run->ended)
+		ret = wb_store_run_set_state(r->store, run->id, run->end,
+		                             run->why[0] ? run->why : NULL, e);
+	if (ret == 0)
+		ret = wb_store_commit(r->store, e);
+	else
+		wb_store_rollback(r->store, NULL);
+	if (ret < 0)
+		return ret;
+	run->started_saved = run->started;
+	run->reps_saved = run->ndone;
+	*ret_analysis_id = aid;
+	return 0;
+}
+
+/* An ended run is in the database: the clients told, as the protocol
+ * says, only now. */
+static void run_saved(wbd_runs *r, struct run *run, int64_t analysis_id)
+{
+	if (run->results) {
+		json_object_set_new(run->results, "analysis",
+		                    json_integer((json_int_t)analysis_id));
+		notify_msg(r, "run.results", wb_rpc_notify_run_results(run->id, run->results));
+		run->results = NULL;
+	}
+	notify_state(r, run->id, run->end, run->why[0] ? run->why : NULL);
+}
+
+/*
+ * Writes what waits, oldest first: the ended runs', then the run in
+ * progress's. Where the database refuses (another writer holds its lock
+ * past STORE_BUSY_MS), the rest stays in memory, in order, and the retry
+ * timer tries again, backing off; nothing is dropped. Logs once when the
+ * rows begin to wait (and when the cause changes), once when they are in.
+ */
+static void save_pending(wbd_runs *r)
+{
+	int64_t aid, id = 0;
+	uint64_t now;
+	int ret = 0;
+
+	if (r->stopping)
+		return;
+	while (ret == 0 && r->unsaved) {
+		struct run *run = r->unsaved;
+		id = run->id;
+		ret = run_save(r, run, &aid, &r->save_e);
+		if (ret == 0) {
+			r->unsaved = run->next;
+			run_saved(r, run, aid);
+			run_free(run);
+		}
+	}
+	if (ret == 0 && r->cur && run_unsaved(r->cur)) {
+		id = r->cur->id;
+		ret = run_save(r, r->cur, &aid, &r->save_e);
+	}
+	if (ret == 0) {
+		if (r->retry_ms) {
+			fprintf(stderr, "wingbenchd: the rows that waited %.1f s are written\n",
+			        (double)(wb_clock_ns() - r->pending_ns) / 1e9);
+			sd_event_source_set_enabled(r->retry, SD_EVENT_OFF);
+		}
+		r->retry_ms = 0;
+		r->save_err = 0;
+		return;
+	}
+	if (!r->retry_ms)
+		r->pending_ns = wb_clock_ns();
+	if (!r->retry_ms || ret != r->save_err)
+		fprintf(stderr,
+		        "wingbenchd: run %" PRId64 ": %s: its rows wait in memory (status: "
+		        "results_pending) and are tried again until written\n",
+		        id, r->save_e.message);
+	r->save_err = ret;
+	r->retry_ms = !r->retry_ms                      ? RETRY_FIRST_MS
+	              : r->retry_ms >= RETRY_MAX_MS / 2 ? RETRY_MAX_MS
+	                                                : 2 * r->retry_ms;
+	if (sd_event_now(r->e, CLOCK_MONOTONIC, &now) >= 0)
+		sd_event_source_set_time(r->retry, now + (uint64_t)r->retry_ms * 1000);
+	sd_event_source_set_enabled(r->retry, SD_EVENT_ONESHOT);
+}
+
+static int on_retry(sd_event_source *es, uint64_t usec, void *userdata)
+{
+	(void)es;
+	(void)usec;
+	save_pending(userdata);
+	return 0;
+}
+
+/* Run, no longer r->cur nor queued, ended as st (why: its reason, or
+ * NULL): recorded after what waits before it, the clients told then. */
+static void run_ended(wbd_runs *r, struct run *run, enum wb_store_run_state st, const char *why)
+{
+	struct run **tail = &r->unsaved;
+
+	run->ended = true;
+	run->end = st;
+	snprintf(run->why, sizeof(run->why), "%s", why ? why : "");
+	run->next = NULL;
+	while (*tail)
+		tail = &(*tail)->next;
+	*tail = run;
+	save_pending(r);
+}
+
+/* wbd_runs_free(): what still waits, tried once more with the store's
+ * usual busy timeout, then what could not be written said in the log. The
+ * traces stay; the next start records them (wbd_runs_recover()). */
+static void save_last(wbd_runs *r)
+{
+	r->stopping = false;
+	wb_store_set_busy_timeout(r->store, WB_STORE_BUSY_TIMEOUT_MS);
+	save_pending(r);
+	while (r->unsaved) {
+		struct run *run = r->unsaved;
+		fprintf(stderr,
+		        "wingbenchd: run %" PRId64 ": not written to the database (%s): %s%zu "
+		        "repetition row(s)%s and its state %s; its traces are kept (%s%s%s), "
+		        "recorded at the next start, the run aborted, for `wingbench replay`\n",
+		        run->id, r->save_e.message,
+		        run->started && !run->started_saved ? "its start, " : "",
+		        run->ndone - run->reps_saved, run->analysed ? ", its analysis" : "",
+		        wb_store_run_state_name(run->end), wb_store_trace_dir(r->store),
+		        run->ndone ? "/" : "", run->ndone ? run->done_reps[0].trace_path : "");
+		r->unsaved = run->next;
+		run_free(run);
+	}
+}
 
 /* ---- queueing ------------------------------------------------------------ */
 
@@ -446,10 +626,8 @@ static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 	wb_sha256_to_hex(sha, sr.sha256_hex);
 	for (int g = 0; g < 6; g++)
 		sr.bias_v[g] = rep->phase > PH_TARE ? rep->bias[g] : (double)NAN;
-	ret = wb_store_rep_add(r->store, run->id, &sr, ret_err);
-	if (ret < 0)
-		return ret;
-	/* Kept for the analysis, which reads the traces back. */
+	/* Kept for the analysis, which reads the traces back, and for the
+	 * database, which may be locked (save_pending()). */
 	struct wb_store_rep *v = realloc(run->done_reps, (run->ndone + 1) * sizeof(*v));
 	if (!v)
 		return wb_error_errno(ret_err, ENOMEM, NULL);
@@ -460,6 +638,7 @@ static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 	if (!v[run->ndone].trace_path)
 		return wb_error_errno(ret_err, ENOMEM, NULL);
 	run->ndone++;
+	save_pending(r);
 	return 0;
 }
 
@@ -477,12 +656,9 @@ static void run_end(wbd_runs *r, enum wb_store_run_state st, const char *why)
 	if (rep_record(r, run, &e) < 0)
 		fprintf(stderr, "wingbenchd: run %" PRId64 ": %s\n", run->id, e.message);
 	rep_clear(&r->rep);
-	if (wb_store_run_set_state(r->store, run->id, st, why, &e) < 0)
-		fprintf(stderr, "wingbenchd: run %" PRId64 ": %s\n", run->id, e.message);
-	notify_state(r, run->id, st, why);
 	r->queue = run->next;
 	r->cur = NULL;
-	run_free(run);
+	run_ended(r, run, st, why);
 	start_next(r);
 }
 
@@ -909,8 +1085,6 @@ static int on_analysis(sd_event_source *es, int fd, uint32_t revents, void *user
 	wbd_runs *r = userdata;
 	struct analysis_job *j = &r->job;
 	uint64_t v;
-	wb_error e;
-	int64_t aid;
 
 	(void)es;
 	(void)revents;
@@ -927,26 +1101,23 @@ static int on_analysis(sd_event_source *es, int fd, uint32_t revents, void *user
 		run_end(r, WB_STORE_RUN_FAILED, why);
 		return 0;
 	}
-	if (wb_pipeline_save(j->run->p, r->store, j->run->id, &j->fs, &j->res, &aid, &e) < 0 ||
-	    wb_store_run_set_state(r->store, j->run->id, WB_STORE_RUN_DONE, NULL, &e) < 0) {
-		run_end(r, WB_STORE_RUN_FAILED, e.message);
-		return 0;
-	}
-	json_t *res = wb_result_json(&j->res);
-	json_object_set_new(res, "analysis", json_integer((json_int_t)aid));
+	/* Done once its results are written, run.results sent then (the
+	 * simulated rig's truth is this run's now, not then). */
+	struct run *run = r->cur;
+	run->analysed = true;
+	run->fs = j->fs;
+	run->res = j->res;
+	run->results = wb_result_json(&j->res);
 	struct wb_source_truth truth;
-	if (wb_source_sim_truth(r->src, &truth) == 0)
-		json_object_set_new(res, "sim_truth",
+	if (run->results && wb_source_sim_truth(r->src, &truth) == 0)
+		json_object_set_new(run->results, "sim_truth",
 		                    json_pack("{s:o, s:o, s:o}", "mean_lift_n",
 		                              wb_json_real(truth.mean_lift_n), "mean_power_w",
 		                              wb_json_real(truth.mean_power_w), "crank_hz",
 		                              wb_json_real(truth.crank_hz)));
-	notify_msg(r, "run.results", wb_rpc_notify_run_results(j->run->id, res));
-	notify_state(r, j->run->id, WB_STORE_RUN_DONE, NULL);
-	struct run *run = r->cur;
 	r->queue = run->next;
 	r->cur = NULL;
-	run_free(run);
+	run_ended(r, run, WB_STORE_RUN_DONE, NULL);
 	start_next(r);
 	return 0;
 }
@@ -989,9 +1160,15 @@ static void start_next(wbd_runs *r)
 		r->cur = run;
 		memset(&r->rep, 0, sizeof(r->rep));
 		r->rep.index = 1;
-		if (wb_source_prepare(r->src, &sr, &e) < 0 ||
-		    wb_store_run_set_state(r->store, run->id, WB_STORE_RUN_RUNNING, NULL, &e) < 0 ||
-		    (notify_state(r, run->id, WB_STORE_RUN_RUNNING, NULL), rep_start(r, &e)) < 0) {
+		int ret = wb_source_prepare(r->src, &sr, &e);
+		if (ret == 0) {
+			/* Its row says so once the database allows. */
+			run->started = true;
+			save_pending(r);
+			notify_state(r, run->id, WB_STORE_RUN_RUNNING, NULL);
+			ret = rep_start(r, &e);
+		}
+		if (ret < 0) {
 			char why[WB_ERROR_MESSAGE_MAX + 32];
 			wb_error_format(&e, why, sizeof(why));
 			run_end(r, WB_STORE_RUN_FAILED, why);
@@ -1064,10 +1241,16 @@ wbd_runs *wbd_runs_new(sd_event *e, wb_store *store, const wb_rig *rig, wb_sourc
 	if (ret >= 0)
 		ret = sd_event_add_time(e, &r->timer, CLOCK_MONOTONIC, now + 20000, 5000, on_tick,
 		                        r);
+	if (ret >= 0)
+		ret = sd_event_add_time(e, &r->retry, CLOCK_MONOTONIC, now, 10000, on_retry, r);
+	if (ret >= 0)
+		ret = sd_event_source_set_enabled(r->retry, SD_EVENT_OFF);
 	if (ret < 0) {
 		wb_error_errno(ret_err, -ret, NULL);
 		goto fail;
 	}
+	/* The loop never waits long for the database (the ring holds 4 s). */
+	wb_store_set_busy_timeout(store, STORE_BUSY_MS);
 	return r;
 
 fail:
@@ -1085,18 +1268,26 @@ wbd_runs *wbd_runs_free(wbd_runs *r, const char *why)
 		pthread_join(r->job.thread, NULL);
 		r->job.started = false;
 	}
-	if (r->cur)
+	/* Everything ends, then is written at once (save_last()); the queue
+	 * taken first, so that no run starts. */
+	r->stopping = true;
+	struct run *waiting = r->cur ? r->cur->next : r->queue;
+	if (r->cur) {
+		r->cur->next = NULL;
 		run_end(r, WB_STORE_RUN_ABORTED, why ? why : "wingbenchd stopped");
-	while (r->queue) {
-		struct run *run = r->queue;
-		r->queue = run->next;
-		wb_store_run_set_state(r->store, run->id, WB_STORE_RUN_ABORTED,
-		                       why ? why : "wingbenchd stopped before the run began", NULL);
-		run_free(run);
 	}
+	r->queue = NULL;
+	while (waiting) {
+		struct run *run = waiting;
+		waiting = run->next;
+		run_ended(r, run, WB_STORE_RUN_ABORTED,
+		          why ? why : "wingbenchd stopped before the run began");
+	}
+	save_last(r);
 	sd_event_source_unref(r->io);
 	sd_event_source_unref(r->aio);
 	sd_event_source_unref(r->timer);
+	sd_event_source_unref(r->retry);
 	if (r->efd >= 0)
 		close(r->efd);
 	if (r->aefd >= 0)
@@ -1123,14 +1314,8 @@ int wbd_runs_stop(wbd_runs *r, int64_t run_id, const char *why, wb_error *ret_er
 	for (struct run **p = &r->queue; *p; p = &(*p)->next)
 		if ((*p)->id == run_id) {
 			struct run *run = *p;
-			wb_error e;
 			*p = run->next;
-			if (wb_store_run_set_state(r->store, run->id, WB_STORE_RUN_ABORTED, why,
-			                           &e) < 0)
-				fprintf(stderr, "wingbenchd: run %" PRId64 ": %s\n", run->id,
-				        e.message);
-			notify_state(r, run->id, WB_STORE_RUN_ABORTED, why);
-			run_free(run);
+			run_ended(r, run, WB_STORE_RUN_ABORTED, why);
 			return 0;
 		}
 	return wb_error_set(ret_err, ENOENT, NULL, 0, "run",
@@ -1147,10 +1332,13 @@ size_t wbd_runs_queue_ids(const wbd_runs *r, int64_t *ids, size_t max)
 	return n;
 }
 
-bool wbd_runs_pending(const wbd_runs *r)
+size_t wbd_runs_pending(const wbd_runs *r)
 {
-	(void)r;
-	return false;
+	size_t n = r->cur && run_unsaved(r->cur);
+
+	for (const struct run *run = r->unsaved; run; run = run->next)
+		n++;
+	return n;
 }
 
 bool wbd_runs_idle(const wbd_runs *r)
@@ -1189,11 +1377,14 @@ static int collect_stale(const struct wb_store_run *run, void *userdata)
 	return 0;
 }
 
-/* The repetition files of run id that have no row: the one in flight. */
-static int adopt_traces(wb_store *store, int64_t id, wb_error *ret_err)
+/* The repetition files of run id that have no row: the one in flight, or
+ * those whose rows a locked database kept out when the daemon stopped
+ * (the run still queued there if its start was kept out too). How many. */
+static int adopt_traces(wb_store *store, int64_t id, unsigned *ret_adopted, wb_error *ret_err)
 {
 	struct wb_store_rep *reps = NULL;
 	size_t n = 0;
+	unsigned adopted = 0;
 	int ret = wb_store_reps_get(store, id, &reps, &n, ret_err);
 
 	if (ret < 0)
@@ -1216,15 +1407,22 @@ static int adopt_traces(wb_store *store, int64_t id, wb_error *ret_err)
 			wb_sha256_to_hex(sha, sr.sha256_hex);
 			wb_trace_free(t);
 			ret = wb_store_rep_add(store, id, &sr, ret_err);
+			adopted += ret == 0;
 			free(rel);
 			free(abs);
 			continue;
+		}
+		/* A run never begun: the folder the path made goes again. */
+		if (ret == 0 && k == 1 && strrchr(abs, '/')) {
+			*strrchr(abs, '/') = '\0';
+			rmdir(abs);
 		}
 		free(rel);
 		free(abs);
 		break;
 	}
 	wb_store_reps_free(reps, n);
+	*ret_adopted = adopted;
 	return ret;
 }
 
@@ -1238,14 +1436,15 @@ int wbd_runs_recover(wb_store *store, unsigned *ret_aborted, wb_error *ret_err)
 	int ret = wb_store_runs_list(store, &f, collect_stale, &st, ret_err);
 
 	for (size_t i = 0; ret == 0 && i < st.n; i++) {
-		bool running = st.states[i] == WB_STORE_RUN_RUNNING;
-		if (running)
-			ret = adopt_traces(store, st.ids[i], ret_err);
+		unsigned adopted = 0;
+		ret = adopt_traces(store, st.ids[i], &adopted, ret_err);
+		bool began = st.states[i] == WB_STORE_RUN_RUNNING || adopted;
 		if (ret == 0)
 			ret = wb_store_run_set_state(store, st.ids[i], WB_STORE_RUN_ABORTED,
-			                             running ? "wingbenchd stopped during the run "
-			                                       "(killed or crashed); its traces are kept"
-			                                     : "wingbenchd stopped before the run began",
+			                             began ? "wingbenchd stopped during the run (killed "
+			                                     "or crashed) or before its rows were "
+			                                     "written; its traces are kept"
+			                                   : "wingbenchd stopped before the run began",
 			                             ret_err);
 		if (ret == 0)
 			n++;

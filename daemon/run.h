@@ -19,7 +19,10 @@
  *
  * All of it runs on the main loop (sd-event) except the acquisition
  * thread (acquire.h) and the analysis worker; no call here blocks for
- * more than a few milliseconds (a database write, a trace sync).
+ * more than a few milliseconds (a database write, a trace sync). The
+ * database's busy timeout is 20 ms here: rows another writer's lock keeps
+ * out wait in memory, in order, and are tried again on a timer until
+ * written; a run is done (run.results, then run.state) once they are.
  */
 
 #include <jansson.h>
@@ -56,7 +59,10 @@ wbd_runs *wbd_runs_new(sd_event *e, wb_store *store, const wb_rig *rig, wb_sourc
                        uint64_t seed, wbd_notify_fn notify, void *userdata, wb_error *ret_err);
 
 /* Aborts the run in flight (its repetition closed and kept as aborted,
- * why the reason) and the queued ones, then frees. Accepts NULL. */
+ * why the reason) and the queued ones; writes what waits for the database,
+ * waiting up to WB_STORE_BUSY_TIMEOUT_MS for another writer's lock, and
+ * logs what it could not (wbd_runs_recover() records its traces at the
+ * next start); then frees. Accepts NULL. */
 wbd_runs *wbd_runs_free(wbd_runs *r, const char *why);
 
 /*
@@ -87,8 +93,10 @@ bool wbd_runs_progress(const wbd_runs *r, struct wb_rpc_progress *ret);
 /* The queued runs' ids, in order (at most max of them): how many. */
 size_t wbd_runs_queue_ids(const wbd_runs *r, int64_t *ids, size_t max);
 
-/* Whether results wait to be written (the database locked). */
-bool wbd_runs_pending(const wbd_runs *r);
+/* How many runs have rows that wait to be written (their start, their
+ * repetitions, their results, their end): the database was locked by
+ * another writer, and they are tried again until they are in. 0: none. */
+size_t wbd_runs_pending(const wbd_runs *r);
 
 /* Whether nothing is running or queued. */
 bool wbd_runs_idle(const wbd_runs *r);
@@ -99,9 +107,10 @@ void wbd_runs_latency(const wbd_runs *r, int64_t *ret_source_ns, uint64_t *ret_i
 
 /*
  * On start after a crash: runs the database has as running or queued are
- * aborted with the reason; a running one's repetition files that have no
- * row (the one in flight when it died) get their row, with the SHA-256 of
- * what is on disk, so that replay (with --allow-truncated) reads them.
+ * aborted with the reason; their repetition files that have no row (the
+ * one in flight when it died, or those a locked database kept out when it
+ * stopped) get their row, with the SHA-256 of what is on disk, so that
+ * replay (with --allow-truncated) reads them.
  * Reports how many runs it aborted.
  */
 int wbd_runs_recover(wb_store *store, unsigned *ret_aborted, wb_error *ret_err);

@@ -9,8 +9,9 @@ import would) holds the database's write lock while the daemon records.
    at once, no frame lost: overruns 0, samples as planned), status says
    results are pending, neither run is done while locked; once the lock is
    released both are written, the stored analysis equal to run.results.
-2. A longer lock (20 s) over a whole run: run.start answers Busy at once
-   meanwhile; the run is written when the lock goes.
+2. A longer lock (20 s) from a run's settle time: run.start answers Busy
+   at once meanwhile (it waited 5 s, the motor controller unsteered, and
+   the repetition failed to lock); the run is written when the lock goes.
 3. SIGTERM while results are pending and the lock held: the daemon ends,
    its log says what was not written; the traces are kept, and the next
    start records them (the run aborted) for `wingbench replay`.
@@ -144,8 +145,12 @@ def body(t):
     t.check(not st["results_pending"] and st.get("results_pending_runs") == 0,
             "nothing pending once written", st)
 
-    # 2. A long lock over a whole run; run.start refused at once meanwhile.
+    # 2. A long lock over a whole run, from its settle time (the motor
+    # controller steers on the loop: a loop waiting 5 s for the lock lost
+    # it); run.start refused at once meanwhile.
     (e,) = c.result("run.start", wb.run_params(reps=1))["runs"]
+    c.wait_note(lambda m, p: m == "rep.progress" and p["run"] == e
+                and p["phase"] in ("settle", "lock"), 60, f"run {e}'s settle time")
     lock = Lock(d.db, "IMMEDIATE")
     t0 = time.monotonic()
     busy = c.call("run.start", wb.run_params(reps=1))
@@ -160,37 +165,43 @@ def body(t):
     t.check(end["state"] == "done", f"run {e} is done after the 20 s lock", end)
     check_written(t, d, c, e, 1)
 
-    # 3. SIGTERM with results pending.
-    (g,) = c.result("run.start", wb.run_params(reps=1))["runs"]
+    # 3. SIGTERM with results pending: run g's end, all of run h (its
+    # start too: the database still has it queued).
+    g, h = c.result("run.start", wb.run_params(reps=1, freq_hz=[20, 20]))["runs"]
+    c.wait_note(lambda m, p: m == "rep.done" and p["run"] == g, 60, f"run {g}'s repetition")
     lock = Lock(d.db)
     deadline = time.monotonic() + 40
     while True:
         st = c.result("status")
-        if st["run"] is None and st["results_pending_runs"] == 1:
+        if st["run"] is None and st["results_pending_runs"] == 2:
             break
         if time.monotonic() > deadline:
-            raise wb.Fatal(f"run {g} not analysed and pending in 40 s: {st}")
+            raise wb.Fatal(f"runs {g} and {h} not analysed and pending in 40 s: {st}")
         time.sleep(0.2)
     since = len(d.log())
     rc = d.stop(timeout_s=30)
     t.check(rc == 0, "the daemon ends with status 0 on SIGTERM, results pending", rc)
     log = d.log(since)
     t.note(f"its log: {log.strip()}")
-    t.check(f"run {g}" in log and "not written" in log,
-            "its log says the run's results were not written", log)
-    rel = f"run-{g:06d}/rep-01.wbt"
-    t.check(os.path.exists(d.trace_path(rel)), "the run's trace is kept", rel)
+    for run in (g, h):
+        t.check(f"run {run}: not written" in log,
+                f"its log says run {run}'s results were not written", log)
+        rel = f"run-{run:06d}/rep-01.wbt"
+        t.check(os.path.exists(d.trace_path(rel)), f"run {run}'s trace is kept", rel)
     lock.release()
     d.start()
-    rows = d.sql("SELECT state, state_reason FROM run WHERE id = ?", (g,))
-    t.check(rows and rows[0]["state"] == "aborted", f"run {g} is aborted on the next start",
-            rows)
-    reps = d.sql("SELECT * FROM repetition WHERE run_id = ?", (g,))
-    t.check(len(reps) == 1 and reps[0]["trace_path"] == rel
-            and reps[0]["samples"] == wb.planned_frames()
-            and reps[0]["sha256"] == wb.sha256_file(d.trace_path(rel)),
-            "its trace recorded whole on the next start, for replay",
-            [(r["trace_path"], r["samples"]) for r in reps])
+    for run, was in ((g, "running"), (h, "queued")):
+        rows = d.sql("SELECT state, state_reason FROM run WHERE id = ?", (run,))
+        t.check(rows and rows[0]["state"] == "aborted"
+                and "traces are kept" in (rows[0]["state_reason"] or ""),
+                f"run {run} (left {was}) is aborted on the next start, its traces kept", rows)
+        rel = f"run-{run:06d}/rep-01.wbt"
+        reps = d.sql("SELECT * FROM repetition WHERE run_id = ?", (run,))
+        t.check(len(reps) == 1 and reps[0]["trace_path"] == rel
+                and reps[0]["samples"] == wb.planned_frames()
+                and reps[0]["sha256"] == wb.sha256_file(d.trace_path(rel)),
+                f"run {run}: its trace recorded whole, for replay",
+                [(r["trace_path"], r["samples"]) for r in reps])
 
     ok = d.sql("PRAGMA integrity_check")
     t.check([list(r.values())[0] for r in ok] == ["ok"], "PRAGMA integrity_check: ok", ok)

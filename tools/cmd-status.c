@@ -44,8 +44,9 @@ static void print_status(const struct wb_rpc_status *st, const int64_t *queue)
 	printf("clients       %u (notifications dropped: %" PRIu64 ")\n", st->clients,
 	       st->notifications_dropped);
 	if (st->results_pending)
-		printf("results       waiting to be written: the database is locked by another "
-		       "writer\n");
+		printf("results       of %" PRIu64 " run(s) waiting to be written: the database is "
+		       "locked by another writer\n",
+		       st->results_pending_runs);
 	if (st->has_run) {
 		const struct wb_rpc_progress *p = &st->run;
 		printf("run           %" PRId64 ", repetition %u/%u, %s, %.0f %%\n", p->run, p->rep,
