@@ -634,7 +634,7 @@ static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 	struct rep *rep = &r->rep;
 	uint8_t sha[WB_SHA256_DIGEST_SIZE];
 	struct wb_trace_writer_stats st;
-	int ret, closed;
+	int closed;
 
 	if (!rep->w)
 		return 0;
