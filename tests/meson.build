@@ -117,7 +117,7 @@ if python3_ref.found()
     'WINGBENCH' : wingbench_exe.full_path(),
     'WINGBENCHD' : wingbenchd_exe.full_path(),
   })
-  foreach t : ['run', 'sweep', 'stop', 'protocol', 'access', 'crash']
+  foreach t : ['run', 'sweep', 'stop', 'protocol', 'access', 'crash', 'killpoints']
     test('daemon-' + t, python3_ref,
       args : [files('daemon-' + t + '.py')],
       suite : 'daemon', env : daemon_env, depends : [wingbenchd_exe, wingbench_exe],

@@ -499,3 +499,41 @@ class Test:
         print(f"# SKIP: {why}")
         self.cleanup()
         sys.exit(77)
+
+
+def read_trace_here(path):
+    """read_trace()'s answer without a process per trace: tests/read_trace.py
+    imported once (NumPy loaded once), for a test that reads many traces.
+    The same dict (header, params, how it ends, sha256); Fatal as there."""
+    sys.path.insert(0, HERE)
+    try:
+        import read_trace as rt
+    finally:
+        sys.path.remove(HERE)
+    try:
+        with open(path, "rb") as f:
+            header, _, status = rt.read_trace(f.read())
+    except (OSError, rt.TraceError) as e:
+        raise Fatal(f"read_trace {path}: {e}")
+    out = dict(header)
+    try:
+        out["params"] = json.loads(header["params_json"])
+    except ValueError:
+        out["params"] = None
+    out.update(status)
+    return out
+
+
+def kill9_draining(d, c):
+    """SIGKILL to d, reaped; then what client c still had to read, to the
+    end of the connection: the notifications the daemon sent before it
+    died land in c.seen (and c.notes). The clients are closed after."""
+    if d.proc and d.proc.poll() is None:
+        d.proc.kill()
+        d.proc.wait(10)
+    try:
+        while c.read_msg(5) is not None:
+            pass
+    except (Timeout, Fatal, OSError):
+        pass  # a line cut by the kill: what came before it is kept
+    d.kill9()
