@@ -13,7 +13,8 @@ of the last repetition (its row, the analysis, the saving of the results,
 run 2's start) and the second after it. An offset is waited for from the
 notification of the last phase boundary planned before it (a loaded
 machine drifts), then slept; what the daemon had said before it died
-names the phase each point landed in.
+names the phase each point landed in. Last, the instant a trace is created,
+too short to be hit, is made: the file of the repetition in flight empty.
 
 After each restart: the runs it left running or queued are aborted, with
 the reason; every repetition row has its trace and every trace its row;
@@ -22,10 +23,12 @@ repetition in flight, which is cut cleanly (never corrupt) and holds every
 frame the daemon had reported but its last block's; a run is done exactly
 when it has an analysis, which names each of its repetitions; PRAGMA
 integrity_check says ok; nothing runs nor waits; and the next lifetime's
-run starts (the last one runs to its end).
+run starts (the last one runs to its end). The empty file gets no row
+and is moved to the quarantine; replay analyses the run without it.
 """
 
 import os
+import subprocess
 import time
 
 import wbclient as wb
@@ -177,8 +180,9 @@ def trace_rel(run, rep):
     return f"run-{run:06d}/rep-{rep:02d}.wbt"
 
 
-def check_whole_store(t, d, i):
-    """The invariants of every run so far."""
+def check_whole_store(t, d, i, quarantine=False):
+    """The invariants of every run so far (with quarantine, a quarantine
+    folder allowed)."""
     runs = d.sql("SELECT id, state, state_reason, reps_planned FROM run")
     reps = d.sql("SELECT run_id, rep, trace_path FROM repetition")
     an = {r["run_id"]: r["n"] for r in d.sql(
@@ -223,7 +227,8 @@ def check_whole_store(t, d, i):
         path = d.trace_path(name)
         if name.startswith("run-"):
             on_disk |= {f"{name}/{f}" for f in os.listdir(path)}
-        elif not os.path.isdir(path) or os.listdir(path):
+        elif not os.path.isdir(path) or (os.listdir(path) and
+                                         not (quarantine and name == ".quarantine")):
             bad.append(f"{name} in the trace folder (a staging folder, a quarantine?)")
     bad += [f"{f}: no row" for f in sorted(on_disk - named)]
     t.check(not bad, f"point {i}: every repetition row has its trace file and every file its "
@@ -354,6 +359,34 @@ def body(t):
     t.check(g["results"] is not None and len(g["repetitions"]) == 1,
             "with its repetition and its results", g["state"])
     check_whole_store(t, d, "last")
+
+    # A kill as a repetition's trace is created, between its creation
+    # (O_EXCL) and its header: too short a window to be hit in time, so its
+    # state is made: the file of the repetition in flight, empty.
+    run = c.result("run.start", wb.run_params(reps=3, freq_hz=18))["runs"][0]
+    c.wait_note(lambda m, p: m == "rep.done" and p["run"] == run and p["rep"] == 1, 30,
+                "its repetition 1 done")
+    d.kill9()
+    rel = trace_rel(run, 2)
+    with open(d.trace_path(rel), "wb"):
+        pass
+    since = os.path.getsize(d.log_path)
+    d.start()
+    log = d.log(since)
+    reps = [r["rep"] for r in d.sql("SELECT rep FROM repetition WHERE run_id = ?", (run,))]
+    t.check(reps == [1], f"killed as {rel} was created: no row for it", reps)
+    qdir = os.path.join(d.traces, ".quarantine")
+    q = sorted(os.listdir(qdir)) if os.path.isdir(qdir) else []
+    t.check(not os.path.exists(d.trace_path(rel)) and len(q) == 1 and
+            q[0].startswith(f"run-{run:06d}-rep-02.wbt."),
+            "the empty file is moved to the quarantine (kept, as every trace)", q)
+    t.check(rel in log and "quarantine" in log, "the daemon says so",
+            log.strip().splitlines()[-3:])
+    p = subprocess.run([wb.WINGBENCH, "--db", d.db, "replay", str(run), "--allow-truncated",
+                        "--json"], capture_output=True, text=True, timeout=60)
+    t.check(p.returncode == 0, "replay --allow-truncated analyses the run's repetition 1",
+            (p.returncode, p.stderr.strip()))
+    check_whole_store(t, d, "planted", quarantine=True)
 
 
 wb.Test("daemon-killpoints", limit_s=120).run(body)
