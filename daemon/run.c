@@ -927,8 +927,13 @@ static int on_analysis(sd_event_source *es, int fd, uint32_t revents, void *user
 		run_end(r, WB_STORE_RUN_FAILED, why);
 		return 0;
 	}
-	if (wb_pipeline_save(j->run->p, r->store, j->run->id, &j->fs, &j->res, &aid, &e) < 0 ||
-	    wb_store_run_set_state(r->store, j->run->id, WB_STORE_RUN_DONE, NULL, &e) < 0) {
+	/* The results and the done state in one transaction: a kill between
+	 * them would leave an aborted run with results. */
+	if (wb_store_begin(r->store, &e) < 0 ||
+	    wb_pipeline_save(j->run->p, r->store, j->run->id, &j->fs, &j->res, &aid, &e) < 0 ||
+	    wb_store_run_set_state(r->store, j->run->id, WB_STORE_RUN_DONE, NULL, &e) < 0 ||
+	    wb_store_commit(r->store, &e) < 0) {
+		wb_store_rollback(r->store, NULL);
 		run_end(r, WB_STORE_RUN_FAILED, e.message);
 		return 0;
 	}
