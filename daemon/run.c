@@ -1194,7 +1194,9 @@ static int collect_stale(const struct wb_store_run *run, void *userdata)
 	return 0;
 }
 
-/* The repetition files of run id that have no row: the one in flight. */
+/* The repetition files of run id that have no row: the one in flight; a
+ * file whose header does not read (killed as it was created) is not a
+ * trace: no row, moved to the quarantine. */
 static int adopt_traces(wb_store *store, int64_t id, wb_error *ret_err)
 {
 	struct wb_store_rep *reps = NULL;
@@ -1210,10 +1212,20 @@ static int adopt_traces(wb_store *store, int64_t id, wb_error *ret_err)
 		if (ret == 0 && access(abs, F_OK) == 0 && wb_sha256_file(abs, sha) == 0) {
 			wb_error te;
 			wb_trace *t = wb_trace_open(abs, WB_TRACE_SALVAGE, &te);
+			struct wb_store_recovery rec = { 0 };
+			if (!t && (ret = wb_store_rep_quarantine(store, id, k, &rec, ret_err)) == 0)
+				fprintf(stderr,
+				        "wingbenchd: %s: not a trace (%s), no row: moved to %s\n",
+				        abs, te.message, rec.last);
+			if (!t) {
+				free(rel);
+				free(abs);
+				break;
+			}
 			struct wb_store_rep sr = {
 				.rep = k,
 				.trace_path = rel,
-				.samples = t ? wb_trace_frames(t) : 0,
+				.samples = wb_trace_frames(t),
 				.measured_freq_hz = (double)NAN,
 			};
 			for (int g = 0; g < 6; g++)

@@ -182,10 +182,10 @@ int wb_store_staging_path(wb_store_staging *st, int64_t run_id, unsigned rep, ch
 	return store_done(s, 0, ret_err);
 }
 
-/* A run folder without its row, or a staging folder whose writer is gone:
- * moved to .quarantine (a run folder: traces no row names may still be
- * wanted by someone) or removed (a staging folder: copies of what an
- * import read). Adds what it did to *ret. */
+/* A run folder without its row, or a file of one that is not a trace:
+ * moved to .quarantine (traces no row names may still be wanted by
+ * someone), name relative to the trace folder, its '/' made '-' there.
+ * Adds what it did to *ret. */
 static int quarantine(wb_store *s, const char *name, struct wb_store_recovery *ret)
 {
 	char *from = NULL, *qdir = NULL, *to = NULL;
@@ -199,6 +199,9 @@ static int quarantine(wb_store *s, const char *name, struct wb_store_recovery *r
 		r = store_fail(s, -ENOMEM, "out of memory");
 		goto out;
 	}
+	for (char *c = to + strlen(qdir) + 1; *c; c++)
+		if (*c == '/')
+			*c = '-';
 	r = ensure_dir(s, qdir);
 	if (r == 0 && rename(from, to) < 0)
 		r = store_fail_errno(s, -errno, from);
@@ -315,6 +318,29 @@ int wb_store_recover(wb_store *s, struct wb_store_recovery *ret, wb_error *ret_e
 	if (r == 0 && ret)
 		*ret = rec;
 	return own_tx && r == 0 ? 0 : store_done(s, r, ret_err);
+}
+
+int wb_store_rep_quarantine(wb_store *s, int64_t run_id, unsigned rep,
+                            struct wb_store_recovery *ret, wb_error *ret_err)
+{
+	struct wb_store_recovery rec = { 0 };
+	char *name;
+	int r;
+
+	if (s->readonly)
+		return store_done(s, store_fail(s, -EROFS, "the database was opened read-only"),
+		                  ret_err);
+	if (run_id <= 0 || rep < 1)
+		return store_done(s,
+		                  store_fail(s, -EINVAL,
+		                             "trace path: run %" PRId64 ", repetition %u", run_id,
+		                             rep),
+		                  ret_err);
+	if (asprintf(&name, "run-%06" PRId64 "/rep-%02u.wbt", run_id, rep) < 0)
+		return store_done(s, store_fail(s, -ENOMEM, "out of memory"), ret_err);
+	r = quarantine(s, name, ret ? ret : &rec);
+	free(name);
+	return store_done(s, r, ret_err);
 }
 
 int wb_store_staging_commit(wb_store_staging *st, int64_t run_id, wb_error *ret_err)

@@ -152,6 +152,16 @@ struct wb_store_recovery {
  */
 int wb_store_recover(wb_store *s, struct wb_store_recovery *ret, wb_error *ret_err);
 
+/*
+ * Moves repetition rep (>= 1) of run run_id's file, which no row names
+ * and which is not a trace (a writer died as it created it, before its
+ * header), to <traces>/.quarantine/ ("run-000042-rep-03.wbt.<time>"):
+ * never deleted on a guess. Counts it in *ret (may be NULL), naming where
+ * it went. -EINVAL, -EROFS (read-only store), or rename's error.
+ */
+int wb_store_rep_quarantine(wb_store *s, int64_t run_id, unsigned rep,
+                            struct wb_store_recovery *ret, wb_error *ret_err);
+
 /* ---- transactions --------------------------------------------------- */
 
 /*
