@@ -158,12 +158,17 @@ def where(seen, runs, pre, traces):
     who = name.get(p["run"], f"run {p['run']}")
     if last["method"] == "rep.progress":
         if p["phase"] == "analyse":
-            return f"{who}: analysis" + (" (its results committed)" if pre[2].get(p["run"])
-                                         else "")
+            if not pre[2].get(p["run"]):
+                return f"{who}: analysis (nothing saved)"
+            if pre[0][p["run"]]["state"] == "done":
+                return f"{who}: analysis saved, the run done, not yet told"
+            return f"{who}: analysis saved, the run not yet done"
         tr = traces.get((p["run"], p["rep"]))
         if p["phase"] == "measure" and tr and tr["closed"]:
             return (f"{who}: repetition {p['rep']} end: trace closed, " +
                     ("row inserted" if (p["run"], p["rep"]) in pre[1] else "no row yet"))
+        if p["phase"] == "measure" and p["progress"] >= 0.95:
+            return f"{who}: repetition {p['rep']} end: the last 5 % of measure, trace open"
         return f"{who}: repetition {p['rep']} {p['phase']} {p['progress']:.0%}"
     if last["method"] == "rep.done":
         if p["rep"] < REPS:
@@ -288,8 +293,10 @@ def check_recovered(t, d, i, last_id, pre, log, seen, traces):
         if not in_flight and not (tr["closed"] and tr["frames"] == PLANNED):
             bad.append(f"{what}: {tr['tail']} with {tr['frames']} frames, not closed and whole")
         # In flight: cut short, or (killed as it closed) every frame there
-        # and the end block not yet written, or closed.
-        if in_flight and not (tr["closed"] and tr["frames"] == PLANNED) and not (
+        # and the end block not yet written, or closed; closed short when
+        # the run failed (an overrun on a loaded machine).
+        failed = now[run]["state"] == "failed"
+        if in_flight and not (tr["closed"] and (tr["frames"] == PLANNED or failed)) and not (
                 tr["tail"] in ("open", "partial") and tr["frames"] <= PLANNED):
             bad.append(f"{what}, in flight: {tr['tail']} with {tr['frames']} frames")
         seen_frames = round(progress.get(key, 0) * PLANNED)
