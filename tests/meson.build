@@ -119,7 +119,7 @@ if python3_ref.found()
     'WINGBENCHD' : wingbenchd_exe.full_path(),
   })
   foreach t : ['run', 'sweep', 'stop', 'protocol', 'access', 'crash', 'paths', 'user',
-               'hostile', 'diskfull', 'stall', 'dblock']
+               'hostile', 'diskfull', 'stall', 'dblock', 'killpoints']
     test('daemon-' + t, python3_ref,
       args : [files('daemon-' + t + '.py')],
       suite : 'daemon', env : daemon_env, depends : [wingbenchd_exe, wingbench_exe],
