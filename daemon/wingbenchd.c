@@ -94,7 +94,7 @@ static int own_socket(const char *path)
 		return -e;
 	}
 	/* Anyone may connect; who may change anything is decided per request. */
-	if (chmod(path, 0666) < 0 || listen(fd, 16) < 0) {
+	if (chmod(path, 0666) < 0 || listen(fd, WBD_CLIENTS_MAX) < 0) {
 		int e = errno;
 		close(fd);
 		fprintf(stderr, "wingbenchd: %s: %s\n", path, strerror(e));
