@@ -98,8 +98,13 @@ static int import_rep(struct import *im, size_t i, const char *path, wb_error *r
 		r = write_trace(abs, &t, &im->info, hex, ret_err);
 	wb_repfile_clear(&t);
 	wb_crash_point("import: a trace written");
-	if (r == 0)
+	if (r == 0) {
 		r = wb_repfile_load(abs, wb_pipeline_rate_hz(im->p), 0, &t, ret_err);
+		/* What the staged copy cannot give (a rate too far from the
+		 * rig's) is the file's the technician named. */
+		if (r < 0 && ret_err && strcmp(ret_err->file, abs) == 0)
+			wb_error_set_file(ret_err, path);
+	}
 	if (r == 0) {
 		frames = wb_trace_frames(t.trace);
 		r = wb_pipeline_add(im->p, &t, path, ret_err);

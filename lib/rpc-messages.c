@@ -695,7 +695,12 @@ static int get_time(const struct reader *rd, const char *key, int64_t *ret_ns)
 		return rpc_fail(rd->e, rd->code, key, "expected %s, got \"%.24s\"", what, s);
 	tm.tm_year -= 1900;
 	tm.tm_mon -= 1;
-	*ret_ns = (int64_t)timegm(&tm) * 1000000000;
+	time_t t = timegm(&tm);
+	/* In ns since 1970 it must fit (up to 2262). */
+	if (t < 0 || (int64_t)t > INT64_MAX / 1000000000)
+		return rpc_fail(rd->e, rd->code, key,
+		                "expected %s from 1970 to 2262, got \"%.24s\"", what, s);
+	*ret_ns = (int64_t)t * 1000000000;
 	return 0;
 }
 

@@ -82,6 +82,11 @@ id=$(wb --db "$DB" import $IMPORT rep01.csv 2>err)
 awk -F, -v OFS=, 'NR > 1 { $10 = 0 } { print }' rep01.csv >flat.csv
 # shellcheck disable=SC2086
 refused 2 'flat\.csv: .*no whole cycle' --db "$DB" import $IMPORT rep01.csv flat.csv
+# A file's rate too far from the rig's: the file named is the one given,
+# not the staged trace it was copied to (fuzz-import found it).
+awk -F, -v OFS=, 'NR > 1 { $1 = $1 * 2000 } { print }' rep01.csv >slow.csv
+# shellcheck disable=SC2086
+refused 2 '^wingbench: slow\.csv: recorded at 1 Hz, more than 64 times' --db "$DB" import $IMPORT slow.csv
 refused 2 '\-\-wing: expected a layout' --db "$DB" import --rig rig.ini --wing Wing99 --veins 0.5,0.8 \
 	--freq 20 --amplitude 45 --k 1.282 rep01.csv
 refused 2 '\-\-veins: expected two diameters' --db "$DB" import --rig rig.ini --wing Wing8235 \

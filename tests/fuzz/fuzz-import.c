@@ -172,8 +172,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		if (e.kind == WB_ERROR_NONE || !e.message[0])
 			abort();
 		if (e.kind == WB_ERROR_INPUT && e.file[0] && strcmp(e.file, input) != 0 &&
-		    strcmp(e.file, input2) != 0)
+		    strcmp(e.file, input2) != 0) {
+			fprintf(stderr, "fuzz-import: bad input blamed on %s: %s\n", e.file,
+			        e.message);
 			abort();
+		}
 		if (count_runs() != runs || count_files(traces, 0) != files)
 			abort();
 	}
