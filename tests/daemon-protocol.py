@@ -11,7 +11,8 @@ UTF-8, a NUL byte, numbers no double holds), JSON that is no request
 methods' params with a member of the wrong type or out of range (-32602,
 data.field naming it), batches mixing all of these, and valid requests cut
 into pieces or packed together; others send a line of exactly the most
-bytes (answered) and longer ones (-32004, then closed), in pieces. Each
+bytes (answered) and longer ones up to 10 MB (-32004, then closed), in
+pieces; a batch of a thousand (-32600: the limit is 100). Each
 answer is checked: jsonrpc, id, code, message, data.field and a reason.
 Then the run must be done, every repetition with no overrun and its trace
 holding exactly the frames planned. The cases are drawn from the seed
@@ -211,6 +212,16 @@ def body(t):
     a = c.answer()
     t.check(isinstance(a, list) and len(a) == 100 and all(answer_ok(x, 0, 1)[0] for x in a),
             "a batch of 100 is answered whole")
+    # A thousand in one line (within the line limit): beyond the batch
+    # limit (100), one -32600 for the line, nothing of it done.
+    thousand = line([{"jsonrpc": "2.0", "method": "status", "id": i} for i in range(1000)])
+    t.check(len(thousand) < wb.LINE_MAX, f"a batch of 1000 is a line of {len(thousand)} bytes")
+    c.send_raw(thousand)
+    a = c.answer()
+    ok, why = answer_ok(a, wb.INVALID_REQUEST, None)
+    t.check(ok and "100" in a["error"].get("data", {}).get("reason", json.dumps(a)),
+            "a batch of 1000: one -32600 for the line, saying the limit", a if ok else why)
+    counts[wb.INVALID_REQUEST] = counts.get(wb.INVALID_REQUEST, 0) + 1
 
     # ---- valid requests in pieces, and packed together ------------------------
     raw = line({"jsonrpc": "2.0", "method": "run.get", "params": {"run": run}, "id": "pieces"})
@@ -245,7 +256,7 @@ def body(t):
     t.check(answer_ok(c2.answer(), 0, 1)[0], f"a line of {wb.LINE_MAX} bytes is answered")
     expect(line(status_req), 0, 1, what="and the connection goes on", conn=c2)
     for n, newline in [(wb.LINE_MAX + 1, True), (rng.randrange(70000, 300000), True),
-                       (rng.randrange(70000, 300000), False)]:
+                       (rng.randrange(70000, 300000), False), (10 << 20, True)]:
         c3 = d.client()
         raw = padded(n) if newline else padded(n)[:-1]
         in_pieces(c3, raw)
@@ -332,6 +343,8 @@ def body(t):
     live = c.seen_of("live", run)
     t.check(len(live) >= 10 and {p["rep"] for p in live} == set(range(1, reps + 1)),
             f"{len(live)} live blocks came, of every repetition")
+    t.check([x["id"] for x in d.sql("SELECT id FROM run")] == [run],
+            "no request of them all made or changed another run in the database")
     rows = d.sql("SELECT * FROM repetition WHERE run_id = ? ORDER BY rep", (run,))
     whole = wb.planned_frames()
     t.check([x["rep"] for x in rows] == list(range(1, reps + 1)), f"{reps} repetitions recorded")

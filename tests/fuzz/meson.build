@@ -8,6 +8,7 @@
 #       tests/fuzz/corpus-csv
 fuzz_targets = ['csv', 'atical', 'rig', 'trace', 'repfile', 'import', 'rpc']
 fuzz_inc = include_directories('..')
+valgrind = find_program('valgrind', required : false)
 
 foreach f : fuzz_targets
   name = 'fuzz-' + f
@@ -18,6 +19,15 @@ foreach f : fuzz_targets
   test(name, driver,
     args : [meson.current_source_dir() / 'corpus-' + f],
     suite : 'fuzz', timeout : 120)
+  # The control protocol's decoder, what any local user can reach, also
+  # under valgrind's memcheck (leaks and uninitialised reads) in the build
+  # without sanitizers.
+  if f == 'rpc' and valgrind.found() and get_option('b_sanitize') == 'none'
+    test(name + '-memcheck', valgrind,
+      args : ['--error-exitcode=1', '--leak-check=full', '--errors-for-leak-kinds=definite',
+              '--quiet', driver, meson.current_source_dir() / 'corpus-' + f],
+      suite : 'memcheck', timeout : 300)
+  endif
 
   if get_option('fuzz')
     libfuzzer = executable(name + '-libfuzzer', name + '.c',
