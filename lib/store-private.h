@@ -118,6 +118,11 @@ int store_fail_sqlite_at(wb_store *s, int rc, const char *file, const char *fmt,
 /* What the system said about file: strerror(-err). Returns err. */
 int store_fail_errno(wb_store *s, int err, const char *file);
 
+/* A repetition's trace, relative to the trace folder:
+ * "run-NNNNNN/rep-NN.wbt" (malloc'd into *ret); -EINVAL for ids below 1,
+ * -ENOMEM, said in s. */
+int store_rep_name(wb_store *s, int64_t run_id, unsigned rep, char **ret);
+
 /* A callback's negative return r stopped what ("listing runs"): says so;
  * returns r, which the function returns. */
 int store_stopped(wb_store *s, int r, const char *what);

@@ -148,18 +148,13 @@ int wb_store_staging_path(wb_store_staging *st, int64_t run_id, unsigned rep, ch
 {
 	char *rel = NULL, *abs = NULL;
 	wb_store *s = st->s;
+	int r = store_rep_name(s, run_id, rep, &rel);
 
-	if (run_id <= 0 || rep < 1)
-		return store_done(s,
-		                  store_fail(s, -EINVAL,
-		                             "trace path: run %" PRId64 ", repetition %u", run_id,
-		                             rep),
-		                  ret_err);
-	if (asprintf(&rel, "run-%06" PRId64 "/rep-%02u.wbt", run_id, rep) < 0)
-		rel = NULL;
+	if (r < 0)
+		return store_done(s, r, ret_err);
 	if (asprintf(&abs, "%s/rep-%02u.wbt", st->dir, rep) < 0)
 		abs = NULL;
-	if (!rel || !abs) {
+	if (!abs) {
 		free(rel);
 		free(abs);
 		return store_done(s, store_fail(s, -ENOMEM, "out of memory"), ret_err);
@@ -320,14 +315,9 @@ int wb_store_rep_quarantine(wb_store *s, int64_t run_id, unsigned rep,
 	if (s->readonly)
 		return store_done(s, store_fail(s, -EROFS, "the database was opened read-only"),
 		                  ret_err);
-	if (run_id <= 0 || rep < 1)
-		return store_done(s,
-		                  store_fail(s, -EINVAL,
-		                             "trace path: run %" PRId64 ", repetition %u", run_id,
-		                             rep),
-		                  ret_err);
-	if (asprintf(&name, "run-%06" PRId64 "/rep-%02u.wbt", run_id, rep) < 0)
-		return store_done(s, store_fail(s, -ENOMEM, "out of memory"), ret_err);
+	r = store_rep_name(s, run_id, rep, &name);
+	if (r < 0)
+		return store_done(s, r, ret_err);
 	r = quarantine(s, name, ret ? ret : &rec);
 	free(name);
 	return store_done(s, r, ret_err);

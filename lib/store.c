@@ -1066,22 +1066,30 @@ const char *wb_store_trace_dir(const wb_store *s)
 
 /* ---- trace paths ---------------------------------------------------------- */
 
+int store_rep_name(wb_store *s, int64_t run_id, unsigned rep, char **ret)
+{
+	if (run_id <= 0 || rep < 1)
+		return store_fail(s, -EINVAL, "trace path: run %" PRId64 ", repetition %u", run_id,
+		                  rep);
+	if (asprintf(ret, "run-%06" PRId64 "/rep-%02u.wbt", run_id, rep) < 0)
+		return store_fail(s, -ENOMEM, "out of memory");
+	return 0;
+}
+
 static int rep_trace_path(wb_store *s, int64_t run_id, unsigned rep, char **ret_relative,
                           char **ret_absolute)
 {
 	char *rel = NULL, *abs = NULL, *dir = NULL;
 	int r;
 
-	if (run_id <= 0 || rep < 1)
-		return store_fail(s, -EINVAL, "trace path: run %" PRId64 ", repetition %u", run_id,
-		                  rep);
 	if (s->readonly)
 		return store_fail(s, -EROFS, "the database was opened read-only");
+	r = store_rep_name(s, run_id, rep, &rel);
+	if (r < 0)
+		return r;
 	if (asprintf(&dir, "%s/run-%06" PRId64, s->trace_dir, run_id) < 0)
 		dir = NULL;
-	if (asprintf(&rel, "run-%06" PRId64 "/rep-%02u.wbt", run_id, rep) < 0)
-		rel = NULL;
-	if (rel && asprintf(&abs, "%s/%s", s->trace_dir, rel) < 0)
+	if (asprintf(&abs, "%s/%s", s->trace_dir, rel) < 0)
 		abs = NULL;
 	if (!dir || !rel || !abs)
 		r = store_fail(s, -ENOMEM, "out of memory");

@@ -67,18 +67,7 @@ def is_error(a, code, id=...):
 
 
 def body(t):
-    if os.geteuid() != 0:
-        t.skip("not root: no user can be made")
-    for tool in ("useradd", "userdel", "setpriv"):
-        if not shutil.which(tool):
-            t.skip(f"no {tool}")
-    name = f"wbt{os.getpid() % 100000}x{t.rng.randrange(10**6):06d}"
-    user = wb.useradd(name)
-    t.note(f"user {name}: uid {user.pw_uid}, gid {user.pw_gid}")
-    try:
-        check_user(t, user)
-    finally:
-        t.check(wb.userdel(name), f"user {name} removed")
+    wb.with_user(t, "wbt", lambda user: check_user(t, user))
 
 
 def check_user(t, user):

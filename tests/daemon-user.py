@@ -92,21 +92,7 @@ def used_syscalls(log):
 
 
 def body(t):
-    if os.geteuid() != 0:
-        t.skip("not root: no user can be made")
-    for tool in ("useradd", "userdel", "setpriv"):
-        if not shutil.which(tool):
-            t.skip(f"no {tool}")
-    name = f"wbu{os.getpid() % 100000}x{t.rng.randrange(10**6):06d}"
-    user = wb.useradd(name)
-    t.note(f"user {name}: uid {user.pw_uid}, gid {user.pw_gid}")
-    try:
-        check_user(t, user)
-    finally:
-        # userdel refuses a user with processes.
-        for d in t.daemons:
-            d.kill9()
-        t.check(wb.userdel(name), f"user {name} removed")
+    wb.with_user(t, "wbu", lambda user: check_user(t, user))
 
 
 def refused_start(t, prefix, rig, state, why):

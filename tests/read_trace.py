@@ -222,6 +222,18 @@ def check_recipe(doc_path, trace_path, x, status):
             and r["sha256"] == status["sha256"])
 
 
+def describe(header, status):
+    """What this program prints of a trace: its header, its run's
+    parameters (params, None when not JSON) and how it ends."""
+    out = dict(header)
+    try:
+        out["params"] = json.loads(header["params_json"])
+    except ValueError:
+        out["params"] = None
+    out.update(status)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("trace")
@@ -236,12 +248,7 @@ def main():
     except (OSError, TraceError) as e:
         print(f"read_trace.py: {a.trace}: {e}", file=sys.stderr)
         return 2
-    out = dict(header)
-    try:
-        out["params"] = json.loads(header["params_json"])
-    except ValueError:
-        out["params"] = None
-    out.update(status)
+    out = describe(header, status)
     rc = 0
     if a.check_recipe:
         out["recipe_agrees"] = check_recipe(a.check_recipe, a.trace, x, status)

@@ -533,6 +533,27 @@ def userdel(name):
     return False
 
 
+def with_user(t, prefix, fn):
+    """fn(user) with a system user of the test's own (its pwd entry),
+    named prefix and a number, removed after (its daemons killed first:
+    userdel refuses a user with processes). Skipped (77) when not root or
+    without useradd, userdel and setpriv."""
+    if os.geteuid() != 0:
+        t.skip("not root: no user can be made")
+    for tool in ("useradd", "userdel", "setpriv"):
+        if not shutil.which(tool):
+            t.skip(f"no {tool}")
+    name = f"{prefix}{os.getpid() % 100000}x{t.rng.randrange(10**6):06d}"
+    user = useradd(name)
+    t.note(f"user {name}: uid {user.pw_uid}, gid {user.pw_gid}")
+    try:
+        fn(user)
+    finally:
+        for d in t.daemons:
+            d.kill9()
+        t.check(userdel(name), f"user {name} removed")
+
+
 def proc_status(pid):
     """/proc/PID/status as a dict of its lines' text ("Uid": "0 0 0 0")."""
     with open(f"/proc/{pid}/status") as f:
@@ -638,13 +659,7 @@ def read_trace_here(path):
             header, _, status = rt.read_trace(f.read())
     except (OSError, rt.TraceError) as e:
         raise Fatal(f"read_trace {path}: {e}")
-    out = dict(header)
-    try:
-        out["params"] = json.loads(header["params_json"])
-    except ValueError:
-        out["params"] = None
-    out.update(status)
-    return out
+    return rt.describe(header, status)
 
 
 def kill9_draining(d, c):
