@@ -20,7 +20,10 @@ mkdir "$work/new"
 # nothing.
 [ -d /dev/shm ] && [ -w /dev/shm ] && export TMPDIR=/dev/shm
 cd "$work" || exit 1
+# A finding exits 1: libFuzzer's own 77 is meson's "skipped", which would
+# hide it.
 "$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+	-error_exitcode=1 -timeout_exitcode=1 \
 	-print_final_stats=1 -artifact_prefix="$work/" new "$corpus" 2>log
 st=$?
 grep -E '^stat::number_of_executed_units|^stat::peak_rss_mb|^#[0-9]+.*DONE' log | tr '\n' ' '
