@@ -195,16 +195,18 @@ int wb_run_import(wb_store *s, const wb_rig *rig, const char *const *paths, size
 	wb_repfile_trace_info(rig, 0, 1, serial, wb_pipeline_calibration_sha256(im.p), params,
 	                      im.chans, &im.info);
 
-	/* The traces where a crash cannot block a later import. */
+	r = wb_store_begin(s, ret_err);
+	if (r < 0)
+		goto out;
+	in_tx = true;
+	/* The traces where a crash cannot block a later import; made inside
+	 * the write transaction, so that another's recovery (which takes the
+	 * write lock) never meets the folder before its lock is held. */
 	im.staging = wb_store_staging_new(s, "import", ret_err);
 	if (!im.staging) {
 		r = -errno;
 		goto out;
 	}
-	r = wb_store_begin(s, ret_err);
-	if (r < 0)
-		goto out;
-	in_tx = true;
 	r = add_run(&im, rig, p, n, ret_err);
 	for (size_t i = 0; r == 0 && i < n; i++)
 		r = import_rep(&im, i, paths[i], ret_err);

@@ -94,6 +94,10 @@ wb_store_staging *wb_store_staging_new(wb_store *s, const char *prefix, wb_error
 		r = store_fail(s, -EROFS, "the database was opened read-only");
 		goto out;
 	}
+	if (!s->in_tx) {
+		r = store_fail(s, -EINVAL, "staging: no transaction");
+		goto out;
+	}
 	st = calloc(1, sizeof(*st));
 	if (!st || asprintf(&base, "%s/" STAGING, s->trace_dir) < 0) {
 		base = NULL;

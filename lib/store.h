@@ -123,8 +123,11 @@ int wb_store_rep_trace_path(wb_store *s, int64_t run_id, unsigned rep, char **re
  */
 typedef struct wb_store_staging wb_store_staging;
 
-/* A new staging folder, named after prefix ("import"). NULL with errno set
- * and *ret_err filled (-EROFS read-only, mkdir's error). */
+/* A new staging folder, named after prefix ("import"), made inside the
+ * write transaction (wb_store_begin()): another process's recovery, which
+ * takes the write lock, never meets the folder before its lock is held.
+ * NULL with errno set and *ret_err filled (-EROFS read-only, -EINVAL
+ * outside a transaction, mkdir's error). */
 wb_store_staging *wb_store_staging_new(wb_store *s, const char *prefix, wb_error *ret_err);
 
 /* Where repetition rep of run run_id is written now (*ret_absolute, in the

@@ -69,6 +69,22 @@ wait $p2 || fail "concurrent import 2 failed: $(cat err3)"
 [ "$(sort -n id2 id3 | tr '\n' ' ')" = "2 3 " ] || fail "concurrent imports gave ids $(cat id2 id3)"
 wb --db "$DB" replay 2 >/dev/null 2>&1 || fail "replay of a concurrently imported run"
 wb --db "$DB" replay 3 >/dev/null 2>&1 || fail "replay of a concurrently imported run"
+# Four at once into a new database, three times: one's recovery never takes
+# another's staging folder before its lock is held (it did, about one
+# import in twenty).
+for round in 1 2 3; do
+	rm -rf four.db four.db-* four.traces
+	pids=()
+	for k in 1 2 3 4; do
+		# shellcheck disable=SC2086
+		wb --db four.db import $IMPORT "rep0$k.csv" "rep0$((k + 4)).csv" >/dev/null 2>"four$k" &
+		pids+=($!)
+	done
+	checks=$((checks + 1))
+	for k in 1 2 3 4; do
+		wait "${pids[$((k - 1))]}" || fail "round $round: import $k of four at once: $(cat "four$k")"
+	done
+done
 
 # --- bad input leaves nothing behind -----------------------------------------------
 sed '5s/^\([^,]*\),[^,]*,/\1,abc,/' rep03.csv >bad.csv
