@@ -71,6 +71,7 @@ struct wbd_control {
 	bool shutting_down;
 	struct client *clients;
 	unsigned nclients, serial;
+	unsigned nlookers; /* of them, clients that may only look */
 	/* Connections refused at the limit since it was reached. */
 	uint64_t refused;
 	uint64_t dropped_total;
@@ -104,6 +105,7 @@ static void client_close(struct client *cl)
 			break;
 		}
 	c->nclients--;
+	c->nlookers -= !cl->privileged;
 	sd_event_source_disable_unref(cl->io);
 	close(cl->fd);
 	wb_linebuf_clear(&cl->in);
@@ -618,15 +620,24 @@ static int on_accept(sd_event_source *es, int fd, uint32_t revents, void *userda
 			close(cfd);
 			continue;
 		}
-		if (c->nclients >= WBD_CLIENTS_MAX) {
+		const bool privileged = peer_privileged(c, cfd, &cred);
+		const bool full = c->nclients >= WBD_CLIENTS_MAX;
+		if (full ||
+		    (!privileged && c->nlookers >= WBD_CLIENTS_MAX - WBD_CLIENTS_RESERVED)) {
+			wb_error e;
+			if (full)
+				wb_error_set(&e, EUSERS, NULL, 0, NULL,
+				             "%u clients already: try again later", c->nclients);
+			else
+				wb_error_set(&e, EUSERS, NULL, 0, NULL,
+				             "%u clients who may only look already (the last %d "
+				             "places are for root and the group wingbench): try "
+				             "again later",
+				             c->nlookers, WBD_CLIENTS_RESERVED);
 			if (c->refused++ == 0)
 				fprintf(stderr,
-				        "wingbenchd: %u clients: refusing connections until one "
-				        "leaves\n",
-				        c->nclients);
-			wb_error e;
-			wb_error_set(&e, EUSERS, NULL, 0, NULL,
-			             "%u clients already: try again later", c->nclients);
+				        "wingbenchd: refusing connections until one leaves: %s\n",
+				        e.message);
 			send_last(cfd, &e);
 			close(cfd);
 			continue;
@@ -643,10 +654,11 @@ static int on_accept(sd_event_source *es, int fd, uint32_t revents, void *userda
 		wb_linebuf_init(&cl->in, WB_RPC_LINE_MAX);
 		cl->uid = cred.uid;
 		cl->pid = cred.pid;
-		cl->privileged = peer_privileged(c, cfd, &cred);
+		cl->privileged = privileged;
 		cl->next = c->clients;
 		c->clients = cl;
 		c->nclients++;
+		c->nlookers += !privileged;
 	}
 }
 

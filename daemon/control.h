@@ -8,7 +8,8 @@
  * the daemon's own user, or the group wingbench, decided per request from
  * the peer's credentials (SO_PEERCRED, SO_PEERGROUPS), and a refusal is
  * logged. Limits: WB_RPC_LINE_MAX a line (longer: answered, then the
- * connection closed), WBD_CLIENTS_MAX clients (more: told so and closed),
+ * connection closed), WBD_CLIENTS_MAX clients (more: told so and closed;
+ * the last WBD_CLIENTS_RESERVED for those who may change things),
  * WBD_CLIENT_QUEUE_MAX bytes waiting for a client (a slow subscriber loses
  * notifications, counted and told; a client that does not read its
  * answers is closed), and WBD_CLIENT_TIMEOUT_S for a client that takes
@@ -25,6 +26,10 @@
 #include "store.h"
 
 #define WBD_CLIENTS_MAX 64
+/* Of those, the last this many only for root, the daemon's user and the
+ * group: other local users, who may only look, cannot take every place
+ * and keep a technician from stopping a run. */
+#define WBD_CLIENTS_RESERVED 8
 #define WBD_CLIENT_QUEUE_MAX (1u << 20)
 /* A client with output waiting, none of it taken for this long, or with a
  * line begun this long ago and not ended, is closed. An idle one (nothing

@@ -7,7 +7,10 @@ runs a client as that user (setpriv, no supplementary group) while root's
 run records: status, run.get and subscribe are answered (and the
 notifications come), run.start and run.stop (alone and in a batch) are
 refused with -32001, change nothing, and each refusal is logged on the
-daemon's stderr with the uid. When the system has the group wingbench, a
+daemon's stderr with the uid. The user then opens every connection it
+can: 56 of the 64 (the last 8 are for root and the group), the next
+refused with -32005, while root still connects and stops a run. When the
+system has the group wingbench, a
 client with it as a supplementary group may start a run (SO_PEERGROUPS).
 
     daemon-access.py --client SOCKET RUN     (what runs as the user)
@@ -46,6 +49,30 @@ def client(sock, run):
     out["batch"] = c.answer()
     out["status after"] = c.call("status")
     json.dump(out, sys.stdout)
+    return 0
+
+
+def hog(sock, n):
+    """As the user: up to n connections, each asked for status and kept
+    open; how many were answered and what refused the first that was not,
+    on stdout; then held until stdin closes."""
+    conns, out = [], {"answered": 0, "refused": None}
+    for _ in range(n):
+        try:
+            c = wb.Client(sock, 10)
+            conns.append(c)
+            c.send({"jsonrpc": "2.0", "method": "status", "id": 1})
+            a = c.read_msg(10) or {}
+        except (wb.Fatal, wb.Timeout, OSError) as e:
+            out["refused"] = f"closed: {e}"
+            break
+        if "result" not in a:
+            out["refused"] = (a.get("error") or {}).get("code")
+            out["reason"] = ((a.get("error") or {}).get("data") or {}).get("reason")
+            break
+        out["answered"] += 1
+    print(json.dumps(out), flush=True)
+    sys.stdin.read()
     return 0
 
 
@@ -121,6 +148,29 @@ def check_user(t, user):
             "the refusals changed nothing: the run goes on, nothing queued",
             {k: sa.get(k) for k in ("run", "queue")})
 
+    # The user takes every place it can: 56 of the 64, and the 57th is
+    # refused; root is still served, and may stop a run meanwhile.
+    p = subprocess.Popen(["setpriv", f"--reuid={user.pw_uid}", f"--regid={user.pw_gid}",
+                          "--clear-groups", wb.PYTHON, "-B", "-s",
+                          os.path.join(folder, "daemon-access.py"), "--hog", d.sock, "64"],
+                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=folder)
+    try:
+        got = json.loads(p.stdout.readline() or "{}")
+        looks = wb.CLIENTS_MAX - wb.CLIENTS_RESERVED
+        t.check(got.get("answered") == looks and got.get("refused") == wb.TOO_MANY_CLIENTS and
+                "the last 8 places are for root and the group" in (got.get("reason") or ""),
+                f"a user who may only look gets {looks} connections, the next refused "
+                "with -32005, saying why", got)
+        c2 = d.client(timeout_s=15)
+        t.check("result" in c2.call("status"), "root still connects and is answered")
+        extra = c.result("run.start", wb.run_params(reps=1))["runs"][0]
+        a = c2.call("run.stop", {"run": extra})
+        t.check("result" in a, "and stops a run meanwhile", a)
+        c2.close()
+    finally:
+        p.stdin.close()
+        p.wait(30)
+
     log = d.log()
     for method, n in (("run.start", 3), ("run.stop", 3)):
         k = log.count(f"refused {method} to uid {user.pw_uid} ")
@@ -128,7 +178,8 @@ def check_user(t, user):
                 f"{k} in:\n{log}")
     end = c.wait_run_end(run, 40)
     t.check(end["state"] == "done", "root's run is done, untouched", end)
-    t.check(d.sql("SELECT count(*) AS n FROM run")[0]["n"] == 1, "no other run was recorded")
+    t.check([x["state"] for x in d.sql("SELECT state FROM run ORDER BY id")] ==
+            ["done", "aborted"], "no other run was recorded than root's two (one stopped)")
 
     # A member of the group wingbench (supplementary) may start and stop.
     if wbg is None:
@@ -145,4 +196,6 @@ def check_user(t, user):
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--client"]:
         sys.exit(client(sys.argv[2], int(sys.argv[3])))
+    if sys.argv[1:2] == ["--hog"]:
+        sys.exit(hog(sys.argv[2], int(sys.argv[3])))
     wb.Test("daemon-access", limit_s=90).run(body)

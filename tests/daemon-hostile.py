@@ -34,10 +34,9 @@ import time
 
 import wbclient as wb
 
-CLIENTS_MAX = 64        # WBD_CLIENTS_MAX, daemon/control.h
+CLIENTS_MAX, TOO_MANY_CLIENTS = wb.CLIENTS_MAX, wb.TOO_MANY_CLIENTS
 CLIENT_TIMEOUT_S = 30   # WBD_CLIENT_TIMEOUT_S: half a line, or output untaken
 ANSWER_QUEUE_MAX = 4 << 20
-TOO_MANY_CLIENTS = -32005
 REPS = 8
 STATUS = {"jsonrpc": "2.0", "method": "status", "id": 1}
 
@@ -336,7 +335,7 @@ def body(t):
              rf"closed: half a line \(20 bytes\) for {CLIENT_TIMEOUT_S} s", 1),
             ("the half line that went", r"gone with half a line \(25 bytes\)", 1),
             ("the one gone before its answers", r"gone before taking \d+ bytes", 1),
-            ("the limit reached", rf"{CLIENTS_MAX} clients: refusing", 1),
+            ("the limit reached", rf"refusing connections until one leaves: {CLIENTS_MAX} clients already", 1),
             ("the refusals counted", r"refused 1 connection ", 1)]:
         k = len(re.findall(pattern, log))
         t.check(k >= least, f"the log says so: {what} ({k})", pattern)

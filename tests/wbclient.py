@@ -64,8 +64,12 @@ INVALID_PARAMS = -32602
 NOT_PERMITTED = -32001
 NO_SUCH_RUN = -32002
 LINE_TOO_LONG = -32004
+TOO_MANY_CLIENTS = -32005
 RUN_ENDED = -32006
 LINE_MAX = 65536  # a line's bytes, its "\n" included
+# daemon/control.h: clients at once, the last of them only for root, the
+# daemon's user and the group.
+CLIENTS_MAX, CLIENTS_RESERVED = 64, 8
 MESSAGES = {PARSE_ERROR: "Parse error", INVALID_REQUEST: "Invalid Request",
             METHOD_NOT_FOUND: "Method not found", INVALID_PARAMS: "Invalid params",
             NOT_PERMITTED: "Not permitted", NO_SUCH_RUN: "No such run",
