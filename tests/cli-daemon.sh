@@ -172,12 +172,16 @@ fi
 
 # SIGTERM in the middle of a repetition: it is closed as aborted, its
 # trace kept and readable, and the daemon ends cleanly.
+# The repetition it is in when seen measuring (the first, or on a loaded
+# machine the second) is the one cut short.
 id=$(d "${START[@]}" --freq 20 --reps 2 2>/dev/null)
+krep=
 for _ in $(seq 200); do
-	d status --json 2>/dev/null | $PY -c '
+	krep=$(d status --json 2>/dev/null | $PY -c '
 import json, sys
 r = json.load(sys.stdin)["run"]
-sys.exit(0 if r and r["phase"] == "measure" else 1)' && break
+print(r["rep"] if r and r["phase"] == "measure" else "")')
+	[ -n "$krep" ] && break
 	sleep 0.05
 done
 kill "$daemon"
@@ -185,11 +189,12 @@ wait "$daemon"
 st=$?
 check "the daemon ends cleanly on SIGTERM ($st)" test "$st" -eq 0
 wb --db state/wingbench.db runs --format json >runs.json 2>&1
-check "the run in flight at SIGTERM is aborted, its repetition kept" $PY -c '
+check "the run in flight at SIGTERM (repetition ${krep:-none seen}) is aborted, its repetition kept" \
+	$PY -c '
 import json, sys
 r = [r for r in json.load(open(sys.argv[1])) if r["id"] == int(sys.argv[2])][0]
-assert r["state"] == "aborted" and r["reps_recorded"] == 1, r
-' runs.json "$id"
+assert r["state"] == "aborted" and r["reps_recorded"] == int(sys.argv[3]), r
+' runs.json "$id" "${krep:-0}"
 # Its trace reads back (replay's checks pass): analysed as far as it
 # goes, or, stopped before a whole measured cycle, refused for that.
 wb --db state/wingbench.db replay "$id" --allow-truncated >replay.out 2>&1
