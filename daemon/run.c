@@ -609,11 +609,11 @@ static uint64_t rep_overruns(const wbd_runs *r)
 }
 
 /* What a reader finds in the trace at path: the frames of its whole
- * blocks, and the SHA-256 of all its bytes. */
+ * blocks, and the SHA-256 of all its bytes (read once). */
 static int trace_on_disk(const char *path, uint64_t *ret_frames,
-                         uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE])
+                         uint8_t ret_sha256[WB_SHA256_DIGEST_SIZE], wb_error *ret_err)
 {
-	wb_trace *t = wb_trace_open(path, WB_TRACE_SALVAGE, NULL);
+	wb_trace *t = wb_trace_open(path, WB_TRACE_SALVAGE, ret_err);
 	struct wb_trace_status st;
 
 	if (!t)
@@ -643,7 +643,7 @@ static int rep_record(wbd_runs *r, struct run *run, wb_error *ret_err)
 	wb_trace_writer_get_stats(rep->w, &st);
 	rep->w = wb_trace_writer_free(rep->w);
 	uint64_t frames = st.frames_written;
-	if (closed < 0 && trace_on_disk(rep->abs, &frames, sha) < 0)
+	if (closed < 0 && trace_on_disk(rep->abs, &frames, sha, NULL) < 0)
 		return wb_error_errno(ret_err, -closed, rep->abs);
 	struct wb_store_rep sr = {
 		.rep = rep->index,
@@ -1437,15 +1437,17 @@ static int adopt_traces(wb_store *store, int64_t id, unsigned *ret_adopted, wb_e
 		char *rel = NULL, *abs = NULL;
 		uint8_t sha[WB_SHA256_DIGEST_SIZE];
 		ret = wb_store_rep_trace_path(store, id, k, &rel, &abs, ret_err);
-		if (ret == 0 && access(abs, F_OK) == 0 && wb_sha256_file(abs, sha) == 0) {
-			wb_error te;
-			wb_trace *t = wb_trace_open(abs, WB_TRACE_SALVAGE, &te);
-			struct wb_store_recovery rec = { 0 };
-			if (!t && (ret = wb_store_rep_quarantine(store, id, k, &rec, ret_err)) == 0)
-				fprintf(stderr,
-				        "wingbenchd: %s: not a trace (%s), no row: moved to %s\n",
-				        abs, te.message, rec.last);
-			if (!t) {
+		if (ret == 0 && access(abs, F_OK) == 0) {
+			wb_error te = { 0 };
+			uint64_t frames;
+			if (trace_on_disk(abs, &frames, sha, &te) < 0) {
+				struct wb_store_recovery rec = { 0 };
+				ret = wb_store_rep_quarantine(store, id, k, &rec, ret_err);
+				if (ret == 0)
+					fprintf(stderr,
+					        "wingbenchd: %s: not a trace (%s), no row: moved to "
+					        "%s\n",
+					        abs, te.message, rec.last);
 				free(rel);
 				free(abs);
 				break;
@@ -1453,13 +1455,12 @@ static int adopt_traces(wb_store *store, int64_t id, unsigned *ret_adopted, wb_e
 			struct wb_store_rep sr = {
 				.rep = k,
 				.trace_path = rel,
-				.samples = wb_trace_frames(t),
+				.samples = frames,
 				.measured_freq_hz = (double)NAN,
 			};
 			for (int g = 0; g < 6; g++)
 				sr.bias_v[g] = (double)NAN;
 			wb_sha256_to_hex(sha, sr.sha256_hex);
-			wb_trace_free(t);
 			ret = wb_store_rep_add(store, id, &sr, ret_err);
 			adopted += ret == 0;
 			free(rel);
