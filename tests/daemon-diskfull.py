@@ -101,14 +101,8 @@ def check_full_disk(t, d):
     t.check(end["state"] == "failed" and "no space left" in reason.lower(),
             "the run fails, saying there is no space left", end)
     t.check(reason.startswith("repetition 2:"), "in its second repetition", reason)
-    t.check(c.seen_of("run.results", run) == [], "no results are sent")
-
     # It keeps serving, and says the same everywhere.
-    st = c.result("status")
-    t.check(st["run"] is None and st["queue"] == [], "status answers: idle", st)
-    g = c.result("run.get", {"run": run})
-    t.check(g["state"] == "failed" and g["state_reason"] == reason,
-            "run.get: failed, with that reason", (g["state"], g["state_reason"]))
+    g = wb.check_failed_quietly(t, c, run, reason)
     t.check("no space left" in d.log().lower(), "the daemon's log says so")
 
     # What was kept: repetition 1 whole, repetition 2 to its last block.

@@ -50,12 +50,7 @@ def body(t):
     t.check(end["state"] == "failed" and m, "repetition 2, and the run, fail with an overrun",
             end)
     lost_after = int(m.group(1)) if m else -1
-    t.check(c.seen_of("run.results", run) == [], "no results are sent")
-    st = c.result("status")
-    t.check(st["run"] is None and st["queue"] == [], "status answers: idle", st)
-    g = c.result("run.get", {"run": run})
-    t.check(g["state"] == "failed" and g["state_reason"] == reason,
-            "run.get: failed, with that reason", (g["state"], g["state_reason"]))
+    g = wb.check_failed_quietly(t, c, run, reason)
 
     reps = {x["rep"]: x for x in g["repetitions"]}
     t.check(sorted(reps) == [1, 2], "repetitions 1 and 2 have rows", sorted(reps))

@@ -623,6 +623,18 @@ def wrapped_daemon(t, name, prefix):
     return d
 
 
+def check_failed_quietly(t, c, run, reason):
+    """Run failed with reason: no results were sent, status answers idle,
+    run.get says the same (its answer returned)."""
+    t.check(c.seen_of("run.results", run) == [], "no results are sent")
+    st = c.result("status")
+    t.check(st["run"] is None and st["queue"] == [], "status answers: idle", st)
+    g = c.result("run.get", {"run": run})
+    t.check(g["state"] == "failed" and g["state_reason"] == reason,
+            "run.get: failed, with that reason", (g["state"], g["state_reason"]))
+    return g
+
+
 def store_problems(d):
     """What is wrong between d's database and its trace folder: PRAGMA
     integrity_check not ok, a repetition row without its trace file or
