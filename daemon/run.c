@@ -145,8 +145,6 @@ struct wbd_runs {
 	struct analysis_job job;
 	int aefd; /* the analysis worker's wake-up */
 	sd_event_source *aio;
-	uint64_t live_index;
-	int64_t live_source_ns;
 };
 
 /* A notification to the clients: msg is a whole one (lib/rpc.h's
@@ -793,8 +791,6 @@ static void live_flush(wbd_runs *r)
 	double rate = wb_source_get_info(r->src)->rate_hz;
 	uint64_t newest = (uint64_t)llround(rep->live_t[rep->live_n - 1] * rate);
 	int64_t src_ns = ns - (int64_t)((double)(idx > newest ? idx - newest : 0) / rate * 1e9);
-	r->live_index = newest;
-	r->live_source_ns = src_ns;
 	l->source_ns = src_ns;
 	json_t *msg = wb_rpc_notify_live(l);
 	free(l);
@@ -1383,16 +1379,6 @@ size_t wbd_runs_pending(const wbd_runs *r)
 	return n;
 }
 
-bool wbd_runs_idle(const wbd_runs *r)
-{
-	return !r->cur && !r->queue;
-}
-
-void wbd_runs_latency(const wbd_runs *r, int64_t *ret_source_ns, uint64_t *ret_index)
-{
-	*ret_source_ns = r->live_source_ns;
-	*ret_index = r->live_index;
-}
 
 /* ---- after a crash ----------------------------------------------------------- */
 

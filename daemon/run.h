@@ -98,13 +98,6 @@ size_t wbd_runs_queue_ids(const wbd_runs *r, int64_t *ids, size_t max);
  * another writer, and they are tried again until they are in. 0: none. */
 size_t wbd_runs_pending(const wbd_runs *r);
 
-/* Whether nothing is running or queued. */
-bool wbd_runs_idle(const wbd_runs *r);
-
-/* The latest frame's index and when it left the source (acquire.h), and
- * the newest live point's: for the latency figures. */
-void wbd_runs_latency(const wbd_runs *r, int64_t *ret_source_ns, uint64_t *ret_index);
-
 /*
  * On start after a crash: runs the database has as running or queued are
  * aborted with the reason; their repetition files that have no row (the
