@@ -73,11 +73,6 @@ wb_client *wb_client_free(wb_client *c)
 	return NULL;
 }
 
-const char *wb_client_path(const wb_client *c)
-{
-	return c->path;
-}
-
 static int gone(const wb_client *c, wb_error *ret_err)
 {
 	return wb_error_set(ret_err, ECONNRESET, c->path, 0, NULL,

@@ -31,9 +31,6 @@ wb_client *wb_client_connect(const char *path, wb_error *ret_err);
 /* Closes the connection. NULL is fine; returns NULL. */
 wb_client *wb_client_free(wb_client *c);
 
-/* The socket's path, as connected to. */
-const char *wb_client_path(const wb_client *c);
-
 /*
  * Sends method with params (taken, even on failure; NULL: none) and waits
  * for its answer. 0 with *ret_result (a new reference) for a result. For

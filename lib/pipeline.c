@@ -161,11 +161,6 @@ wb_pipeline *wb_pipeline_free(wb_pipeline *p)
 	return NULL;
 }
 
-const wb_rig *wb_pipeline_rig(const wb_pipeline *p)
-{
-	return p->rig;
-}
-
 const wb_atical *wb_pipeline_calibration(const wb_pipeline *p)
 {
 	return p->cal;

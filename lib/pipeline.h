@@ -52,8 +52,6 @@ wb_pipeline *wb_pipeline_new_from_rig(const wb_rig *rig, double freq_hz, wb_erro
 
 wb_pipeline *wb_pipeline_free(wb_pipeline *p);
 
-const wb_rig *wb_pipeline_rig(const wb_pipeline *p);
-
 /* The calibration as parsed (with the rig's tool transform), its bytes
  * (NUL-terminated, *ret_len of them when ret_len is not NULL) and their
  * SHA-256. Owned by p. */
