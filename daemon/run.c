@@ -1379,7 +1379,6 @@ size_t wbd_runs_pending(const wbd_runs *r)
 	return n;
 }
 
-
 /* ---- after a crash ----------------------------------------------------------- */
 
 struct stale {
